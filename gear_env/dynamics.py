@@ -1,0 +1,412 @@
+"""Compiled dynamics of the 8-DOF bending-torsional spur gear pair (seed paper, Eq. 6).
+
+State (SI, 16 entries): positions ``[theta_m, x1, y1, theta_1, x2, y2, theta_2, theta_T]``
+then their velocities. Angles are vibration angles about the nominal rotation;
+``theta_m, theta_1`` count in the pinion's sense of rotation, ``theta_2, theta_T`` in the
+gear's own sense. ``y`` lies along the line of action, positive along the mesh force on
+the gear; ``x`` is perpendicular to it (the friction direction).
+
+Equations (PHYSICS.md; the paper's Eq. 7 is not used, its typos are many)::
+
+    Y   = y1 - y2 + rb1 th1 - rb2 th2 - e(t),   e = e0 sin(2 pi s)             (Eq. 2, sign fixed)
+    f(Y) = dead zone of half width b_h                                       (Eq. 3)
+    F_mi = k_i(s) f(Y) + (c_m / n) dY/dt   for the n pairs in contact          (Eq. 1)
+    F_fi = mu lambda_i |F_mi|,  lambda_i = sign(L_1i - rb1 tan alpha)         (Eq. 4)
+    L_11 = a sin(alpha) - sqrt(ra2^2 - rb2^2) + pb s,  L_12 = L_11 + pb,  L_2i = a sin(alpha) - L_1i  (Eq. 5)
+
+    Im  th_m'' = T_m - k_t1 (th_m - th_1) - c_t1 (th_m' - th_1')
+    I1  th_1'' = k_t1 (..) + c_t1 (..)' - rb1 sum F_mi - sum F_fi L_1i
+    I2  th_2'' = rb2 sum F_mi + sum F_fi L_2i - k_t2 (th_2 - th_T) - c_t2 (..)'
+    IT  th_T'' = k_t2 (..) + c_t2 (..)' - T_T
+    m1 x1'' + c_b1 x1' + k_b f_bm(x1) = -sum F_fi + u_x1,   m1 y1'' + ... = -sum F_mi + u_y1
+    m2 x2'' + c_b2 x2' + k_b f_bm(x2) = +sum F_fi + u_x2,   m2 y2'' + ... = +sum F_mi + u_y2
+
+``s`` is the mesh phase in mesh periods (0..1). Pair 1 enters contact at ``s = 0``; pair 2
+(the leaving pair, one base pitch further along the path) is in contact for
+``s < eps - 1``. Friction uses ``|F_mi|`` so that it always opposes sliding: the paper's
+``mu lambda F`` would inject energy whenever damping pulls the mesh force negative.
+
+Numerics. Fixed-step RK4 on a *phase grid*: every mesh period is cut into
+``samples_per_mesh`` control samples of ``substeps`` RK4 steps; inside a sample the step
+boundaries are uniform except that the nearest one is moved onto each switching phase
+(``s = eps - 1`` where a pair leaves, and the pitch points where friction reverses). The
+step counter is an integer and the phase of a step is read from the grid, so the
+discontinuities of the right-hand side never fall inside a step, float time never
+accumulates, and period-1 orbits stay period-1 over any record length. Control samples are
+equally spaced in time (a whole number per mesh period: tachometer-synchronous sampling).
+The mesh period ``T_mesh`` is a kernel parameter read per step, so a later speed ramp only
+has to change how the phase grid is walked.
+
+The rigid-body rotation is a free mode (no stiffness to ground); friction and torque
+round-off make it drift. The equations are invariant under a common rigid rotation, so the
+kernel removes that mode's position and velocity (an exact symmetry) after every sample;
+all elastic coordinates are untouched.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .params import KERNEL_LAYOUT, GearParams
+
+__all__ = [
+    "STATE_NAMES",
+    "N_STATE",
+    "FORCE_NAMES",
+    "P",
+    "GearSystem",
+    "rhs",
+    "advance",
+    "rollout",
+    "transmission_error",
+    "mesh_force",
+    "phase_grid",
+    "STATUS_OK",
+    "STATUS_DIVERGED",
+]
+
+STATE_NAMES = (
+    "theta_m", "x1", "y1", "theta_1", "x2", "y2", "theta_2", "theta_T",
+    "dtheta_m", "dx1", "dy1", "dtheta_1", "dx2", "dy2", "dtheta_2", "dtheta_T",
+)
+N_STATE = 16
+FORCE_NAMES = ("u_x1", "u_y1", "u_x2", "u_y2")  # actuator forces on the bearings, N
+
+
+class _Idx:
+    pass
+
+
+P = _Idx()  # P.kp etc.: indices into the kernel vector
+for _i, _name in enumerate(KERNEL_LAYOUT):
+    setattr(P, _name, _i)
+
+# numba freezes module-level ints as compile-time constants
+_Im, _m1, _I1, _m2, _I2, _IT = P.Im, P.m1, P.I1, P.m2, P.I2, P.IT
+_rb1, _rb2, _kp, _cm, _bh, _smooth, _tip, _cmsep = P.rb1, P.rb2, P.kp, P.cm, P.bh, P.smooth, P.tip_ratio, P.cm_separated
+_kb, _cb1, _cb2, _bm = P.kb, P.cb1, P.cb2, P.bm
+_kt1, _ct1, _kt2, _ct2 = P.kt1, P.ct1, P.kt2, P.ct2
+_Tm, _TT, _mu, _e0 = P.Tm, P.TT, P.mu, P.e0
+_L0, _pb, _asin, _parm, _eps, _Tmesh = P.L0, P.pb, P.asin, P.pitch_arm, P.eps, P.T_mesh
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+
+TWO_PI = 2.0 * math.pi
+# Physical range: beyond these the model (small-displacement, intact teeth) no longer holds.
+DIVERGENCE_DISPLACEMENT = 5.0e-4  # m, bearing displacement or |Y|: far outside any bearing/mesh clearance
+
+
+@nb.njit(cache=True, inline="always")
+def _dead_zone(v, half):
+    if v > half:
+        return v - half
+    if v < -half:
+        return v + half
+    return 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _pair_stiffness(p, xi):
+    """Per-pair stiffness at contact position ``xi`` (in base pitches from entry, 0..eps)."""
+    if p[_smooth] == 0.0:
+        return p[_kp]
+    a = 1.0 - p[_tip]
+    u = 2.0 * xi / p[_eps] - 1.0
+    return p[_kp] * (1.0 - a * u * u) / (1.0 - a / 3.0)
+
+
+@nb.njit(cache=True)
+def mesh_forces(x, s, s_ref, p):
+    """Mesh and friction forces: ``(F1, F2, Ff1, Ff2, L11, L12, Y, Ydot)``.
+
+    ``s`` is the phase at which continuous quantities are evaluated, ``s_ref`` the phase
+    that selects the discrete branches (pairs in contact, friction direction): the midpoint
+    of the current RK4 step, so a step never straddles a switch.
+    """
+    rb1 = p[_rb1]
+    rb2 = p[_rb2]
+    arg = TWO_PI * s
+    e = p[_e0] * math.sin(arg)
+    edot = p[_e0] * TWO_PI / p[_Tmesh] * math.cos(arg)
+    Y = x[2] - x[5] + rb1 * x[3] - rb2 * x[6] - e
+    Yd = x[10] - x[13] + rb1 * x[11] - rb2 * x[14] - edot
+    two = s_ref < p[_eps] - 1.0
+    L11 = p[_L0] + p[_pb] * s
+    L12 = L11 + p[_pb]
+    bh = p[_bh]
+    F1 = 0.0
+    F2 = 0.0
+    contact = Y > bh or Y < -bh
+    if contact or p[_cmsep] != 0.0:
+        fY = _dead_zone(Y, bh)
+        n = 2.0 if two else 1.0
+        cpair = p[_cm] / n
+        F1 = _pair_stiffness(p, s) * fY + cpair * Yd
+        if two:
+            F2 = _pair_stiffness(p, s + 1.0) * fY + cpair * Yd
+    mu = p[_mu]
+    lam1 = 1.0 if p[_L0] + p[_pb] * s_ref > p[_parm] else -1.0
+    lam2 = 1.0 if p[_L0] + p[_pb] * (s_ref + 1.0) > p[_parm] else -1.0
+    Ff1 = mu * lam1 * abs(F1)
+    Ff2 = mu * lam2 * abs(F2)
+    return F1, F2, Ff1, Ff2, L11, L12, Y, Yd
+
+
+@nb.njit(cache=True)
+def rhs(x, s, s_ref, u, p, dx):
+    """Pure right-hand side: writes ``dx/dt`` of state ``x`` into ``dx``.
+
+    ``u`` = actuator forces ``[u_x1, u_y1, u_x2, u_y2]`` (N), ``p`` = kernel vector.
+    """
+    F1, F2, Ff1, Ff2, L11, L12, _, _ = mesh_forces(x, s, s_ref, p)
+    Fm = F1 + F2
+    Ff = Ff1 + Ff2
+    asin = p[_asin]
+    L21 = asin - L11
+    L22 = asin - L12
+    kb = p[_kb]
+    bm = p[_bm]
+    tw1 = x[0] - x[3]
+    tw1d = x[8] - x[11]
+    tw2 = x[6] - x[7]
+    tw2d = x[14] - x[15]
+    T1 = p[_kt1] * tw1 + p[_ct1] * tw1d
+    T2 = p[_kt2] * tw2 + p[_ct2] * tw2d
+    for i in range(8):
+        dx[i] = x[8 + i]
+    dx[8] = (p[_Tm] - T1) / p[_Im]
+    dx[9] = (-Ff - p[_cb1] * x[9] - kb * _dead_zone(x[1], bm) + u[0]) / p[_m1]
+    dx[10] = (-Fm - p[_cb1] * x[10] - kb * _dead_zone(x[2], bm) + u[1]) / p[_m1]
+    dx[11] = (T1 - p[_rb1] * Fm - (Ff1 * L11 + Ff2 * L12)) / p[_I1]
+    dx[12] = (Ff - p[_cb2] * x[12] - kb * _dead_zone(x[4], bm) + u[2]) / p[_m2]
+    dx[13] = (Fm - p[_cb2] * x[13] - kb * _dead_zone(x[5], bm) + u[3]) / p[_m2]
+    dx[14] = (p[_rb2] * Fm + (Ff1 * L21 + Ff2 * L22) - T2) / p[_I2]
+    dx[15] = (T2 - p[_TT]) / p[_IT]
+
+
+@nb.njit(cache=True)
+def remove_rigid_rotation(x, p):
+    """Remove the free rigid-body rotation (position and velocity): an exact symmetry."""
+    rho = p[_rb1] / p[_rb2]
+    Im, I1, I2, IT = p[_Im], p[_I1], p[_I2], p[_IT]
+    inv = 1.0 / (Im + I1 + rho * rho * (I2 + IT))
+    for off in (0, 8):
+        r = (Im * x[off + 0] + I1 * x[off + 3] + rho * (I2 * x[off + 6] + IT * x[off + 7])) * inv
+        x[off + 0] -= r
+        x[off + 3] -= r
+        x[off + 6] -= rho * r
+        x[off + 7] -= rho * r
+
+
+@nb.njit(cache=True)
+def advance(x, step, n_steps, u, p, grid, work):
+    """Advance ``x`` in place by ``n_steps`` RK4 steps from global step ``step``.
+
+    ``grid`` holds the phase grid of one mesh period (``N + 1`` values from 0 to 1); step
+    ``k`` spans ``grid[k % N] .. grid[k % N + 1]``. ``work`` is scratch of shape (5, 16).
+    Returns the new step counter.
+    """
+    n_grid = grid.shape[0] - 1
+    T = p[_Tmesh]
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    tmp = work[4]
+    for _ in range(n_steps):
+        j = step % n_grid
+        s0 = grid[j]
+        s1 = grid[j + 1]
+        h = (s1 - s0) * T
+        sm = 0.5 * (s0 + s1)
+        rhs(x, s0, sm, u, p, k1)
+        for i in range(N_STATE):
+            tmp[i] = x[i] + 0.5 * h * k1[i]
+        rhs(tmp, sm, sm, u, p, k2)
+        for i in range(N_STATE):
+            tmp[i] = x[i] + 0.5 * h * k2[i]
+        rhs(tmp, sm, sm, u, p, k3)
+        for i in range(N_STATE):
+            tmp[i] = x[i] + h * k3[i]
+        rhs(tmp, s1, sm, u, p, k4)
+        for i in range(N_STATE):
+            x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        step += 1
+    return step
+
+
+@nb.njit(cache=True)
+def is_diverged(x, p):
+    """Non-finite state or a response outside the model's physical range."""
+    for i in range(N_STATE):
+        if not math.isfinite(x[i]):
+            return True
+    lim = DIVERGENCE_DISPLACEMENT
+    if abs(x[1]) > lim or abs(x[2]) > lim or abs(x[4]) > lim or abs(x[5]) > lim:
+        return True
+    Y = x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6]
+    return abs(Y) > lim
+
+
+@nb.njit(cache=True)
+def rollout(x, step, n_samples, substeps, forces, p, grid, record):
+    """Whole-episode rollout in compiled code.
+
+    Advances ``x`` (in place) by ``n_samples`` control samples of ``substeps`` RK4 steps,
+    holding the actuator forces ``forces[i]`` (N, shape ``(n_samples, 4)``, or ``(0, 4)``
+    for no control) during sample ``i``, and writes the state at the end of every sample
+    into ``record[i]`` (shape ``(n_samples, 16)``, or ``(0, 16)`` to record nothing).
+    Returns ``(step, n_done, status)``; on divergence the loop stops early.
+    """
+    work = np.empty((5, N_STATE))
+    u = np.zeros(4)
+    use_f = forces.shape[0] > 0
+    rec = record.shape[0] > 0
+    for i in range(n_samples):
+        if use_f:
+            for c in range(4):
+                u[c] = forces[i, c]
+        step = advance(x, step, substeps, u, p, grid, work)
+        remove_rigid_rotation(x, p)
+        if rec:
+            for c in range(N_STATE):
+                record[i, c] = x[c]
+        if is_diverged(x, p):
+            return step, i + 1, STATUS_DIVERGED
+    return step, n_samples, STATUS_OK
+
+
+def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarray:
+    """RK4 step boundaries of one mesh period, with every switching phase on a boundary.
+
+    Uniform steps of ``1 / (samples_per_mesh * substeps)``; inside each control sample the
+    boundary nearest to a switch (pair 2 leaving at ``eps - 1``, friction reversal of either
+    pair) is moved onto it, so sample instants stay exactly uniform in time.
+    """
+    n = samples_per_mesh * substeps
+    grid = np.arange(n + 1, dtype=np.float64) / n
+    switches = [p[_eps] - 1.0]
+    for offset in (0.0, 1.0):  # pitch-point crossing of pair 1 and of pair 2
+        s_p = (p[_parm] - p[_L0]) / p[_pb] - offset
+        if 0.0 < s_p < 1.0:
+            switches.append(s_p)
+    for sw in switches:
+        j = int(round(sw * n))
+        if j % substeps == 0:  # never move a sample boundary: shift the switch into a neighbour step
+            j = j + 1 if sw * n > j else j - 1
+        j = min(max(j, 1), n - 1)
+        grid[j] = sw
+    if np.any(np.diff(grid) <= 0):
+        raise ValueError(
+            f"samples_per_mesh * substeps = {n} is too small to resolve the mesh switches; use more substeps"
+        )
+    return grid
+
+
+def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:
+    """Dynamic transmission error ``Y`` (m) of states (..., 16) at mesh phases ``s``."""
+    states = np.asarray(states)
+    e = p[_e0] * np.sin(TWO_PI * np.asarray(s))
+    return (states[..., 2] - states[..., 5] + p[_rb1] * states[..., 3]
+            - p[_rb2] * states[..., 6] - e)
+
+
+def mesh_force(states: np.ndarray, s: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Total dynamic mesh force ``F_m1 + F_m2`` (N) of states (n, 16) at phases ``s`` (n,)."""
+    states = np.atleast_2d(states)
+    s = np.broadcast_to(np.asarray(s, dtype=np.float64), (states.shape[0],))
+    return _mesh_force_many(np.ascontiguousarray(states), np.ascontiguousarray(s), p)
+
+
+@nb.njit(cache=True)
+def _mesh_force_many(states, s, p):
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        # at a sample instant the phase sits on a step boundary: take the branch of the step ahead
+        F1, F2, _, _, _, _, _, _ = mesh_forces(states[i], s[i], s[i] + 1e-9, p)
+        out[i] = F1 + F2
+    return out
+
+
+class GearSystem:
+    """The gear pair at one excitation frequency, with its phase grid: the Python handle.
+
+    Parameters
+    ----------
+    params : GearParams
+    excitation_frequency : float
+        Dimensionless ``Omega = omega_mesh / omega_n``.
+    samples_per_mesh, substeps : int
+        Control samples per mesh period and RK4 steps per sample.
+    """
+
+    def __init__(self, params: GearParams | None = None, excitation_frequency: float = 0.52,
+                 samples_per_mesh: int = 20, substeps: int = 10) -> None:
+        self.params = params if params is not None else GearParams()
+        if not isinstance(self.params, GearParams):
+            raise ValueError(f"params must be a GearParams, got {type(params).__name__}")
+        for name, v, lo in (("samples_per_mesh", samples_per_mesh, 1), ("substeps", substeps, 1)):
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < lo or v > 100000:
+                raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, 100000]")
+        self.omega = float(excitation_frequency)
+        self.p = self.params.kernel_vector(self.omega)
+        self.samples_per_mesh = int(samples_per_mesh)
+        self.substeps = int(substeps)
+        self.steps_per_mesh = self.samples_per_mesh * self.substeps
+        self.grid = phase_grid(self.p, self.samples_per_mesh, self.substeps)
+        self.mesh_period = float(self.p[P.T_mesh])
+        self.sample_time = self.mesh_period / self.samples_per_mesh
+
+    def static_equilibrium(self) -> np.ndarray:
+        """State of static equilibrium under the mean load ``F0`` (mean mesh stiffness, s = 0)."""
+        pr, p = self.params, self.p
+        f0 = pr.load.mean_mesh_force
+        x = np.zeros(N_STATE)
+        kb, bm = p[P.kb], p[P.bm]
+        y_b = f0 / kb + bm
+        x[2] = -y_b
+        x[5] = y_b
+        Y0 = p[P.bh] + pr.static_deflection
+        x[3] = (Y0 + x[5] - x[2]) / p[P.rb1]  # theta_2 = 0, e(0) = 0
+        x[0] = x[3] + p[P.Tm] / p[P.kt1]
+        x[7] = x[6] - p[P.TT] / p[P.kt2]
+        remove_rigid_rotation(x, p)
+        return x
+
+    def bearing_equilibrium(self) -> np.ndarray:
+        """Static bearing displacements ``[x1, y1, x2, y2]`` under ``F0`` (m): the sensors' zero."""
+        y_b = self.params.load.mean_mesh_force / self.p[P.kb] + self.p[P.bm]
+        return np.array([0.0, -y_b, 0.0, y_b])
+
+    def phase_of_step(self, step: int) -> float:
+        return float(self.grid[step % self.steps_per_mesh])
+
+    def run(self, x: np.ndarray, n_samples: int, step: int = 0, forces: np.ndarray | None = None,
+            record: bool = True) -> tuple[np.ndarray, np.ndarray, int, int]:
+        """Roll out ``n_samples``; returns ``(final_state, record, step, status)``.
+
+        ``record`` rows are states at the end of each sample (fewer rows if it diverged).
+        """
+        x = np.array(x, dtype=np.float64, copy=True)
+        if forces is None:
+            f = np.zeros((0, 4))
+        else:
+            f = np.ascontiguousarray(forces, dtype=np.float64)
+            if f.shape != (n_samples, 4):
+                raise ValueError(f"forces must have shape ({n_samples}, 4), got {f.shape}")
+        rec = np.empty((n_samples if record else 0, N_STATE))
+        step, n_done, status = rollout(x, int(step), int(n_samples), self.substeps, f, self.p,
+                                       self.grid, rec)
+        return x, rec[:n_done] if record else rec, step, status
+
+    def burn_in(self, n_mesh_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Uncontrolled motion from static equilibrium for ``n_mesh_periods``: ``(state, step)``."""
+        x = self.static_equilibrium() if x0 is None else x0
+        xf, _, step, status = self.run(x, n_mesh_periods * self.samples_per_mesh, record=False)
+        if status != STATUS_OK:
+            raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.omega}")
+        return xf, step
