@@ -1,0 +1,26 @@
+"""Nonlinear spur gear-pair dynamics and the ``GearVibration-v0`` Gymnasium environment.
+
+``import gear_env`` registers ``"GearVibration-v0"``::
+
+    import gymnasium as gym
+    import gear_env  # noqa: F401
+    env = gym.make("GearVibration-v0", excitation_frequency=1.05)
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from .params import DEFAULT_PARAMS, GearParams
+
+__all__ = ["GearParams", "DEFAULT_PARAMS", "STANDARD_FREQUENCIES", "MAX_EPISODE_STEPS"]
+__version__ = "0.1.0"
+
+# The paper's three motion states: period-1, quasi-periodic, chaotic.
+STANDARD_FREQUENCIES = (0.52, 1.05, 2.49)
+MAX_EPISODE_STEPS = 8000  # 400 mesh periods at the default 20 samples per mesh period
+
+if "GearVibration-v0" not in registry:
+    register(
+        id="GearVibration-v0",
+        entry_point="gear_env.env:GearVibrationEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
+    )

@@ -410,3 +410,57 @@ class GearSystem:
         if status != STATUS_OK:
             raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.omega}")
         return xf, step
+
+
+# -- sensors ----------------------------------------------------------------------------------
+# Codes of the signals a sensor can read; displacements are about the loaded static position.
+SENSOR_CODES = {
+    "x1": 0, "y1": 1, "x2": 2, "y2": 3,  # bearing displacements, m
+    "vx1": 4, "vy1": 5, "vx2": 6, "vy2": 7,  # bearing velocities, m/s
+    "ax1": 8, "ay1": 9, "ax2": 10, "ay2": 11,  # bearing accelerations, m/s^2
+    "te": 12,  # dynamic transmission error Y minus its static value b_h + F0/k_mean, m
+}
+# Power of time in the unit of each code: the dimensionless value is SI / (b_c omega_n^power).
+SENSOR_TIME_POWER = np.array([0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 0], dtype=np.int64)
+_POS_INDEX = np.array([1, 2, 4, 5], dtype=np.int64)  # x1, y1, x2, y2 in the state
+
+
+@nb.njit(cache=True)
+def measure(x, s, u, p, codes, zero, work, out):
+    """Sensor values (SI) of state ``x`` at mesh phase ``s`` under forces ``u`` into ``out``.
+
+    ``zero`` = static bearing displacements ``[x1, y1, x2, y2]`` and static ``Y`` (5 values).
+    Accelerations evaluate the right-hand side (branch of the step ahead of ``s``).
+    """
+    need_acc = False
+    for c in codes:
+        if c >= 8 and c <= 11:
+            need_acc = True
+    if need_acc:
+        rhs(x, s, s + 1e-9, u, p, work[0])
+    for i in range(codes.shape[0]):
+        c = codes[i]
+        if c < 4:
+            out[i] = x[_POS_INDEX[c]] - zero[c]
+        elif c < 8:
+            out[i] = x[8 + _POS_INDEX[c - 4]]
+        elif c < 12:
+            out[i] = work[0][8 + _POS_INDEX[c - 8]]
+        else:
+            e = p[_e0] * math.sin(TWO_PI * s)
+            out[i] = x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6] - e - zero[4]
+
+
+@nb.njit(cache=True)
+def sample_step(x, step, substeps, u, p, grid, codes, zero, work, sensors):
+    """One control sample: advance, remove the rigid rotation, check, measure.
+
+    Returns ``(step, diverged)``; ``sensors`` (SI) is written only when not diverged.
+    """
+    step = advance(x, step, substeps, u, p, grid, work)
+    remove_rigid_rotation(x, p)
+    if is_diverged(x, p):
+        return step, True
+    s = grid[step % (grid.shape[0] - 1)]
+    measure(x, s, u, p, codes, zero, work, sensors)
+    return step, False

@@ -1,0 +1,432 @@
+"""The ``GearVibration-v0`` Gymnasium environment: active control of a spur gear pair."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numba as nb
+import numpy as np
+from gymnasium import spaces
+
+from .dynamics import (
+    FORCE_NAMES,
+    N_STATE,
+    SENSOR_CODES,
+    SENSOR_TIME_POWER,
+    GearSystem,
+    measure,
+    sample_step,
+    transmission_error,
+)
+from .params import GearParams
+
+__all__ = ["GearVibrationEnv", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state"]
+
+ACTUATOR_NAMES = ("x1", "y1", "x2", "y2")  # force on the bearing of the pinion (1) / gear (2)
+SENSOR_NAMES = tuple(SENSOR_CODES)
+OBS_BOUND = 1000.0  # bound of the dimensionless sensor part of the observation (clipped)
+
+_START_CACHE: dict[tuple, tuple[np.ndarray, int]] = {}
+
+
+def starting_state(system: GearSystem, burn_in_periods: int) -> tuple[np.ndarray, int]:
+    """Uncontrolled state after ``burn_in_periods`` mesh periods from static equilibrium.
+
+    Cached per (parameters, frequency, sampling, burn-in) so that ``reset`` is fast.
+    Returns a copy of ``(state, step_counter)``.
+    """
+    key = (json.dumps(system.params.to_dict(), sort_keys=True), system.omega,
+           system.samples_per_mesh, system.substeps, int(burn_in_periods))
+    if key not in _START_CACHE:
+        _START_CACHE[key] = system.burn_in(int(burn_in_periods))
+    x, step = _START_CACHE[key]
+    return x.copy(), step
+
+
+@nb.njit(cache=True)
+def _env_step(x, step, substeps, act, act_idx, force_limit, p, grid, codes, zero, scale,
+              noise, n_harm, work, sensors, u4, obs):
+    """Apply actions, integrate one sample, fill the observation. Returns (step, diverged, mse)."""
+    for c in range(4):
+        u4[c] = 0.0
+    for j in range(act.shape[0]):
+        a = act[j]
+        if a > 1.0:
+            a = 1.0
+        elif a < -1.0:
+            a = -1.0
+        u4[act_idx[j]] = a * force_limit
+    step, div = sample_step(x, step, substeps, u4, p, grid, codes, zero, work, sensors)
+    k = codes.shape[0]
+    mse = 0.0
+    if div:
+        for i in range(k):
+            obs[i] = 0.0
+    else:
+        for i in range(k):
+            v = sensors[i] / scale[i] + noise[i]
+            mse += v * v
+            if v > 1000.0:
+                v = 1000.0
+            elif v < -1000.0:
+                v = -1000.0
+            obs[i] = v
+        mse /= k
+    phi = 2.0 * math.pi * grid[step % (grid.shape[0] - 1)]
+    for h in range(n_harm):
+        obs[k + 2 * h] = math.sin((h + 1) * phi)
+        obs[k + 2 * h + 1] = math.cos((h + 1) * phi)
+    return step, div, mse
+
+
+class GearVibrationEnv(gym.Env):
+    r"""Active vibration control of a nonlinear spur gear pair with forces on the shaft bearings.
+
+    ## Description
+
+    The 8-degree-of-freedom bending-torsional model of a spur gear pair (motor, pinion,
+    gear, load; pinion and gear translate in ``x`` and ``y`` on their bearings) of Gao et
+    al., *New Multi-Channel VSMFxLMS Algorithm for Vibration Reduction of Gear Systems*,
+    with time-varying mesh stiffness (two pairs / one pair, contact ratio 1.7002), backlash,
+    tooth friction reversing at the pitch point, static transmission error excitation and
+    shaft torsion (see :mod:`gear_env.dynamics`). The agent pushes on the bearings with
+    actuators and must quiet the bearing vibration measured by displacement sensors.
+    With the default parameters the uncontrolled gear is in period-1 motion at
+    ``Omega = 0.52``, quasi-periodic at 1.05 and chaotic at 2.49.
+
+    Sampling is tachometer-synchronous: ``samples_per_mesh`` control samples per mesh
+    period, each of ``substeps`` RK4 steps. This is the choice of order-tracking vibration
+    controllers: the plant is periodically forced, so the sampled system is exactly
+    periodic, harmonic references are exact, and the stiffness switches sit on the step
+    grid. The sample time is therefore ``1 / (samples_per_mesh * mesh_frequency)``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (J,), float32)``: actuator force / ``force_limit``. Values outside
+    ``[-1, 1]`` act exactly like the bound. Default ``J = 2``:
+
+    | Num | Meaning                                     | Unit            | Min | Max |
+    |-----|---------------------------------------------|-----------------|-----|-----|
+    | 0   | y-force on the driving-gear (pinion) bearing | ``force_limit`` N | -1  | 1   |
+    | 1   | y-force on the driven-gear bearing           | ``force_limit`` N | -1  | 1   |
+
+    ``actuators`` may list any of ``"x1", "y1", "x2", "y2"``.
+
+    ## Observation Space
+
+    ``Box(float32)`` of ``K + 2H`` values: ``K`` sensor signals in the paper's
+    dimensionless units, then the mesh-phase references. Default ``K = 2, H = 3``:
+
+    | Num        | Meaning                                          | Unit        | Min   | Max  |
+    |------------|--------------------------------------------------|-------------|-------|------|
+    | 0          | ``y1``: pinion bearing displacement about its loaded rest position | ``b_c`` | -1000 | 1000 |
+    | 1          | ``y2``: gear bearing displacement                | ``b_c``     | -1000 | 1000 |
+    | K + 2(h-1) | ``sin(h phi)``, ``phi`` = mesh phase, h = 1..H   | -           | -1    | 1    |
+    | K + 2h - 1 | ``cos(h phi)``                                   | -           | -1    | 1    |
+
+    Sensors: ``"x1", "y1", "x2", "y2"`` (displacement, unit ``b_c``), ``"vx1"``...
+    (velocity, ``b_c omega_n``), ``"ax1"``... (acceleration, ``b_c omega_n^2``), ``"te"``
+    (dynamic transmission error minus its static value, ``b_c``). ``b_c`` =
+    ``params.displacement_scale`` (1 um by default). Sensor values are clipped to +-1000.
+
+    ## Rewards
+
+    ``r = -w_e * mean_k(e_k^2) - w_u * mean_j(a_j^2)`` with ``e_k`` the (noisy) sensor
+    signals in dimensionless units and ``a_j`` the clipped actions;
+    ``(w_e, w_u) = reward_weights``.
+
+    ## Starting State
+
+    The uncontrolled motion after ``burn_in_periods`` (default 1500) mesh periods from the
+    static equilibrium under the mean load, so the gear sits on its attractor; it is
+    computed once per parameter set and frequency and cached. ``reset(seed=...)`` then adds
+    a displacement perturbation of standard deviation ``initial_perturbation`` x static
+    deflection to ``y1, y2`` drawn from ``np_random``: deterministic given frequency,
+    parameters and seed.
+
+    ## Episode End
+
+    ``terminated`` when the response leaves the physical range (any bearing displacement
+    or the transmission error above 0.5 mm, or a non-finite state); then
+    ``info["diverged"] = True`` and the observation's sensor part is 0. ``truncated`` by
+    the ``TimeLimit`` of ``gym.make`` (``max_episode_steps`` = 8000 = 400 mesh periods).
+
+    ## Info
+
+    ``mesh_phase`` (mesh periods, 0..1), ``transmission_error`` (m, dynamic ``Y``),
+    ``forces`` (applied, clipped, N), ``sensors`` (SI), ``diverged``.
+
+    ## Arguments
+
+    | Parameter             | Type              | Default          | Description |
+    |-----------------------|-------------------|------------------|-------------|
+    | excitation_frequency  | float             | 0.52             | ``Omega = omega_mesh / omega_n`` |
+    | params                | GearParams / dict | defaults         | parameter set (dict: partial nested) |
+    | actuators             | sequence of str   | ("y1", "y2")     | bearing forces that act |
+    | sensors               | sequence of str   | ("y1", "y2")     | error sensors |
+    | samples_per_mesh      | int               | 20               | control samples per mesh period |
+    | substeps              | int               | 10               | RK4 steps per control sample |
+    | force_limit           | float             | 2000.0           | N, force at action 1 |
+    | sensor_noise          | float             | 0.0              | std of additive sensor noise, dimensionless units |
+    | actuator_delay        | int               | 0                | samples between an action and its force |
+    | harmonics             | int               | 3                | H, mesh-phase references in the observation |
+    | reward_weights        | (float, float)    | (1.0, 0.0)       | ``(w_e, w_u)`` |
+    | burn_in_periods       | int               | 1500             | mesh periods of uncontrolled burn-in |
+    | initial_perturbation  | float             | 1e-3             | std of the reset perturbation / static deflection |
+    | render_mode           | str or None       | None             | ``"rgb_array"`` |
+
+    ## Example
+
+    >>> import gymnasium as gym
+    >>> import gear_env
+    >>> env = gym.make("GearVibration-v0", excitation_frequency=0.52)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, obs.dtype
+    ((8,), dtype('float32'))
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> sorted(info)
+    ['diverged', 'forces', 'mesh_phase', 'sensors', 'transmission_error']
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        excitation_frequency: float = 0.52,
+        params: GearParams | dict | None = None,
+        actuators: Sequence[str] = ("y1", "y2"),
+        sensors: Sequence[str] = ("y1", "y2"),
+        samples_per_mesh: int = 20,
+        substeps: int = 10,
+        force_limit: float = 2000.0,
+        sensor_noise: float = 0.0,
+        actuator_delay: int = 0,
+        harmonics: int = 3,
+        reward_weights: tuple[float, float] = (1.0, 0.0),
+        burn_in_periods: int = 1500,
+        initial_perturbation: float = 1e-3,
+        render_mode: str | None = None,
+    ) -> None:
+        if isinstance(params, dict):
+            params = GearParams.from_dict(params)
+        elif params is None:
+            params = GearParams()
+        elif not isinstance(params, GearParams):
+            raise ValueError(f"params must be a GearParams or a dict, got {type(params).__name__}")
+        if isinstance(excitation_frequency, bool) or not isinstance(
+                excitation_frequency, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(excitation_frequency) and 0.05 <= excitation_frequency <= 10.0):
+            raise ValueError(
+                f"excitation_frequency = {excitation_frequency!r} is invalid: "
+                "it must be a finite number in [0.05, 10]")
+        self.system = GearSystem(params, float(excitation_frequency), samples_per_mesh, substeps)
+        self.params = params
+        self.excitation_frequency = float(excitation_frequency)
+
+        self.actuators = self._names("actuators", actuators, ACTUATOR_NAMES)
+        self.sensors = self._names("sensors", sensors, SENSOR_NAMES)
+        self._act_idx = np.array([FORCE_NAMES.index("u_" + a) for a in self.actuators], dtype=np.int64)
+        self._codes = np.array([SENSOR_CODES[s] for s in self.sensors], dtype=np.int64)
+        wn, bc = params.natural_frequency, params.displacement_scale
+        self._scale = np.array([bc * wn ** int(SENSOR_TIME_POWER[c]) for c in self._codes])
+        self._zero = np.concatenate([self.system.bearing_equilibrium(),
+                                     [params.mesh.half_backlash + params.static_deflection]])
+
+        self.force_limit = self._positive("force_limit", force_limit, 1e-3, 1e6)
+        self.sensor_noise = self._positive("sensor_noise", sensor_noise, 0.0, 1e3)
+        self.initial_perturbation = self._positive("initial_perturbation", initial_perturbation, 0.0, 10.0)
+        self.actuator_delay = self._integer("actuator_delay", actuator_delay, 0, 10000)
+        self.harmonics = self._integer("harmonics", harmonics, 0, 50)
+        self.burn_in_periods = self._integer("burn_in_periods", burn_in_periods, 0, 10**6)
+        try:
+            w_e, w_u = (float(w) for w in reward_weights)
+        except (TypeError, ValueError):
+            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: give two numbers (w_e, w_u)")
+        if not (math.isfinite(w_e) and math.isfinite(w_u) and w_e >= 0 and w_u >= 0):
+            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: both must be finite and >= 0")
+        self.reward_weights = (w_e, w_u)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} is invalid: use None or 'rgb_array'")
+        self.render_mode = render_mode
+
+        n_act, n_sens = len(self.actuators), len(self.sensors)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), dtype=np.float32)
+        high = np.concatenate([np.full(n_sens, OBS_BOUND), np.ones(2 * self.harmonics)]).astype(np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+
+        self.state = np.zeros(N_STATE)
+        self.step_count = 0  # global RK4 step counter (gives the mesh phase)
+        self.sample_index = 0  # control samples since reset
+        self._work = np.empty((5, N_STATE))
+        self._sensors = np.zeros(n_sens)
+        self._u4 = np.zeros(4)
+        self._obs = np.zeros(n_sens + 2 * self.harmonics, dtype=np.float32)
+        self._noise = np.zeros(n_sens)
+        self._delay_buf = np.zeros((self.actuator_delay + 1, n_act))
+        self._diverged = False
+        self._history: list[np.ndarray] = []
+        self._renderer = None
+
+    # -- validation helpers ----------------------------------------------------------------
+    @staticmethod
+    def _names(what: str, names: Sequence[str], allowed: Sequence[str]) -> tuple[str, ...]:
+        if isinstance(names, str) or not isinstance(names, Sequence) or len(names) == 0:
+            raise ValueError(f"{what} = {names!r} is invalid: give a non-empty list from {list(allowed)}")
+        for n in names:
+            if n not in allowed:
+                raise ValueError(f"unknown {what[:-1]} {n!r}: choose from {list(allowed)}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"{what} = {names!r} lists an entry twice")
+        return tuple(names)
+
+    @staticmethod
+    def _positive(name: str, v: Any, lo: float, hi: float) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
+        return float(v)
+
+    @staticmethod
+    def _integer(name: str, v: Any, lo: int, hi: int) -> int:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+            raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
+        return int(v)
+
+    # -- read-only facts ---------------------------------------------------------------------
+    @property
+    def sample_time(self) -> float:
+        """Control sample time (s)."""
+        return self.system.sample_time
+
+    @property
+    def mesh_frequency(self) -> float:
+        """Mesh frequency (Hz)."""
+        return 1.0 / self.system.mesh_period
+
+    @property
+    def natural_frequency(self) -> float:
+        """``omega_n`` (rad/s), the unit of dimensionless time."""
+        return self.params.natural_frequency
+
+    @property
+    def mesh_phase(self) -> float:
+        """Current mesh phase in mesh periods (0..1)."""
+        return self.system.phase_of_step(self.step_count)
+
+    # -- Gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = set(options) - {"initial_state", "initial_perturbation"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}: "
+                             "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'")
+        pert = self.initial_perturbation
+        if "initial_perturbation" in options:
+            pert = self._positive("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
+        if "initial_state" in options:
+            x = np.asarray(options["initial_state"], dtype=np.float64)
+            if x.shape != (N_STATE,) or not np.all(np.isfinite(x)):
+                raise ValueError(f"initial_state must be {N_STATE} finite SI values, got shape {x.shape}")
+            x = x.copy()
+            step = 0
+        else:
+            x, step = starting_state(self.system, self.burn_in_periods)
+        if pert > 0.0:
+            x[[2, 5]] += self.np_random.normal(0.0, pert * self.params.static_deflection, size=2)
+        self.state = x
+        self.step_count = step
+        self.sample_index = 0
+        self._diverged = False
+        self._delay_buf[:] = 0.0
+        self._history = []
+        # first observation: measure without advancing
+        measure(self.state, self.mesh_phase, self._u4 * 0.0, self.system.p, self._codes, self._zero,
+                self._work, self._sensors)
+        self._fill_observation()
+        return self._obs.copy(), self._info()
+
+    def _fill_observation(self) -> None:
+        k = len(self.sensors)
+        v = self._sensors / self._scale
+        if self.sensor_noise > 0.0:
+            v = v + self._noise
+        self._obs[:k] = np.clip(v, -OBS_BOUND, OBS_BOUND)
+        phi = 2.0 * math.pi * self.mesh_phase
+        h = np.arange(1, self.harmonics + 1)
+        self._obs[k::2] = np.sin(h * phi)
+        self._obs[k + 1::2] = np.cos(h * phi)
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._delay_buf.shape[1:]:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a!r}; the state is unchanged")
+        if self._diverged:
+            raise RuntimeError("the episode has ended (the response diverged): call reset()")
+        if self.actuator_delay:
+            self._delay_buf[1:] = self._delay_buf[:-1]
+            self._delay_buf[0] = a
+            a = self._delay_buf[-1]
+        if self.sensor_noise > 0.0:
+            self._noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=self._noise.shape[0])
+        self.step_count, div, mse = _env_step(
+            self.state, self.step_count, self.system.substeps, a, self._act_idx, self.force_limit,
+            self.system.p, self.system.grid, self._codes, self._zero, self._scale, self._noise,
+            self.harmonics, self._work, self._sensors, self._u4, self._obs)
+        self.sample_index += 1
+        w_e, w_u = self.reward_weights
+        if div:
+            self._diverged = True
+            reward = -OBS_BOUND**2 * w_e
+        else:
+            reward = -w_e * mse
+        if w_u:
+            act = np.clip(a, -1.0, 1.0)
+            reward -= w_u * float(np.mean(act * act))
+        if self.render_mode is not None:
+            self._history.append(self._obs[: len(self.sensors)].copy())
+            del self._history[:-400]
+        return self._obs.copy(), float(reward), bool(div), False, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        te = float(transmission_error(self.state, self.mesh_phase, self.system.p))
+        return {
+            "mesh_phase": self.mesh_phase,
+            "transmission_error": te,
+            "forces": self._u4[self._act_idx].copy(),
+            "sensors": self._sensors.copy(),
+            "diverged": self._diverged,
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from .render import render_frame
+
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer(self)
+        return render_frame(self._renderer, self)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_renderer"] = None
+        return d
