@@ -1,0 +1,6 @@
+"""Controllers for GearVibration-v0: adaptive filters and the RL baseline, one predict protocol."""
+
+from .evaluation import EpisodeRecord, run_episode
+from .registry import available, make, register
+
+__all__ = ["make", "register", "available", "run_episode", "EpisodeRecord"]
