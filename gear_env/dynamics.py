@@ -143,11 +143,14 @@ def mesh_forces(x, s, s_ref, p):
     contact = Y > bh or Y < -bh
     if contact or p[_cmsep] != 0.0:
         fY = _dead_zone(Y, bh)
-        n = 2.0 if two else 1.0
-        cpair = p[_cm] / n
-        F1 = _pair_stiffness(p, s) * fY + cpair * Yd
-        if two:
-            F2 = _pair_stiffness(p, s + 1.0) * fY + cpair * Yd
+        if p[_smooth] == 2.0:  # constant mesh stiffness k_mean (linear-limit checks)
+            F1 = p[_kp] * p[_eps] * fY + p[_cm] * Yd
+        else:
+            n = 2.0 if two else 1.0
+            cpair = p[_cm] / n
+            F1 = _pair_stiffness(p, s) * fY + cpair * Yd
+            if two:
+                F2 = _pair_stiffness(p, s + 1.0) * fY + cpair * Yd
     mu = p[_mu]
     lam1 = 1.0 if p[_L0] + p[_pb] * s_ref > p[_parm] else -1.0
     lam2 = 1.0 if p[_L0] + p[_pb] * (s_ref + 1.0) > p[_parm] else -1.0

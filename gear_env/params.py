@@ -159,7 +159,8 @@ class MeshParams:
     pair_stiffness: float = 2.7e8  # N/m, ISO 6336 single-pair stiffness ~13.5 N/(mm um) x 20 mm face
     damping_ratio: float = 0.0198  # -, "reduced" as in the paper; calibrated (set C)
     half_backlash: float = 1.0e-4  # m, backlash ~0.04 x module (2 b_h = 0.2 mm... loose on purpose)
-    stiffness_profile: str = "rectangular"  # "rectangular" (kp / 2kp) or "smooth" (parabolic per pair)
+    stiffness_profile: str = "rectangular"  # "rectangular" (kp / 2kp), "smooth" (parabolic per pair),
+    # or "constant" (k_mean at all phases: the linear time-invariant limit, for checks)
     smooth_tip_ratio: float = 0.5  # -, smooth profile: pair stiffness at the tooth tip / at mid path
     damping_when_separated: bool = False  # False: no mesh force at all inside the backlash (set C)
 
@@ -168,10 +169,10 @@ class MeshParams:
         _check("mesh.damping_ratio", self.damping_ratio, 0.0, 0.5)
         _check("mesh.half_backlash", self.half_backlash, 0.0, 1e-3)
         _check("mesh.smooth_tip_ratio", self.smooth_tip_ratio, 0.05, 1.0)
-        if self.stiffness_profile not in ("rectangular", "smooth"):
+        if self.stiffness_profile not in ("rectangular", "smooth", "constant"):
             raise ValueError(
                 f"mesh.stiffness_profile = {self.stiffness_profile!r} is invalid: "
-                "it must be 'rectangular' or 'smooth'"
+                "it must be 'rectangular', 'smooth' or 'constant'"
             )
 
 
@@ -306,7 +307,7 @@ class GearParams:
             "m2": g.mass_gear, "I2": g.inertia_gear, "IT": s.inertia_load,
             "rb1": g.base_radius_pinion, "rb2": g.base_radius_gear,
             "kp": self.mesh.pair_stiffness, "cm": self.mesh_damping, "bh": self.mesh.half_backlash,
-            "smooth": 1.0 if self.mesh.stiffness_profile == "smooth" else 0.0,
+            "smooth": {"rectangular": 0.0, "smooth": 1.0, "constant": 2.0}[self.mesh.stiffness_profile],
             "tip_ratio": self.mesh.smooth_tip_ratio,
             "cm_separated": 1.0 if self.mesh.damping_when_separated else 0.0,
             "kb": b.stiffness,
