@@ -288,7 +288,9 @@ def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarra
 
     Uniform steps of ``1 / (samples_per_mesh * substeps)``; inside each control sample the
     boundary nearest to a switch (pair 2 leaving at ``eps - 1``, friction reversal of either
-    pair) is moved onto it, so sample instants stay exactly uniform in time.
+    pair) is moved onto it, so sample instants stay exactly uniform in time. With
+    ``substeps == 1`` every boundary is a sample instant, and the one nearest to each switch
+    moves (by less than half a step).
     """
     n = samples_per_mesh * substeps
     grid = np.arange(n + 1, dtype=np.float64) / n
@@ -299,7 +301,7 @@ def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarra
             switches.append(s_p)
     for sw in switches:
         j = int(round(sw * n))
-        if j % substeps == 0:  # never move a sample boundary: shift the switch into a neighbour step
+        if j % substeps == 0 and substeps > 1:  # keep sample boundaries: use the neighbour boundary
             j = j + 1 if sw * n > j else j - 1
         j = min(max(j, 1), n - 1)
         grid[j] = sw

@@ -1,0 +1,216 @@
+"""Physics checks of the compiled gear model: equilibrium, linear limit, friction, integrator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import eig
+
+from gear_env.dynamics import (
+    P,
+    GearSystem,
+    mesh_force,
+    mesh_forces,
+    remove_rigid_rotation,
+    rhs,
+    transmission_error,
+)
+from gear_env.params import GearParams
+
+
+def _linear_params(**extra) -> GearParams:
+    upd = {"mesh.half_backlash": 0.0, "mesh.stiffness_profile": "constant", "friction.coefficient": 0.0,
+           "excitation.amplitude_ratio": 0.0}
+    upd.update(extra)
+    return GearParams().replace(**upd)
+
+
+def _mass_stiffness(params: GearParams):
+    """Mass and stiffness matrices of the linear limit, written independently of the kernel."""
+    g, b, s = params.geometry, params.bearing, params.shaft
+    rb1, rb2 = g.base_radius_pinion, g.base_radius_gear
+    km, kb, kt = params.mean_mesh_stiffness, b.stiffness, s.stiffness
+    M = np.diag([s.inertia_motor, g.mass_pinion, g.mass_pinion, g.inertia_pinion,
+                 g.mass_gear, g.mass_gear, g.inertia_gear, s.inertia_load])
+    K = np.zeros((8, 8))
+    # mesh spring along Y = y1 - y2 + rb1 th1 - rb2 th2
+    d = np.zeros(8)
+    d[[2, 5, 3, 6]] = [1.0, -1.0, rb1, -rb2]
+    K += km * np.outer(d, d)
+    for i in (1, 2, 4, 5):  # bearings
+        K[i, i] += kb
+    for i, j in ((0, 3), (6, 7)):  # shafts
+        v = np.zeros(8)
+        v[i], v[j] = 1.0, -1.0
+        K += kt * np.outer(v, v)
+    return M, K
+
+
+@pytest.mark.parametrize("profile", ["constant", "rectangular"])
+def test_static_equilibrium_mean_mesh_force_and_twists(profile):
+    params = GearParams().replace(**{"friction.coefficient": 0.0, "excitation.amplitude_ratio": 0.0,
+                                     "mesh.stiffness_profile": profile})
+    sys = GearSystem(params, 0.52, samples_per_mesh=200, substeps=1)
+    x, step = sys.burn_in(1500)
+    _, rec, _, status = sys.run(x, 200 * 10, step)
+    assert status == 0
+    # states at the end of each step; the time average of a periodic signal on a uniform grid
+    s = (np.arange(1, rec.shape[0] + 1) % 200) / 200.0
+    f = mesh_force(rec, s, sys.p)
+    f0 = params.load.mean_mesh_force
+    # (rectangular: the sampled mean of a force with jumps is only first-order accurate;
+    # the bearing deflections below carry the exact time average, m y'' + c y' + k y = -F)
+    tol = 1e-9 if profile == "constant" else 1e-4
+    assert abs(f.mean() - f0) / f0 < (tol if profile == "constant" else 1e-2)
+    if profile == "constant":
+        assert np.ptp(f) / f0 < 1e-9  # truly static
+    tw1 = rec[:, 0] - rec[:, 3]
+    tw2 = rec[:, 6] - rec[:, 7]
+    assert tw1.mean() == pytest.approx(sys.p[P.Tm] / sys.p[P.kt1], rel=max(tol, 1e-7))
+    assert tw2.mean() == pytest.approx(sys.p[P.TT] / sys.p[P.kt2], rel=max(tol, 1e-7))
+    # bearing deflections balance the mean mesh force
+    kb = params.bearing.stiffness
+    assert rec[:, 2].mean() == pytest.approx(-f0 / kb, rel=max(tol, 1e-7))
+    assert rec[:, 5].mean() == pytest.approx(f0 / kb, rel=max(tol, 1e-7))
+
+
+def test_static_equilibrium_state_is_at_rest_in_linear_limit():
+    params = _linear_params()
+    sys = GearSystem(params, 0.52)
+    x = sys.static_equilibrium()
+    dx = np.zeros(16)
+    rhs(x, 0.0, 0.0, np.zeros(4), sys.p, dx)
+    acc = dx[8:]
+    # the rigid body may accelerate only as a whole (no torque imbalance here): elastic accelerations 0
+    assert np.max(np.abs(acc[[1, 2, 4, 5]])) < 1e-6 * params.load.mean_mesh_force / params.geometry.mass_pinion
+
+
+def _jacobian(sys: GearSystem, x: np.ndarray) -> np.ndarray:
+    n = 16
+    J = np.zeros((n, n))
+    f0 = np.zeros(n)
+    f1 = np.zeros(n)
+    for i in range(n):
+        h = 1e-9 if i < 8 else 1e-5
+        xp = x.copy()
+        xm = x.copy()
+        xp[i] += h
+        xm[i] -= h
+        rhs(xp, 0.1, 0.1, np.zeros(4), sys.p, f1)
+        rhs(xm, 0.1, 0.1, np.zeros(4), sys.p, f0)
+        J[:, i] = (f1 - f0) / (2 * h)
+    return J
+
+
+def test_linear_limit_natural_frequencies_match_mass_stiffness_matrices():
+    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0,
+                               "shaft.damping_ratio": 0.0})
+    sys = GearSystem(params, 0.52)
+    M, K = _mass_stiffness(params)
+    w2 = np.sort(np.real(eig(K, M, right=False)))
+    w_expected = np.sqrt(np.clip(w2, 0.0, None))[1:]  # drop the rigid rotation
+    lam = np.linalg.eigvals(_jacobian(sys, sys.static_equilibrium()))
+    w_kernel = np.sort(np.abs(lam.imag[lam.imag > 1.0]))
+    np.testing.assert_allclose(w_kernel, w_expected, rtol=1e-5)
+
+
+def test_linear_limit_free_vibration_in_a_mode_returns_after_one_period():
+    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0,
+                               "shaft.damping_ratio": 0.0})
+    M, K = _mass_stiffness(params)
+    w2, V = eig(K, M)
+    order = np.argsort(w2.real)
+    for mode in (order[2], order[5]):
+        omega = math.sqrt(w2[mode].real)
+        shape = np.real(V[:, mode])
+        shape *= 1e-7 / np.max(np.abs(shape[[1, 2, 4, 5]]) + 1e-30)
+        # choose Omega so that one mesh period = one period of this mode
+        sys = GearSystem(params, omega / params.natural_frequency, samples_per_mesh=1, substeps=400)
+        x0 = sys.static_equilibrium()
+        x0[:8] += shape
+        remove_rigid_rotation(x0, sys.p)
+        x1, _, _, _ = sys.run(x0, 1, record=False)
+        err = np.max(np.abs((x1 - x0)[[1, 2, 4, 5]]))
+        assert err < 1e-4 * 1e-7, (mode, err)
+        # and half a period later it is at the opposite extreme
+        sys2 = GearSystem(params, 2 * omega / params.natural_frequency, samples_per_mesh=1, substeps=400)
+        xh, _, _, _ = sys2.run(x0, 1, record=False)
+        d = (xh - sys.static_equilibrium())[[1, 2, 4, 5]]
+        np.testing.assert_allclose(d, -shape[[1, 2, 4, 5]], atol=1e-4 * 1e-7)
+
+
+def test_friction_never_injects_power_along_a_trajectory():
+    params = GearParams()
+    for omega in (0.52, 2.49):
+        sys = GearSystem(params, omega, samples_per_mesh=50, substeps=4)
+        x, step = sys.burn_in(300)
+        _, rec, _, _ = sys.run(x, 50 * 40, step)
+        g = params.geometry
+        w1_nominal = 2 * math.pi * params.mesh_frequency(omega) / g.teeth_pinion
+        w2_nominal = w1_nominal * g.teeth_pinion / g.teeth_gear
+        p = sys.p
+        worst = -np.inf
+        for i, state in enumerate(rec):
+            s = ((i + 1) % 50) / 50.0 + 1e-7  # just inside the next step (its branch)
+            F1, F2, Ff1, Ff2, L11, L12, _, _ = mesh_forces(state, s, s, p)
+            w1 = w1_nominal + state[11]
+            w2 = w2_nominal + state[14]
+            L21, L22 = p[P.asin] - L11, p[P.asin] - L12
+            power = -Ff1 * (w1 * L11 - w2 * L21) - Ff2 * (w1 * L12 - w2 * L22)
+            worst = max(worst, power)
+        assert worst <= 1e-9, (omega, worst)
+
+
+def test_friction_changes_the_response():
+    base = GearParams()
+    nofric = base.replace(**{"friction.coefficient": 0.0})
+    y = []
+    for params in (base, nofric):
+        sys = GearSystem(params, 0.52, samples_per_mesh=20, substeps=10)
+        x, step = sys.burn_in(600)
+        _, rec, _, _ = sys.run(x, 40, step)
+        y.append(rec[:, 1])  # x1: driven only by friction
+    assert np.std(y[1]) < 1e-15  # no friction -> no x motion at all
+    assert np.std(y[0]) > 1e-10
+
+
+def _solve_ivp_reference(sys: GearSystem, x0: np.ndarray, n_periods: int) -> np.ndarray:
+    """DOP853 on the same right-hand side, segment by segment between the grid's switch points."""
+    p = sys.p
+    T = sys.mesh_period
+    # the switches are exactly the grid values that are not on the uniform grid, plus 0 and 1
+    uniform = np.arange(sys.steps_per_mesh + 1) / sys.steps_per_mesh
+    switches = sorted({0.0, 1.0, *sys.grid[~np.isclose(sys.grid, uniform, rtol=0, atol=1e-15)].tolist()})
+    x = x0.copy()
+    u = np.zeros(4)
+    dx = np.zeros(16)
+    for _ in range(n_periods):
+        for a, b in zip(switches[:-1], switches[1:], strict=True):
+            s_ref = 0.5 * (a + b)
+
+            def f(t, y, s_ref=s_ref):
+                rhs(y, t / T, s_ref, u, p, dx)
+                return dx.copy()
+
+            sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=1e-12, atol=1e-15)
+            x = sol.y[:, -1]
+    return x
+
+
+def test_rk4_matches_dop853_on_the_same_rhs():
+    params = GearParams()
+    sys = GearSystem(params, 0.52, samples_per_mesh=20, substeps=10)
+    x0, step = sys.burn_in(200)
+    assert step % sys.steps_per_mesh == 0
+    n = 3
+    x_rk4, _, _, _ = sys.run(x0, n * sys.samples_per_mesh, step, record=False)
+    x_ref = _solve_ivp_reference(sys, x0, n)
+    remove_rigid_rotation(x_ref, sys.p)
+    y_rk4 = transmission_error(x_rk4, 0.0, sys.p)
+    y_ref = transmission_error(x_ref, 0.0, sys.p)
+    scale = params.static_deflection
+    assert abs(y_rk4 - y_ref) / scale < 1e-5
+    np.testing.assert_allclose(x_rk4[[1, 2, 4, 5]], x_ref[[1, 2, 4, 5]], atol=1e-5 * scale)
