@@ -249,7 +249,7 @@ class GearVibrationEnv(gym.Env):
         try:
             w_e, w_u = (float(w) for w in reward_weights)
         except (TypeError, ValueError):
-            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: give two numbers (w_e, w_u)")
+            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: give two numbers (w_e, w_u)") from None
         if not (math.isfinite(w_e) and math.isfinite(w_u) and w_e >= 0 and w_u >= 0):
             raise ValueError(f"reward_weights = {reward_weights!r} is invalid: both must be finite and >= 0")
         self.reward_weights = (w_e, w_u)

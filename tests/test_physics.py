@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from scipy.linalg import eig
 
 from gear_env.dynamics import (
-    P,
     GearSystem,
+    P,
     mesh_force,
     mesh_forces,
     remove_rigid_rotation,
@@ -19,6 +18,7 @@ from gear_env.dynamics import (
     transmission_error,
 )
 from gear_env.params import GearParams
+from gear_env.reference import reference_rollout
 
 
 def _linear_params(**extra) -> GearParams:
@@ -177,29 +177,6 @@ def test_friction_changes_the_response():
     assert np.std(y[0]) > 1e-10
 
 
-def _solve_ivp_reference(sys: GearSystem, x0: np.ndarray, n_periods: int) -> np.ndarray:
-    """DOP853 on the same right-hand side, segment by segment between the grid's switch points."""
-    p = sys.p
-    T = sys.mesh_period
-    # the switches are exactly the grid values that are not on the uniform grid, plus 0 and 1
-    uniform = np.arange(sys.steps_per_mesh + 1) / sys.steps_per_mesh
-    switches = sorted({0.0, 1.0, *sys.grid[~np.isclose(sys.grid, uniform, rtol=0, atol=1e-15)].tolist()})
-    x = x0.copy()
-    u = np.zeros(4)
-    dx = np.zeros(16)
-    for _ in range(n_periods):
-        for a, b in zip(switches[:-1], switches[1:], strict=True):
-            s_ref = 0.5 * (a + b)
-
-            def f(t, y, s_ref=s_ref):
-                rhs(y, t / T, s_ref, u, p, dx)
-                return dx.copy()
-
-            sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=1e-12, atol=1e-15)
-            x = sol.y[:, -1]
-    return x
-
-
 def test_rk4_matches_dop853_on_the_same_rhs():
     params = GearParams()
     sys = GearSystem(params, 0.52, samples_per_mesh=20, substeps=10)
@@ -207,8 +184,7 @@ def test_rk4_matches_dop853_on_the_same_rhs():
     assert step % sys.steps_per_mesh == 0
     n = 3
     x_rk4, _, _, _ = sys.run(x0, n * sys.samples_per_mesh, step, record=False)
-    x_ref = _solve_ivp_reference(sys, x0, n)
-    remove_rigid_rotation(x_ref, sys.p)
+    x_ref = reference_rollout(sys, x0, n, samples_per_mesh=1)[-1]
     y_rk4 = transmission_error(x_rk4, 0.0, sys.p)
     y_ref = transmission_error(x_ref, 0.0, sys.p)
     scale = params.static_deflection

@@ -1,0 +1,60 @@
+"""Reference solution with ``scipy.integrate.solve_ivp`` (DOP853) on the compiled right-hand side.
+
+Used to verify the fixed-step RK4 (tests, ``benchmarks/accuracy.py``). The mesh period is
+integrated segment by segment between its switching phases (pair 2 leaving, friction
+reversal) with the discrete branch of each segment held fixed, exactly as the RK4 grid
+does, so both integrate the same piecewise-smooth system.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .dynamics import GearSystem, remove_rigid_rotation, rhs
+
+__all__ = ["reference_rollout", "switching_phases"]
+
+
+def switching_phases(system: GearSystem) -> list[float]:
+    """Phases (0..1) where the right-hand side switches, plus 0 and 1."""
+    uniform = np.arange(system.steps_per_mesh + 1) / system.steps_per_mesh
+    moved = system.grid[~np.isclose(system.grid, uniform, rtol=0.0, atol=1e-15)]
+    return sorted({0.0, 1.0, *moved.tolist()})
+
+
+def reference_rollout(system: GearSystem, x0: np.ndarray, n_periods: int, samples_per_mesh: int,
+                      rtol: float = 1e-12, atol: float = 1e-15) -> np.ndarray:
+    """States at ``samples_per_mesh`` equally spaced instants per mesh period (after each one).
+
+    Starts at mesh phase 0; returns shape ``(n_periods * samples_per_mesh, 16)``, rigid
+    rotation removed.
+    """
+    p = system.p
+    T = system.mesh_period
+    sw = switching_phases(system)
+    u = np.zeros(4)
+    dx = np.zeros(16)
+    x = np.array(x0, dtype=np.float64, copy=True)
+    out = np.empty((n_periods * samples_per_mesh, 16))
+    targets = np.arange(1, samples_per_mesh + 1) / samples_per_mesh
+    row = 0
+    for _ in range(n_periods):
+        for a, b in zip(sw[:-1], sw[1:], strict=True):
+            s_ref = 0.5 * (a + b)
+
+            def f(t, y, s_ref=s_ref):
+                rhs(y, t / T, s_ref, u, p, dx)
+                return dx.copy()
+
+            inside = targets[(targets > a + 1e-15) & (targets <= b + 1e-15)]
+            t_eval = np.clip(inside, a, b) * T
+            sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=rtol, atol=atol,
+                            t_eval=t_eval if t_eval.size else None)
+            if t_eval.size:
+                out[row:row + t_eval.size] = sol.y.T
+                row += t_eval.size
+            x = sol.y[:, -1].copy()
+    for r in out:
+        remove_rigid_rotation(r, p)
+    return out
