@@ -47,13 +47,13 @@ def reference_rollout(system: GearSystem, x0: np.ndarray, n_periods: int, sample
                 rhs(y, t / T, s_ref, u, p, dx)
                 return dx.copy()
 
-            inside = targets[(targets > a + 1e-15) & (targets <= b + 1e-15)]
-            t_eval = np.clip(inside, a, b) * T
-            sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=rtol, atol=atol,
-                            t_eval=t_eval if t_eval.size else None)
-            if t_eval.size:
-                out[row:row + t_eval.size] = sol.y.T
-                row += t_eval.size
+            inside = np.clip(targets[(targets > a + 1e-15) & (targets <= b + 1e-15)], a, b)
+            at_end = inside.size > 0 and inside[-1] == b
+            t_eval = np.append(inside if at_end else np.append(inside, b), []) * T
+            sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=rtol, atol=atol, t_eval=t_eval)
+            n_in = inside.size
+            out[row:row + n_in] = sol.y.T[:n_in]
+            row += n_in
             x = sol.y[:, -1].copy()
     for r in out:
         remove_rigid_rotation(r, p)
