@@ -46,8 +46,9 @@ def render_frame(rd: Renderer, env) -> np.ndarray:
     ax.clear()
     ax.set_aspect("equal")
     ax.axis("off")
-    x = env.state
-    mag = 2e3  # exaggeration of the bearing displacements (mm per m x 2000)
+    x = env.state.copy()
+    x[[1, 2, 4, 5]] -= env._zero[:4]  # vibration about the loaded rest position
+    mag = 2e3  # exaggeration of the bearing displacements (drawn in mm: 1 um -> 2 mm)
     phase = 2.0 * math.pi * env.mesh_phase
     c1 = (-rd.a / 2 + x[1] * 1e3 * mag, x[2] * 1e3 * mag)
     c2 = (rd.a / 2 + x[4] * 1e3 * mag, x[5] * 1e3 * mag)
