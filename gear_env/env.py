@@ -18,6 +18,7 @@ from .dynamics import (
     SENSOR_CODES,
     SENSOR_TIME_POWER,
     GearSystem,
+    P,
     measure,
     sample_step,
     transmission_error,
@@ -30,6 +31,7 @@ ACTUATOR_NAMES = ("x1", "y1", "x2", "y2")  # force on the bearing of the pinion 
 SENSOR_NAMES = tuple(SENSOR_CODES)
 OBS_BOUND = 1000.0  # bound of the dimensionless sensor part of the observation (clipped)
 
+_RB1, _RB2, _E0 = P.rb1, P.rb2, P.e0
 _START_CACHE: dict[tuple, tuple[np.ndarray, int]] = {}
 
 
@@ -50,7 +52,11 @@ def starting_state(system: GearSystem, burn_in_periods: int) -> tuple[np.ndarray
 @nb.njit(cache=True)
 def _env_step(x, step, substeps, act, act_idx, force_limit, p, grid, codes, zero, scale,
               noise, n_harm, work, sensors, u4, obs):
-    """Apply actions, integrate one sample, fill the observation. Returns (step, diverged, mse)."""
+    """Apply actions, integrate one sample, fill the observation.
+
+    Returns ``(step, diverged, mse, te)``: mean square of the dimensionless sensor signals and
+    the dynamic transmission error ``Y`` (m) at the new sample.
+    """
     for c in range(4):
         u4[c] = 0.0
     for j in range(act.shape[0]):
@@ -76,11 +82,13 @@ def _env_step(x, step, substeps, act, act_idx, force_limit, p, grid, codes, zero
                 v = -1000.0
             obs[i] = v
         mse /= k
-    phi = 2.0 * math.pi * grid[step % (grid.shape[0] - 1)]
+    s = grid[step % (grid.shape[0] - 1)]
+    phi = 2.0 * math.pi * s
     for h in range(n_harm):
         obs[k + 2 * h] = math.sin((h + 1) * phi)
         obs[k + 2 * h + 1] = math.cos((h + 1) * phi)
-    return step, div, mse
+    te = x[2] - x[5] + p[_RB1] * x[3] - p[_RB2] * x[6] - p[_E0] * math.sin(phi)
+    return step, div, mse, te
 
 
 class GearVibrationEnv(gym.Env):
@@ -272,6 +280,7 @@ class GearVibrationEnv(gym.Env):
         self._noise = np.zeros(n_sens)
         self._delay_buf = np.zeros((self.actuator_delay + 1, n_act))
         self._diverged = False
+        self._te = 0.0
         self._history: list[np.ndarray] = []
         self._renderer = None
 
@@ -354,6 +363,7 @@ class GearVibrationEnv(gym.Env):
         measure(self.state, self.mesh_phase, self._u4 * 0.0, self.system.p, self._codes, self._zero,
                 self._work, self._sensors)
         self._fill_observation()
+        self._te = float(transmission_error(self.state, self.mesh_phase, self.system.p))
         return self._obs.copy(), self._info()
 
     def _fill_observation(self) -> None:
@@ -381,7 +391,7 @@ class GearVibrationEnv(gym.Env):
             a = self._delay_buf[-1]
         if self.sensor_noise > 0.0:
             self._noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=self._noise.shape[0])
-        self.step_count, div, mse = _env_step(
+        self.step_count, div, mse, self._te = _env_step(
             self.state, self.step_count, self.system.substeps, a, self._act_idx, self.force_limit,
             self.system.p, self.system.grid, self._codes, self._zero, self._scale, self._noise,
             self.harmonics, self._work, self._sensors, self._u4, self._obs)
@@ -401,10 +411,9 @@ class GearVibrationEnv(gym.Env):
         return self._obs.copy(), float(reward), bool(div), False, self._info()
 
     def _info(self) -> dict[str, Any]:
-        te = float(transmission_error(self.state, self.mesh_phase, self.system.p))
         return {
             "mesh_phase": self.mesh_phase,
-            "transmission_error": te,
+            "transmission_error": self._te,
             "forces": self._u4[self._act_idx].copy(),
             "sensors": self._sensors.copy(),
             "diverged": self._diverged,
