@@ -1,7 +1,29 @@
 """Controllers for GearVibration-v0: adaptive filters and the RL baseline, one predict protocol."""
 
+from .adaptive import (
+    AdaptiveFilterController,
+    FxLMS,
+    FxLMSNotch,
+    KernelController,
+    NoControl,
+    NotchFxLMS,
+    VelocityFeedback,
+    VSMFxLMS,
+    VSMFxLMSVelocityFeedback,
+    mesh_orders,
+)
 from .base import Controller
 from .evaluation import EpisodeRecord, run_episode
 from .registry import available, make, register
+from .secondary_path import SecondaryPath, identify_secondary_path
 
-__all__ = ["Controller", "make", "register", "available", "run_episode", "EpisodeRecord"]
+for _cls in (NoControl, VelocityFeedback, FxLMS, NotchFxLMS, FxLMSNotch, VSMFxLMS, VSMFxLMSVelocityFeedback):
+    register(_cls.name, _cls)
+del _cls
+
+__all__ = [
+    "Controller", "make", "register", "available", "run_episode", "EpisodeRecord",
+    "KernelController", "AdaptiveFilterController", "FxLMS", "NotchFxLMS", "FxLMSNotch", "VSMFxLMS",
+    "VSMFxLMSVelocityFeedback", "VelocityFeedback", "NoControl", "SecondaryPath",
+    "identify_secondary_path", "mesh_orders",
+]

@@ -1,0 +1,457 @@
+r"""Filter controllers as policies: FxLMS, notch FxLMS, the combined structure, VSMFxLMS.
+
+All of them are one class, :class:`AdaptiveFilterController`, configured differently (the
+equations, sign convention and stability bounds are in :mod:`controllers.kernels`):
+
+=================  ==========================================================================
+``fxlms``          broadband FxLMS (Eq. 10, 12), fixed step, reference ``"imc"``
+``notch-fxlms``    multi-band notch FxLMS on mesh orders (Eqs. 9, 13), fixed step
+``fxlms+notch``    the paper's parallel structure (Fig. 3), fixed steps
+``vsmfxlms``       the combined structure with the block-weighted versiera step (Eq. 15)
+                   and momentum (Eq. 22) on both weight sets: the paper's algorithm
+``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
+                   paper's algorithm; its secondary path is identified with the feedback on)
+=================  ==========================================================================
+
+:class:`VelocityFeedback` (``velocity-feedback``) and :class:`NoControl` (``none``) use the
+same compiled kernel with adaptation off. Every controller has ``reset()``,
+``predict(observation, state=None, episode_start=None, deterministic=True)`` and the
+compiled closed loop ``rollout_compiled(env_unwrapped, n_samples, first_obs) ->
+EpisodeRecord`` which :func:`controllers.run_episode` uses (identical records).
+
+Example::
+
+    import controllers, gear_env
+    from gear_env.env import GearVibrationEnv
+    env = GearVibrationEnv(excitation_frequency=0.52)
+    ctrl = controllers.make("vsmfxlms", env=env)    # identifies S on a copy of env (cached)
+    rec = controllers.run_episode(ctrl, env, 8000, seed=0)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .base import Controller
+from .evaluation import EpisodeRecord
+from .kernels import (
+    F_ALPHA, F_BETA_B, F_BETA_N, F_EPS, F_ETA_B, F_ETA_N, F_FB_A, F_LEAK_B, F_LEAK_N, F_MU_B, F_MU_N,
+    F_UMAX, F_WMAX, I_J, I_K, I_LB, I_LS, I_LW, I_NO, I_NORM_B, I_NORM_N, I_PHASE_AT, I_R, I_REF,
+    I_RULE_B, I_RULE_N, I_USE_B, I_USE_FB, I_USE_N, N_FCFG, N_ICFG, N_ST, REF_CHANNELS, REF_IMC,
+    REF_SENSOR, RULE_FIXED, RULE_VERSIERA, S_ADAPT, S_DIV, S_MU_B, S_MU_N, S_N, closed_loop,
+    controller_update,
+)
+from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path
+
+__all__ = [
+    "KernelController", "AdaptiveFilterController", "FxLMS", "NotchFxLMS", "FxLMSNotch", "VSMFxLMS",
+    "VSMFxLMSVelocityFeedback", "VelocityFeedback", "NoControl", "mesh_orders",
+]
+
+_DISPLACEMENT_SENSORS = ("x1", "y1", "x2", "y2")
+
+
+def mesh_orders(harmonics: int, subharmonic_denominator: int = 1) -> np.ndarray:
+    """Mesh orders ``m / M`` for ``m = 1 .. H M``: harmonics 1..H and their ``1/M`` fractions."""
+    for name, v in (("harmonics", harmonics), ("subharmonic_denominator", subharmonic_denominator)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1 or v > 64:
+            raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [1, 64]")
+    M = int(subharmonic_denominator)
+    return np.arange(1, harmonics * M + 1, dtype=np.float64) / M
+
+
+def _num(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
+    ok = not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v)
+    if ok:
+        ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if not ok:
+        lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
+        raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in {lb}{lo:g}, {hi:g}{rb}")
+    return float(v)
+
+
+def _int(name: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+class KernelController(Controller):
+    """A controller whose per-sample work is :func:`controllers.kernels.controller_update`.
+
+    Holds the configuration and state arrays, ``reset``/``predict``, the compiled closed loop
+    and the divergence report (``diverged``, ``info``). Subclasses only configure.
+    """
+
+    name = "kernel"
+
+    def __init__(self, env, *, broadband: bool = False, notch: bool = False,
+                 filter_length: int = 16, reference: str = "imc",
+                 harmonics: int = 5, subharmonic_denominator: int = 4, orders: Sequence[float] | None = None,
+                 step_size: float = 0.0, notch_step_size: float | None = None,
+                 step_rule: str = "fixed", alpha: float = 1.0, beta: float = 0.0,
+                 notch_beta: float | None = None, block_length: int = 20,
+                 momentum: float = 0.0, notch_momentum: float | None = None,
+                 normalised: bool = False, leakage: float = 0.0, regularisation: float = 1e-6,
+                 max_weight: float = 1e9,
+                 velocity_gain: float | Sequence[float] = 0.0, displacement_gain: float | Sequence[float] = 0.0,
+                 velocity_filter: float = 0.0,
+                 secondary_path: SecondaryPath | str | None = None,
+                 identification: dict[str, Any] | None = None,
+                 force_unit: float | None = None, seed: int | None = None) -> None:
+        if env is None or not hasattr(env, "unwrapped"):
+            raise ValueError("env is required: pass the GearVibrationEnv (or gym.make env) to control")
+        base = env.unwrapped
+        if not hasattr(base, "_env_step") and not hasattr(base, "system"):
+            raise ValueError(f"env.unwrapped must be a GearVibrationEnv, got {type(base).__name__}")
+        super().__init__(len(base.actuators))
+        if base.harmonics < 1:
+            raise ValueError("the controllers read the mesh phase from the observation: "
+                             "build the environment with harmonics >= 1")
+        if base.system.samples_per_mesh < 3:
+            raise ValueError("samples_per_mesh must be >= 3 for the mesh phase to be unwrapped")
+        self.env_unwrapped = base
+        self.force_unit = default_force_unit(base) if force_unit is None else _num(
+            "force_unit", force_unit, 0.0, 1e9, lo_open=True)
+        sensors = tuple(base.sensors)
+        self.error_sensors = tuple(s for s in sensors if s != "te")
+        if not self.error_sensors:
+            raise ValueError("no error sensor: the sensors list holds only 'te'")
+        err_idx = np.array([sensors.index(s) for s in self.error_sensors], dtype=np.int64)
+        K, J = len(err_idx), self.n_actions
+        if reference not in ("imc", "sensor", "te"):
+            raise ValueError(f"reference = {reference!r} is invalid: choose 'imc', 'sensor' or 'te'")
+        if reference == "te":
+            if "te" not in sensors:
+                raise ValueError("reference 'te' needs the transmission-error sensor: add 'te' to sensors")
+            ref_idx = np.array([sensors.index("te")], dtype=np.int64)
+        elif reference == "sensor":
+            ref_idx = err_idx.copy()
+        else:
+            ref_idx = np.zeros(K, dtype=np.int64)
+        R = len(ref_idx)
+        self.reference = reference
+        self.broadband = bool(broadband)
+        self.notch = bool(notch)
+        Lw = _int("filter_length", filter_length, 1, 4096)
+        if orders is None:
+            orders_arr = mesh_orders(harmonics, subharmonic_denominator)
+        else:
+            orders_arr = np.asarray(orders, dtype=np.float64).reshape(-1)
+            if orders_arr.size == 0 or not np.all(np.isfinite(orders_arr)) or np.any(orders_arr <= 0):
+                raise ValueError(f"orders = {orders!r} is invalid: give positive mesh orders")
+        self.orders = orders_arr
+        if step_rule not in ("fixed", "versiera"):
+            raise ValueError(f"step_rule = {step_rule!r} is invalid: choose 'fixed' or 'versiera' (Eq. 14/15)")
+        self.step_rule = step_rule
+        self.step_size = _num("step_size", step_size, 0.0, 1e6)
+        self.notch_step_size = self.step_size if notch_step_size is None else _num(
+            "notch_step_size", notch_step_size, 0.0, 1e6)
+        self.alpha = _num("alpha", alpha, 0.0, 1e12)
+        self.beta = _num("beta", beta, 0.0, 1e6)
+        self.notch_beta = self.beta if notch_beta is None else _num("notch_beta", notch_beta, 0.0, 1e6)
+        self.block_length = _int("block_length", block_length, 1, 100000)
+        self.momentum = _num("momentum", momentum, 0.0, 1.0, hi_open=True)
+        self.notch_momentum = self.momentum if notch_momentum is None else _num(
+            "notch_momentum", notch_momentum, 0.0, 1.0, hi_open=True)
+        self.normalised = bool(normalised)
+        self.leakage = _num("leakage", leakage, 0.0, 1.0, hi_open=True)
+        self.regularisation = _num("regularisation", regularisation, 0.0, 1e12, lo_open=True)
+        self.max_weight = _num("max_weight", max_weight, 0.0, 1e300, lo_open=True)
+        self.velocity_filter = _num("velocity_filter", velocity_filter, 0.0, 1.0)
+
+        # collocated feedback: actuator j <- displacement sensor of the same name
+        vg = np.broadcast_to(np.asarray(velocity_gain, dtype=np.float64), (J,)).copy()
+        pg = np.broadcast_to(np.asarray(displacement_gain, dtype=np.float64), (J,)).copy()
+        if not (np.all(np.isfinite(vg)) and np.all(np.isfinite(pg))):
+            raise ValueError("velocity_gain and displacement_gain must be finite (N s/m, N/m)")
+        self.velocity_gain, self.displacement_gain = vg, pg
+        fb_sensor = np.full(J, -1, dtype=np.int64)
+        use_fb = bool(np.any(vg != 0.0) or np.any(pg != 0.0))
+        if use_fb:
+            for j, a in enumerate(base.actuators):
+                if a in self.error_sensors and a in _DISPLACEMENT_SENSORS:
+                    fb_sensor[j] = self.error_sensors.index(a)
+                elif vg[j] != 0.0 or pg[j] != 0.0:
+                    raise ValueError(f"feedback on actuator {a!r} needs the collocated displacement sensor "
+                                     f"{a!r} among the sensors {list(sensors)}")
+        bc = base.params.displacement_scale
+        T = base.sample_time
+        self._fb_sensor = fb_sensor
+        self._fb_gain = vg * bc / T / self.force_unit
+        self._fb_pgain = pg * bc / self.force_unit
+        self._use_fb = use_fb
+
+        # secondary path (only adaptive parts need it)
+        self.identification = dict(identification or {})
+        self.secondary_path: SecondaryPath | None = None
+        if isinstance(secondary_path, str):
+            secondary_path = SecondaryPath.load(secondary_path)
+        if secondary_path is not None and not isinstance(secondary_path, SecondaryPath):
+            raise ValueError(f"secondary_path must be a SecondaryPath, a file name or None, "
+                             f"got {type(secondary_path).__name__}")
+        self._K, self._J, self._R, self._Lw = K, J, R, Lw
+        self._err_idx, self._ref_idx = err_idx, ref_idx
+        self.seed = seed
+        if self.broadband or self.notch:
+            if secondary_path is None:
+                self.prepare(env, seed)
+            else:
+                self._set_path(secondary_path)
+        else:
+            self._set_path(None)
+        self.diverged = False
+
+    # -- configuration ---------------------------------------------------------------------
+    def config_key(self) -> str:
+        return (f"{type(self).__name__}(fb={self.velocity_gain.tolist()},{self.displacement_gain.tolist()},"
+                f"{self.velocity_filter},fu={self.force_unit})")
+
+    def _operating_controller(self) -> Controller | None:
+        """The fixed loop present while controlling (identified with it): feedback, if any."""
+        if not self._use_fb:
+            return None
+        return VelocityFeedback(self.env_unwrapped, gain=self.velocity_gain.tolist(),
+                                displacement_gain=self.displacement_gain.tolist(),
+                                velocity_filter=self.velocity_filter, force_unit=self.force_unit)
+
+    def _prepare(self, env, seed: int | None) -> dict[str, Any]:
+        if not (self.broadband or self.notch):
+            return {}
+        kw = dict(self.identification)
+        kw.setdefault("force_unit", self.force_unit)
+        if seed is not None:
+            kw.setdefault("seed", seed)
+        sp = identify_secondary_path(env, operating_controller=self._operating_controller(), **kw)
+        self._set_path(sp)
+        return dict(sp.cost)
+
+    def _set_path(self, sp: SecondaryPath | None) -> None:
+        K, J, R, Lw = self._K, self._J, self._R, self._Lw
+        base = self.env_unwrapped
+        if sp is not None:
+            if sp.fir.shape[:2] != (K, J):
+                raise ValueError(f"secondary_path has (K, J) = {sp.fir.shape[:2]}, the controller needs {(K, J)}")
+            if sp.samples_per_mesh != base.system.samples_per_mesh:
+                raise ValueError("secondary_path was identified at another samples_per_mesh")
+            if not math.isclose(sp.force_unit, self.force_unit, rel_tol=1e-12):
+                raise ValueError(f"secondary_path force_unit {sp.force_unit} differs from {self.force_unit}")
+            sh = sp.fir.copy()
+            harm_c = sp.harmonic_gains(self.orders)
+        else:
+            sh = np.zeros((K, J, 1))
+            harm_c = np.zeros((len(self.orders), K, J), dtype=np.complex128)
+        self.secondary_path = sp
+        self._sh = np.ascontiguousarray(sh)
+        self._harm = np.ascontiguousarray(np.stack([harm_c.real, harm_c.imag], axis=-1))
+        Ls = self._sh.shape[2]
+        No = len(self.orders)
+        icfg = np.zeros(N_ICFG, dtype=np.int64)
+        icfg[I_K], icfg[I_J], icfg[I_R], icfg[I_LW], icfg[I_LS], icfg[I_NO] = K, J, R, Lw, Ls, No
+        icfg[I_LB] = self.block_length
+        versiera = RULE_VERSIERA if self.step_rule == "versiera" else RULE_FIXED
+        icfg[I_RULE_B] = icfg[I_RULE_N] = versiera
+        icfg[I_NORM_B] = icfg[I_NORM_N] = int(self.normalised)
+        icfg[I_REF] = {"imc": REF_IMC, "sensor": REF_SENSOR, "te": REF_CHANNELS}[self.reference]
+        icfg[I_USE_B], icfg[I_USE_N], icfg[I_USE_FB] = int(self.broadband), int(self.notch), int(self._use_fb)
+        icfg[I_PHASE_AT] = len(base.sensors)
+        fcfg = np.zeros(N_FCFG)
+        fcfg[F_MU_B], fcfg[F_MU_N] = self.step_size, self.notch_step_size
+        fcfg[F_ALPHA], fcfg[F_BETA_B], fcfg[F_BETA_N] = self.alpha, self.beta, self.notch_beta
+        fcfg[F_ETA_B], fcfg[F_ETA_N] = self.momentum, self.notch_momentum
+        fcfg[F_LEAK_B] = fcfg[F_LEAK_N] = self.leakage
+        fcfg[F_EPS], fcfg[F_WMAX] = self.regularisation, self.max_weight
+        fcfg[F_UMAX] = base.force_limit / self.force_unit
+        fcfg[F_FB_A] = self.velocity_filter
+        self._icfg, self._fcfg = icfg, fcfg
+        self._alloc()
+
+    def _alloc(self) -> None:
+        K, J, R, Lw = self._K, self._J, self._R, self._Lw
+        Ls, No = self._sh.shape[2], len(self.orders)
+        self._buf_x = np.zeros((R, Ls))
+        self._buf_u = np.zeros((J, Ls))
+        self._fr = np.zeros((K, J, R, Lw))
+        self._xt = np.zeros((R, Lw))
+        self._wb = np.zeros((J, R, Lw))
+        self._wb_prev = np.zeros((J, R, Lw))
+        self._wn = np.zeros((J, No, 2))
+        self._wn_prev = np.zeros((J, No, 2))
+        self._eh = np.zeros(max(1, self.block_length))
+        self._st = np.zeros(N_ST)
+        self._st[S_ADAPT] = 1.0
+        self._vel = np.zeros(2 * J)
+        self._e_prev = np.zeros(K)
+        self._rs = np.zeros((K, J, No))
+        self._rc = np.zeros((K, J, No))
+        self._out = np.zeros(J)
+
+    def _kernel_args(self) -> tuple:
+        return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._sh, self._harm,
+                self._fb_sensor, self._fb_gain, self._fb_pgain, self._buf_x, self._buf_u, self._fr, self._xt,
+                self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh, self._st, self._vel,
+                self._e_prev, self._rs, self._rc)
+
+    # -- policy protocol ---------------------------------------------------------------------
+    def _reset(self) -> None:
+        super()._reset()
+        self._alloc()
+        self.diverged = False
+
+    def _predict(self, observation: np.ndarray) -> np.ndarray:
+        if observation.shape[0] != len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics:
+            raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives "
+                             f"{len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics}")
+        controller_update(observation, *self._kernel_args(), self._out)
+        self.diverged = bool(self._st[S_DIV])
+        return self._out.copy()
+
+    @property
+    def weights(self) -> dict[str, np.ndarray]:
+        """Current weights: ``broadband`` (J, R, L) and ``notch`` (J, orders, [sin, cos])."""
+        return {"broadband": self._wb.copy(), "notch": self._wn.copy()}
+
+    @property
+    def info(self) -> dict[str, Any]:
+        return {"diverged": bool(self._st[S_DIV]), "samples": int(self._st[S_N]),
+                "step_size_broadband": float(self._st[S_MU_B]), "step_size_notch": float(self._st[S_MU_N]),
+                "secondary_path_length": int(self._sh.shape[2]),
+                "identification_cost": dict(self.prepared_cost)}
+
+    def set_adaptation(self, on: bool) -> None:
+        """Freeze (False) or resume (True) the weight updates."""
+        self._st[S_ADAPT] = 1.0 if on else 0.0
+
+    # -- compiled closed loop ------------------------------------------------------------------
+    def rollout_compiled(self, env, n_samples: int, first_obs: np.ndarray) -> EpisodeRecord:
+        """Whole episode in compiled code from the state ``env`` was just reset to.
+
+        Same record as ``run_episode``'s predict loop (tested); afterwards ``env`` holds the
+        final state, ``step_count``, ``sample_index``, observation, delay line and noise.
+        """
+        base = env.unwrapped
+        if base is not self.env_unwrapped and (len(base.actuators) != self._J):
+            raise ValueError("rollout_compiled: env does not match the controller's environment")
+        n = _int("n_samples", n_samples, 1, 10**9)
+        t0 = time.perf_counter()
+        obs = base._obs  # float32, equal to first_obs
+        if not np.array_equal(np.asarray(first_obs, dtype=np.float32), obs):
+            obs[:] = np.asarray(first_obs, dtype=np.float32)
+        K = len(base.sensors)
+        if base.sensor_noise > 0.0:
+            noise = base.np_random.normal(0.0, base.sensor_noise, size=(n, K))
+        else:
+            noise = np.zeros((0, K))
+        states = np.empty((n, 16))
+        phases = np.empty(n)
+        observations = np.empty((n, K))
+        forces = np.empty((n, self._J))
+        te_last = np.zeros(1)
+        sysm = base.system
+        n_done, step, div = closed_loop(
+            base.state, base.step_count, sysm.substeps, base._act_idx, base.force_limit, sysm.p, sysm.grid,
+            base._codes, base._zero, base._scale, noise, base.harmonics, base._work, base._sensors, base._u4,
+            obs, base._delay_buf, n, *self._kernel_args(), states, phases, observations, forces,
+            te_last)
+        base.step_count = int(step)
+        base.sample_index += int(n_done)
+        base._diverged = bool(div)
+        if hasattr(base, "_te"):
+            base._te = float(te_last[0])
+        if noise.shape[0]:
+            base._noise[:] = noise[n_done - 1]
+        self.diverged = bool(self._st[S_DIV])
+        self._started = True
+        return EpisodeRecord(states[:n_done], phases[:n_done], observations[:n_done], forces[:n_done],
+                             bool(div), n, time.perf_counter() - t0, base.sample_time, sysm.samples_per_mesh)
+
+
+class AdaptiveFilterController(KernelController):
+    """The one adaptive filter: broadband and/or notch FxLMS, step-size rule, momentum.
+
+    Subclasses differ only by ``_defaults`` (keyword defaults); any keyword of
+    :class:`KernelController` can be passed.
+    """
+
+    name = "adaptive"
+    _defaults: dict[str, Any] = {}
+
+    def __init__(self, env=None, **kwargs: Any) -> None:
+        merged = dict(self._defaults)
+        merged.update(kwargs)
+        super().__init__(env, **merged)
+
+
+class FxLMS(AdaptiveFilterController):
+    """Broadband FxLMS (Eq. 12) on the internal-model reference, fixed step."""
+
+    name = "fxlms"
+    _defaults = {"broadband": True, "notch": False, "step_rule": "fixed", "step_size": 1e-3,
+                 "filter_length": 16}
+
+
+class NotchFxLMS(AdaptiveFilterController):
+    """Multi-band notch FxLMS (Eq. 13) on mesh orders (harmonics and sub-harmonics), fixed step."""
+
+    name = "notch-fxlms"
+    _defaults = {"broadband": False, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
+
+
+class FxLMSNotch(AdaptiveFilterController):
+    """The paper's parallel structure (Fig. 3): notch + broadband FxLMS, fixed steps."""
+
+    name = "fxlms+notch"
+    _defaults = {"broadband": True, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
+
+
+class VSMFxLMS(AdaptiveFilterController):
+    """The paper's VSMFxLMS: combined structure, block-weighted versiera step (Eq. 15), momentum (Eq. 22)."""
+
+    name = "vsmfxlms"
+    _defaults = {"broadband": True, "notch": True, "step_rule": "versiera", "alpha": 1.0, "beta": 2e-3,
+                 "block_length": 20, "momentum": 0.5}
+
+
+class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
+    """Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm)."""
+
+    name = "vsmfxlms+vfb"
+    _defaults = dict(VSMFxLMS._defaults, velocity_gain=3e4)
+
+
+class VelocityFeedback(KernelController):
+    r"""Collocated velocity (and displacement) feedback: the classical baseline.
+
+    ``F_j = -(gain v_k + displacement_gain y_k)`` N, clipped to the force limit, with ``y_k`` the
+    displacement sensor of the same name as actuator ``j`` and ``v_k = (y_k(n) - y_k(n-1)) / T``
+    (backward difference, optionally through ``v <- a v + (1 - a) v_raw``, ``a =
+    velocity_filter``). ``gain`` in N s/m (an active damper; the bearing's own damping is
+    about 700 N s/m), ``displacement_gain`` in N/m.
+    """
+
+    name = "velocity-feedback"
+
+    def __init__(self, env=None, gain: float | Sequence[float] = 3e4,
+                 displacement_gain: float | Sequence[float] = 0.0, velocity_filter: float = 0.0,
+                 force_unit: float | None = None) -> None:
+        if isinstance(gain, (int, float)) and not isinstance(gain, bool) and gain == 0.0 and not np.any(
+                np.asarray(displacement_gain) != 0.0):
+            raise ValueError("gain and displacement_gain are both 0: use the 'none' controller")
+        super().__init__(env, velocity_gain=gain, displacement_gain=displacement_gain,
+                         velocity_filter=velocity_filter, force_unit=force_unit)
+
+
+class NoControl(KernelController):
+    """Zero force (the uncontrolled reference)."""
+
+    name = "none"
+
+    def __init__(self, env=None, **kwargs: Any) -> None:
+        if kwargs:
+            raise ValueError(f"'none' takes no options besides env, got {sorted(kwargs)}")
+        super().__init__(env)

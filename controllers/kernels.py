@@ -1,0 +1,396 @@
+r"""Compiled per-sample kernels shared by every filter controller.
+
+One update kernel, :func:`controller_update`, runs one control sample of every controller
+built on :class:`controllers.adaptive.KernelController` (FxLMS, notch FxLMS, the combined
+structure, VSMFxLMS, velocity feedback, no control): which parts act is configuration.
+:func:`closed_loop` calls it and the environment's compiled sample step
+(``gear_env.env._env_step``) inside one loop, so a benchmark episode runs no Python per
+sample.
+
+Signals and sign convention (CONTROLLERS.md). ``K`` error sensors, ``J`` actuators::
+
+    e_k(n) = d_k(n) + sum_j (S_kj * u_j)(n),        S_kj has taps at delays 1, 2, ...
+
+The error ``e`` is the sensor part of the observation (dimensionless, unit ``b_c``: the
+paper's ``q2 = y1 / b_c``); ``u`` is in *force units* ``F_u`` (N per unit, default
+``m_1 b_c omega_n^2``, the dimensionless force of the model), so the step sizes of the paper
+are used in the paper's scales. Every update is gradient descent on ``sum_k e_k^2``.
+
+Broadband FxLMS (paper Eqs. 10, 12, multichannel form of Elliott)::
+
+    y_bj(n)   = sum_r sum_t w_jrt x_r(n - t)                               (Eq. 10)
+    r_kjr(n)  = sum_i Sh_kj[i] x_r(n - 1 - i)            filtered reference
+    w_jrt    <- (1 - lambda) w_jrt - 2 mu(n) sum_k e_k(n) r_kjr(n - t)       (Eq. 12, sign fixed)
+
+The paper writes ``q2' = q2 - y * S`` (Eq. 11) and ``w - 2 mu q2' x'`` (Eq. 12); with
+``e = d + S u`` the descent direction is ``-e x'``; the factor 2 of the paper is kept, so
+``step_size`` *is* the paper's ``mu``. Reference ``x_r``: the internal-model reconstructed
+disturbance ``d_hat = e - Sh * u`` (``"imc"``, default), the measured error (``"sensor"``,
+the paper's ``q2``) or other observation channels (``"te"``: transmission-error sensor).
+
+Multi-band notch FxLMS (Eqs. 9, 10, 13) with mesh orders ``o`` (harmonics and, for the
+period-doubled and chaotic states, sub-harmonics ``m / M`` of the *unwrapped* mesh phase
+``Phi``, which a tachometer count gives)::
+
+    y_nj(n)  = sum_o a_jo sin(o Phi_n) + b_jo cos(o Phi_n)
+    G_kjo    = sum_i Sh_kj[i] exp(-i o omega_0 (i + 1)),   omega_0 = 2 pi / samples_per_mesh
+    rs_kjo   = Re G sin(o Phi) + Im G cos(o Phi),   rc_kjo = Re G cos(o Phi) - Im G sin(o Phi)
+    a_jo    <- a_jo - 2 mu(n) sum_k e_k rs_kjo,   b_jo <- b_jo - 2 mu(n) sum_k e_k rc_kjo   (Eq. 13)
+
+``G`` is the harmonic gain/phase matrix of the identified path: exact for a tone whatever
+the FIR truncation.
+
+Step-size rules, per weight set (broadband / notch):
+fixed ``mu``; versiera (Eq. 14) ``mu(n) = beta (1 - 1 / (1 + alpha e(n)^2))``; block-weighted
+versiera (Eq. 15) ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) sum_k e_k(n-L+l)^2))``
+(``L = 1`` is Eq. 14; ``0 <= mu < beta``). Optionally normalised: ``mu / (eps + P)`` with
+``P`` the power of the set's filtered references (NLMS; for the notch set per order, ``P_o = sum_kj |G_kjo|^2``, which equalises the
+convergence of all orders). Momentum (Eq. 22)::
+
+    w(n+1) = w(n) - 2 mu(n) e(n) x'(n) + eta (w(n) - w(n-1)),    0 <= eta < 1
+
+Stability. With fixed steps FxLMS needs ``0 < 2 mu < 2 / (lambda_max)`` of the filtered
+reference autocorrelation and a phase error of ``Sh`` below 90 degrees at every frequency
+where the filter acts (notch: per order, ``2 mu |G|^2 A^2 < 2``); the normalised step is
+stable for ``0 < 2 mu < 2``. Momentum enlarges the bound by ``(1 + eta)`` but slows the
+damping of oscillatory modes. A filter whose weights or output become non-finite or
+exceed ``w_max`` / ``1e3`` force limits is declared diverged: its weights are zeroed, it stops
+adapting and outputs nothing (feedback, if any, continues); never NaN to the plant.
+
+Collocated feedback (velocity feedback baseline and hybrids): ``u_fb,j = -(g_j v_k + kp_j e_k)``
+with ``v_k`` the backward difference of sensor ``k`` optionally smoothed by a first-order
+filter; gains are pre-scaled to force units per error unit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from gear_env.env import _env_step
+
+# -- integer configuration (icfg) --------------------------------------------------------
+I_K, I_J, I_R, I_LW, I_LS, I_NO, I_LB, I_RULE_B, I_RULE_N, I_NORM_B, I_NORM_N = range(11)
+I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB = range(11, 16)
+N_ICFG = 16
+# -- float configuration (fcfg) ----------------------------------------------------------
+(F_MU_B, F_MU_N, F_ALPHA, F_BETA_B, F_BETA_N, F_ETA_B, F_ETA_N, F_LEAK_B, F_LEAK_N, F_EPS,
+ F_WMAX, F_UMAX, F_FB_A) = range(13)
+N_FCFG = 13
+# -- scalar state (st) -------------------------------------------------------------------
+(S_PHI, S_PHI_PREV, S_N, S_DIV, S_MU_B, S_MU_N, S_EB, S_UB, S_UN, S_ADAPT) = range(10)
+N_ST = 10
+
+RULE_FIXED = 0
+RULE_VERSIERA = 1
+REF_IMC = 0
+REF_SENSOR = 1
+REF_CHANNELS = 2
+TWO_PI = 2.0 * math.pi
+
+
+@nb.njit(cache=True)
+def versiera_step(beta, alpha, eh, head, L):
+    """Eq. 15 step size from the circular error-energy buffer ``eh`` (newest at ``head``)."""
+    s = 0.0
+    n = eh.shape[0]
+    for l in range(1, L + 1):
+        idx = (head - (L - l)) % n
+        s += (l / L) * eh[idx]
+    return beta * (1.0 - 1.0 / (1.0 + alpha * s))
+
+
+@nb.njit(cache=True)
+def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
+                      fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
+                      rs, rc, out):
+    """One control sample: adapt from the error in ``obs``, write the next action into ``out``.
+
+    ``obs`` is the observation (any float dtype); ``out`` (J) receives the action in units of
+    the force limit (before the caller's float32 rounding and clipping). See the module
+    docstring for the equations; arrays are the controller's state (see ``KernelController``).
+    """
+    K = icfg[I_K]
+    J = icfg[I_J]
+    R = icfg[I_R]
+    Lw = icfg[I_LW]
+    Ls = icfg[I_LS]
+    No = icfg[I_NO]
+    LB = icfg[I_LB]
+    use_b = icfg[I_USE_B] != 0
+    use_n = icfg[I_USE_N] != 0
+    use_fb = icfg[I_USE_FB] != 0
+    umax = fcfg[F_UMAX]
+    n = int(st[S_N])
+    diverged = st[S_DIV] != 0.0
+    adapt = st[S_ADAPT] != 0.0
+
+    # error and mesh phase (unwrapped: Phi only grows)
+    finite = True
+    esum = 0.0
+    for k in range(K):
+        v = float(obs[err_idx[k]])
+        if not math.isfinite(v):
+            finite = False
+        esum += v * v
+    pa = icfg[I_PHASE_AT]
+    phi = math.atan2(float(obs[pa]), float(obs[pa + 1]))
+    if phi < 0.0:
+        phi += TWO_PI
+    if n == 0:
+        st[S_PHI] = phi
+    else:
+        d = phi - st[S_PHI_PREV]
+        if d < 0.0:
+            d += TWO_PI
+        st[S_PHI] += d
+    st[S_PHI_PREV] = phi
+    Phi = st[S_PHI]
+    if not finite:
+        diverged = True
+
+    # notch filtered references at n (harmonic model of the identified path)
+    if use_n:
+        for o in range(No):
+            so = math.sin(orders[o] * Phi)
+            co = math.cos(orders[o] * Phi)
+            for k in range(K):
+                for j in range(J):
+                    gr = harm[o, k, j, 0]
+                    gi = harm[o, k, j, 1]
+                    rs[k, j, o] = gr * so + gi * co
+                    rc[k, j, o] = gr * co - gi * so
+    # broadband filtered references r_kjr(n) from x(n-1-i)
+    if use_b:
+        for k in range(K):
+            for j in range(J):
+                for r in range(R):
+                    for t in range(Lw - 1, 0, -1):
+                        fr[k, j, r, t] = fr[k, j, r, t - 1]
+                    acc = 0.0
+                    for i in range(Ls):
+                        acc += sh[k, j, i] * buf_x[r, i]
+                    fr[k, j, r, 0] = acc
+
+    # error energy history for Eq. 15
+    head = n % eh.shape[0]
+    eh[head] = esum if finite else 0.0
+
+    # internal-model reconstructed disturbance (before the weights change: they made u(n-1))
+    ref_mode = icfg[I_REF]
+    dhat = np.empty(K)
+    if use_b and ref_mode == REF_IMC:
+        for k in range(K):
+            acc = float(obs[err_idx[k]])
+            for j in range(J):
+                for i in range(Ls):
+                    acc -= sh[k, j, i] * buf_u[j, i]
+                if use_n:
+                    for o in range(No):
+                        acc -= wn[j, o, 0] * rs[k, j, o] + wn[j, o, 1] * rc[k, j, o]
+            dhat[k] = acc
+
+    # -- adaptation ------------------------------------------------------------------------
+    if adapt and not diverged and n > 0:
+        if use_b:
+            if icfg[I_RULE_B] == RULE_VERSIERA:
+                mu = versiera_step(fcfg[F_BETA_B], fcfg[F_ALPHA], eh, head, LB)
+            else:
+                mu = fcfg[F_MU_B]
+            if icfg[I_NORM_B] != 0:
+                p = 0.0
+                for k in range(K):
+                    for j in range(J):
+                        for r in range(R):
+                            for t in range(Lw):
+                                p += fr[k, j, r, t] * fr[k, j, r, t]
+                mu = mu / (fcfg[F_EPS] + p)
+            st[S_MU_B] = mu
+            eta = fcfg[F_ETA_B]
+            keep = 1.0 - fcfg[F_LEAK_B]
+            for j in range(J):
+                for r in range(R):
+                    for t in range(Lw):
+                        g = 0.0
+                        for k in range(K):
+                            g += float(obs[err_idx[k]]) * fr[k, j, r, t]
+                        w = wb[j, r, t]
+                        wnew = keep * w - 2.0 * mu * g + eta * (w - wb_prev[j, r, t])
+                        wb_prev[j, r, t] = w
+                        wb[j, r, t] = wnew
+        if use_n:
+            if icfg[I_RULE_N] == RULE_VERSIERA:
+                mu = versiera_step(fcfg[F_BETA_N], fcfg[F_ALPHA], eh, head, LB)
+            else:
+                mu = fcfg[F_MU_N]
+            st[S_MU_N] = mu
+            mu_set = mu
+            eta = fcfg[F_ETA_N]
+            keep = 1.0 - fcfg[F_LEAK_N]
+            for o in range(No):
+                mu = mu_set
+                if icfg[I_NORM_N] != 0:  # per order: mu / (eps + sum_kj |G_kjo|^2)
+                    p = 0.0
+                    for k in range(K):
+                        for j in range(J):
+                            p += harm[o, k, j, 0] * harm[o, k, j, 0] + harm[o, k, j, 1] * harm[o, k, j, 1]
+                    mu = mu_set / (fcfg[F_EPS] + p)
+                for j in range(J):
+                    gs = 0.0
+                    gc = 0.0
+                    for k in range(K):
+                        ek = float(obs[err_idx[k]])
+                        gs += ek * rs[k, j, o]
+                        gc += ek * rc[k, j, o]
+                    w = wn[j, o, 0]
+                    wnew = keep * w - 2.0 * mu * gs + eta * (w - wn_prev[j, o, 0])
+                    wn_prev[j, o, 0] = w
+                    wn[j, o, 0] = wnew
+                    w = wn[j, o, 1]
+                    wnew = keep * w - 2.0 * mu * gc + eta * (w - wn_prev[j, o, 1])
+                    wn_prev[j, o, 1] = w
+                    wn[j, o, 1] = wnew
+
+    # -- new reference x(n) and outputs ------------------------------------------------------
+    if use_b:
+        for r in range(R):
+            if ref_mode == REF_IMC:
+                xr = dhat[r]
+            else:
+                xr = float(obs[ref_idx[r]])
+            if not math.isfinite(xr):
+                xr = 0.0
+                diverged = True
+            for t in range(Lw - 1, 0, -1):
+                xt[r, t] = xt[r, t - 1]
+            xt[r, 0] = xr
+    wmax = fcfg[F_WMAX]
+    ub_tot = 0.0
+    un_tot = 0.0
+    for j in range(J):
+        yb = 0.0
+        yn = 0.0
+        if use_b:
+            for r in range(R):
+                for t in range(Lw):
+                    w = wb[j, r, t]
+                    if not (abs(w) <= wmax):
+                        diverged = True
+                    yb += w * xt[r, t]
+        if use_n:
+            for o in range(No):
+                if not (abs(wn[j, o, 0]) <= wmax and abs(wn[j, o, 1]) <= wmax):
+                    diverged = True
+                yn += wn[j, o, 0] * math.sin(orders[o] * Phi) + wn[j, o, 1] * math.cos(orders[o] * Phi)
+        if not (abs(yb + yn) <= 1e3 * umax):
+            diverged = True
+        out[j] = yb
+        ub_tot += yb * yb
+        un_tot += yn * yn
+        vel[j + J] = yn  # vel[J:] holds the notch output of each channel
+    if diverged:
+        st[S_DIV] = 1.0
+        for j in range(J):
+            out[j] = 0.0
+            vel[j + J] = 0.0
+        wb[:] = 0.0
+        wb_prev[:] = 0.0
+        wn[:] = 0.0
+        wn_prev[:] = 0.0
+    st[S_UB] = ub_tot
+    st[S_UN] = un_tot
+
+    # collocated feedback
+    for j in range(J):
+        ufb = 0.0
+        if use_fb:
+            k = fb_sensor[j]
+            if k >= 0:
+                ek = float(obs[err_idx[k]])
+                if not math.isfinite(ek):
+                    ek = 0.0
+                raw = ek - e_prev[k] if n > 0 else 0.0
+                a = fcfg[F_FB_A]
+                vel[j] = a * vel[j] + (1.0 - a) * raw
+                ufb = -(fb_gain[j] * vel[j] + fb_pgain[j] * ek)
+        total = out[j] + vel[j + J] + ufb
+        if total > umax:
+            total = umax
+        elif total < -umax:
+            total = -umax
+        # what the broadband/internal model sees as "its" output: the clipped total minus the
+        # notch part (modelled harmonically) minus the feedback (part of the identified plant)
+        ueff = total - vel[j + J] - ufb
+        for i in range(Ls - 1, 0, -1):
+            buf_u[j, i] = buf_u[j, i - 1]
+        buf_u[j, 0] = ueff
+        out[j] = total / umax
+    for k in range(K):
+        v = float(obs[err_idx[k]])
+        e_prev[k] = v if math.isfinite(v) else 0.0
+    if use_b:
+        for r in range(R):
+            for i in range(Ls - 1, 0, -1):
+                buf_x[r, i] = buf_x[r, i - 1]
+            buf_x[r, 0] = xt[r, 0]
+    st[S_N] = n + 1.0
+
+
+@nb.njit(cache=True)
+def closed_loop(x, step, substeps, act_idx, force_limit, p, grid, codes, zero, scale, noise, n_harm,
+                work, sensors, u4, obs, delay_buf, n_samples,
+                err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain, fb_pgain, buf_x,
+                buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rs, rc,
+                rec_states, rec_phase, rec_obs, rec_forces, te_last):
+    """Plant and controller in one compiled loop; returns ``(n_done, step, diverged)``.
+
+    Reproduces ``run_episode``'s Python loop exactly: the action is rounded to float32 and
+    clipped as ``Controller.predict`` does, delayed as ``GearVibrationEnv.step`` does, and
+    the sensor noise row ``noise[i]`` (pre-drawn) is added. ``te_last[0]`` receives the last
+    value the env step returned last (the transmission error the env keeps for its info).
+    """
+    J = act_idx.shape[0]
+    K = codes.shape[0]
+    d = delay_buf.shape[0] - 1
+    out = np.empty(J)
+    a = np.empty(J)
+    nz = np.zeros(K)
+    n_grid = grid.shape[0] - 1
+    for i in range(n_samples):
+        controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
+                          fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
+                          rs, rc, out)
+        for j in range(J):
+            v = float(np.float32(out[j]))
+            if v > 1.0:
+                v = 1.0
+            elif v < -1.0:
+                v = -1.0
+            a[j] = v
+        if d > 0:
+            for m in range(d, 0, -1):
+                for j in range(J):
+                    delay_buf[m, j] = delay_buf[m - 1, j]
+            for j in range(J):
+                delay_buf[0, j] = a[j]
+                a[j] = delay_buf[d, j]
+        if noise.shape[0] > 0:
+            for k in range(K):
+                nz[k] = noise[i, k]
+        res = _env_step(x, step, substeps, a, act_idx, force_limit, p, grid, codes, zero,
+                        scale, nz, n_harm, work, sensors, u4, obs)
+        step = res[0]
+        div = res[1]
+        te_last[0] = res[-1]
+        for c in range(x.shape[0]):
+            rec_states[i, c] = x[c]
+        rec_phase[i] = grid[step % n_grid]
+        for k in range(K):
+            rec_obs[i, k] = obs[k]
+        for j in range(J):
+            rec_forces[i, j] = u4[act_idx[j]]
+        if div:
+            return i + 1, step, True
+    return n_samples, step, False
