@@ -41,8 +41,9 @@ MOMENTA = (0.0, 0.3, 0.5, 0.8)
 CLAIM_RUNS: dict[str, ClaimRun] = {
     "fxlms_1e-3": ClaimRun("fxlms", (("step_size", 1e-3),), ALL),
     "fxlms_1e-6": ClaimRun("fxlms", (("step_size", 1e-6),), ALL),
-    "vsm_1e-3": ClaimRun("vsmfxlms", (("step_size", 1e-3),), (F1, F2)),
-    "vsm_1e-6": ClaimRun("vsmfxlms", (("step_size", 1e-6),), ALL),
+    # VSMFxLMS's step is the versiera bound beta: mu(n) = beta (1 - 1 / (1 + alpha E(n))) < beta (Eq. 15)
+    "vsm_1e-3": ClaimRun("vsmfxlms", (("beta", 1e-3),), (F1, F2)),
+    "vsm_1e-6": ClaimRun("vsmfxlms", (("beta", 1e-6),), ALL),
     **{f"fxlms_1e-6_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-6), ("momentum", eta)), ALL)
        for eta in MOMENTA},
     **{f"fxlms_1e-3_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-3), ("momentum", eta)), (F1,))

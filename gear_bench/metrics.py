@@ -67,7 +67,9 @@ METRICS: dict[str, tuple[str, str, str]] = {
                                                   "1 dB of its final value"),
     "convergence_s": ("AC", "s", "the same in seconds"),
     "late_growth_db": ("AC", "dB", "last group's RMS over the lowest group's RMS; > 6 dB = unstable"),
-    "unstable": ("-", "-", "diverged, or late_growth_db > 6 dB (the filter helps first, then blows up)"),
+    "unstable": ("-", "-", "diverged, or the controller reports its filter diverged, or late_growth_db > 6 dB "
+                           "(the filter helps first, then blows up)"),
+    "controller_diverged": ("-", "-", "the controller's own divergence flag (its filter blew up and stopped)"),
     "control_rms": ("full", "N", "RMS actuator force over the final window, all actuators pooled"),
     "control_peak": ("full", "N", "largest |force| in the episode"),
     "saturation_fraction": ("-", "-", "share of (sample, actuator) pairs at the force limit"),
@@ -132,7 +134,7 @@ def amplitude_spectrum(x: np.ndarray, samples_per_mesh: int) -> tuple[np.ndarray
     """``(orders, amplitude)`` of ``x`` (mean removed, Hann window, amplitude-corrected)."""
     x = np.asarray(x, dtype=np.float64)
     n = x.shape[0]
-    w = np.hanning(n)
+    w = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)  # periodic Hann: exact on the bins
     spec = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / w.sum()
     orders = np.fft.rfftfreq(n, d=1.0 / samples_per_mesh)  # cycles per mesh period = mesh order
     return orders, spec

@@ -40,7 +40,7 @@ SCALAR_STATS = ("rms", "rms_full", "rms_all_sensors", "dte_rms", "dte_rms_full",
                 "mesh_force_rms_full", "control_rms", "control_rms_episode", "control_peak",
                 "saturation_fraction", "peak_amplitude", "peak_order", "off_harmonic_rms",
                 "harmonic1_amplitude", "harmonic2_amplitude", "harmonic3_amplitude", "convergence_periods",
-                "convergence_s", "late_growth_db", "unstable", "diverged", "n_done", "n_requested")
+                "convergence_s", "late_growth_db", "unstable", "diverged", "controller_diverged", "n_done", "n_requested")
 
 
 def load_manifest(out: Path, name: str) -> dict[str, Any] | None:

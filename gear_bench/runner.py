@@ -24,6 +24,7 @@ import importlib.util
 import json
 import math
 import os
+import re
 import sys
 import time
 import traceback
@@ -173,7 +174,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         try:
             policy = controllers.make(config["controller"], env=env, **config["kwargs"])
         except ImportError as exc:
-            result.update(status="skipped", message=f"{type(exc).__name__}: {exc}")
+            result.update(status="skipped", message=short_message(exc))
             return result, None
         result["make_wall_s"] = time.perf_counter() - t0
         cost: dict[str, Any] = {}
@@ -186,14 +187,25 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         result["wall_s"] = float(rec.wall_s)
         result["samples_per_s"] = rec.n_done / rec.wall_s if rec.wall_s > 0 else math.nan
         result["stats"] = _jsonable(metrics.episode_stats(rec, env, spec))
-        for attr in ("diverged", "filter_diverged"):
-            if attr in vars(policy) and isinstance(vars(policy)[attr], (bool, np.bool_)):
-                result["stats"]["controller_" + attr] = bool(vars(policy)[attr])
+        # an adaptive filter that blew up reports it (and stops adapting) without the plant diverging
+        flag = vars(policy).get("diverged")
+        if isinstance(flag, (bool, np.bool_)):
+            result["stats"]["controller_diverged"] = bool(flag)
+            result["stats"]["unstable"] = bool(result["stats"]["unstable"] or flag)
         return result, metrics.episode_arrays(rec, env)
     except Exception as exc:  # a failing controller is reported in the results, not fatal to the run
-        result.update(status="error", message=f"{type(exc).__name__}: {exc}",
-                      traceback=traceback.format_exc(limit=8))
+        result.update(status="error", message=short_message(exc), traceback=traceback.format_exc(limit=8))
         return result, None
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def short_message(exc: BaseException, limit: int = 300) -> str:
+    """``Type: first line of the message`` without terminal colour codes, at most ``limit`` characters."""
+    text = _ANSI.sub("", str(exc)).strip().splitlines()
+    msg = f"{type(exc).__name__}: {text[0] if text else ''}"
+    return msg if len(msg) <= limit else msg[: limit - 3] + "..."
 
 
 # -- the cache --------------------------------------------------------------------------------------
