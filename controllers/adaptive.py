@@ -103,6 +103,7 @@ class KernelController(Controller):
                  velocity_filter: float = 0.0,
                  secondary_path: SecondaryPath | str | None = None,
                  identification: dict[str, Any] | None = None,
+                 harmonic_model: str = "measured",
                  force_unit: float | None = None, seed: int | None = None) -> None:
         if env is None or not hasattr(env, "unwrapped"):
             raise ValueError("env is required: pass the GearVibrationEnv (or gym.make env) to control")
@@ -188,6 +189,9 @@ class KernelController(Controller):
         self._use_fb = use_fb
 
         # secondary path (only adaptive parts need it)
+        if harmonic_model not in ("measured", "fir"):
+            raise ValueError(f"harmonic_model = {harmonic_model!r} is invalid: choose 'measured' or 'fir'")
+        self.harmonic_model = harmonic_model
         self.identification = dict(identification or {})
         self.secondary_path: SecondaryPath | None = None
         if isinstance(secondary_path, str):
@@ -225,6 +229,8 @@ class KernelController(Controller):
             return {}
         kw = dict(self.identification)
         kw.setdefault("force_unit", self.force_unit)
+        if self.notch and self.harmonic_model == "measured":
+            kw.setdefault("harmonic_orders", self.orders)
         if seed is not None:
             kw.setdefault("seed", seed)
         sp = identify_secondary_path(env, operating_controller=self._operating_controller(), **kw)
@@ -242,13 +248,13 @@ class KernelController(Controller):
             if not math.isclose(sp.force_unit, self.force_unit, rel_tol=1e-12):
                 raise ValueError(f"secondary_path force_unit {sp.force_unit} differs from {self.force_unit}")
             sh = sp.fir.copy()
-            harm_c = sp.harmonic_gains(self.orders)
+            harm = sp.harmonic_matrix_for(self.orders)
         else:
             sh = np.zeros((K, J, 1))
-            harm_c = np.zeros((len(self.orders), K, J), dtype=np.complex128)
+            harm = np.zeros((len(self.orders), K, J, len(self.orders), 2, 2))
         self.secondary_path = sp
         self._sh = np.ascontiguousarray(sh)
-        self._harm = np.ascontiguousarray(np.stack([harm_c.real, harm_c.imag], axis=-1))
+        self._harm = np.ascontiguousarray(harm)
         Ls = self._sh.shape[2]
         No = len(self.orders)
         icfg = np.zeros(N_ICFG, dtype=np.int64)
@@ -287,15 +293,15 @@ class KernelController(Controller):
         self._st[S_ADAPT] = 1.0
         self._vel = np.zeros(2 * J)
         self._e_prev = np.zeros(K)
-        self._rs = np.zeros((K, J, No))
-        self._rc = np.zeros((K, J, No))
+        self._rn = np.zeros((K, J, No, 2))
+        self._trig = np.zeros((No, 2))
         self._out = np.zeros(J)
 
     def _kernel_args(self) -> tuple:
         return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._sh, self._harm,
                 self._fb_sensor, self._fb_gain, self._fb_pgain, self._buf_x, self._buf_u, self._fr, self._xt,
                 self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh, self._st, self._vel,
-                self._e_prev, self._rs, self._rc)
+                self._e_prev, self._rn, self._trig)
 
     # -- policy protocol ---------------------------------------------------------------------
     def _reset(self) -> None:

@@ -33,12 +33,16 @@ period-doubled and chaotic states, sub-harmonics ``m / M`` of the *unwrapped* me
 ``Phi``, which a tachometer count gives)::
 
     y_nj(n)  = sum_o a_jo sin(o Phi_n) + b_jo cos(o Phi_n)
-    G_kjo    = sum_i Sh_kj[i] exp(-i o omega_0 (i + 1)),   omega_0 = 2 pi / samples_per_mesh
-    rs_kjo   = Re G sin(o Phi) + Im G cos(o Phi),   rc_kjo = Re G cos(o Phi) - Im G sin(o Phi)
+    rs_kjo   = sum_m C[m,k,j,o,s,0] sin(m Phi) + C[m,k,j,o,s,1] cos(m Phi)    (rc_kjo: input cos)
     a_jo    <- a_jo - 2 mu(n) sum_k e_k rs_kjo,   b_jo <- b_jo - 2 mu(n) sum_k e_k rc_kjo   (Eq. 13)
 
-``G`` is the harmonic gain/phase matrix of the identified path: exact for a tone whatever
-the FIR truncation.
+``C`` is the *harmonic transfer matrix*: the steady response of sensor ``k`` at order ``m``
+(sin, cos amplitudes) to a unit sine / cosine force at order ``o`` on actuator ``j``. The
+meshing gear is linear *periodically time-varying* about its orbit (the mesh stiffness
+switches every period), so a force at order ``o`` also answers at ``o +- 1``: on this plant at
+``Omega = 0.52`` a force at order 2 answers as much at order 3 as at order 2. An LTI model
+(the diagonal ``C[o, ., ., o]`` from the FIR: ``G = sum_i Sh[i] exp(-1j o omega_0 (i + 1))``,
+``omega_0 = 2 pi / samples_per_mesh``) is the fallback.
 
 Step-size rules, per weight set (broadband / notch):
 fixed ``mu``; versiera (Eq. 14) ``mu(n) = beta (1 - 1 / (1 + alpha e(n)^2))``; block-weighted
@@ -105,7 +109,7 @@ def versiera_step(beta, alpha, eh, head, L):
 @nb.njit(cache=True)
 def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
                       fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
-                      rs, rc, out):
+                      rn, trig, out):
     """One control sample: adapt from the error in ``obs``, write the next action into ``out``.
 
     ``obs`` is the observation (any float dtype); ``out`` (J) receives the action in units of
@@ -151,17 +155,20 @@ def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_se
     if not finite:
         diverged = True
 
-    # notch filtered references at n (harmonic model of the identified path)
+    # notch filtered references at n: harmonic transfer matrix of the identified path
+    # rn[k, j, o, c] = sum_m C[m, k, j, o, c, 0] sin(m Phi) + C[m, k, j, o, c, 1] cos(m Phi)
     if use_n:
-        for o in range(No):
-            so = math.sin(orders[o] * Phi)
-            co = math.cos(orders[o] * Phi)
-            for k in range(K):
-                for j in range(J):
-                    gr = harm[o, k, j, 0]
-                    gi = harm[o, k, j, 1]
-                    rs[k, j, o] = gr * so + gi * co
-                    rc[k, j, o] = gr * co - gi * so
+        for m in range(No):
+            trig[m, 0] = math.sin(orders[m] * Phi)
+            trig[m, 1] = math.cos(orders[m] * Phi)
+        for k in range(K):
+            for j in range(J):
+                for o in range(No):
+                    for c in range(2):
+                        acc = 0.0
+                        for m in range(No):
+                            acc += harm[m, k, j, o, c, 0] * trig[m, 0] + harm[m, k, j, o, c, 1] * trig[m, 1]
+                        rn[k, j, o, c] = acc
     # broadband filtered references r_kjr(n) from x(n-1-i)
     if use_b:
         for k in range(K):
@@ -189,7 +196,7 @@ def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_se
                     acc -= sh[k, j, i] * buf_u[j, i]
                 if use_n:
                     for o in range(No):
-                        acc -= wn[j, o, 0] * rs[k, j, o] + wn[j, o, 1] * rc[k, j, o]
+                        acc -= wn[j, o, 0] * rn[k, j, o, 0] + wn[j, o, 1] * rn[k, j, o, 1]
             dhat[k] = acc
 
     # -- adaptation ------------------------------------------------------------------------
@@ -233,17 +240,19 @@ def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_se
                 mu = mu_set
                 if icfg[I_NORM_N] != 0:  # per order: mu / (eps + sum_kj |G_kjo|^2)
                     p = 0.0
-                    for k in range(K):
-                        for j in range(J):
-                            p += harm[o, k, j, 0] * harm[o, k, j, 0] + harm[o, k, j, 1] * harm[o, k, j, 1]
+                    for m in range(No):
+                        for k in range(K):
+                            for j in range(J):
+                                for ab in range(2):
+                                    p += 0.5 * (harm[m, k, j, o, 0, ab] ** 2 + harm[m, k, j, o, 1, ab] ** 2)
                     mu = mu_set / (fcfg[F_EPS] + p)
                 for j in range(J):
                     gs = 0.0
                     gc = 0.0
                     for k in range(K):
                         ek = float(obs[err_idx[k]])
-                        gs += ek * rs[k, j, o]
-                        gc += ek * rc[k, j, o]
+                        gs += ek * rn[k, j, o, 0]
+                        gc += ek * rn[k, j, o, 1]
                     w = wn[j, o, 0]
                     wnew = keep * w - 2.0 * mu * gs + eta * (w - wn_prev[j, o, 0])
                     wn_prev[j, o, 0] = w
@@ -283,7 +292,7 @@ def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_se
             for o in range(No):
                 if not (abs(wn[j, o, 0]) <= wmax and abs(wn[j, o, 1]) <= wmax):
                     diverged = True
-                yn += wn[j, o, 0] * math.sin(orders[o] * Phi) + wn[j, o, 1] * math.cos(orders[o] * Phi)
+                yn += wn[j, o, 0] * trig[o, 0] + wn[j, o, 1] * trig[o, 1]
         if not (abs(yb + yn) <= 1e3 * umax):
             diverged = True
         out[j] = yb
@@ -342,7 +351,7 @@ def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_se
 def closed_loop(x, step, substeps, act_idx, force_limit, p, grid, codes, zero, scale, noise, n_harm,
                 work, sensors, u4, obs, delay_buf, n_samples,
                 err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain, fb_pgain, buf_x,
-                buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rs, rc,
+                buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig,
                 rec_states, rec_phase, rec_obs, rec_forces, te_last):
     """Plant and controller in one compiled loop; returns ``(n_done, step, diverged)``.
 
@@ -361,7 +370,7 @@ def closed_loop(x, step, substeps, act_idx, force_limit, p, grid, codes, zero, s
     for i in range(n_samples):
         controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
                           fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
-                          rs, rc, out)
+                          rn, trig, out)
         for j in range(J):
             v = float(np.float32(out[j]))
             if v > 1.0:

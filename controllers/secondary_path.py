@@ -88,6 +88,8 @@ class SecondaryPath:
     truncated_energy: float  # relative energy of the taps dropped by the length choice
     cost: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    harmonic_orders: np.ndarray | None = None  # (O,) orders of a measured harmonic matrix
+    harmonic_matrix: np.ndarray | None = None  # (O, K, J, O, 2, 2) measured C[m, k, j, o, c, ab]
 
     def __post_init__(self) -> None:
         self.fir = np.ascontiguousarray(self.fir, dtype=np.float64)
@@ -111,6 +113,26 @@ class SecondaryPath:
     def length(self) -> int:
         return int(self.fir.shape[2])
 
+    def harmonic_matrix_for(self, orders: np.ndarray) -> np.ndarray:
+        """Harmonic transfer matrix ``C[m, k, j, o, c, ab]`` for ``orders`` (see kernels).
+
+        The measured matrix when it was identified for exactly these orders, else the LTI
+        (diagonal) one from the FIR estimate.
+        """
+        orders = np.asarray(orders, dtype=np.float64).reshape(-1)
+        if (self.harmonic_matrix is not None and self.harmonic_orders is not None
+                and self.harmonic_orders.shape == orders.shape and np.allclose(self.harmonic_orders, orders)):
+            return self.harmonic_matrix.copy()
+        G = self.harmonic_gains(orders)  # (O, K, J)
+        O, K, J = G.shape
+        C = np.zeros((O, K, J, O, 2, 2))
+        for o in range(O):
+            C[o, :, :, o, 0, 0] = G[o].real  # sin input -> Re G sin + Im G cos
+            C[o, :, :, o, 0, 1] = G[o].imag
+            C[o, :, :, o, 1, 0] = -G[o].imag  # cos input -> Re G cos - Im G sin
+            C[o, :, :, o, 1, 1] = G[o].real
+        return C
+
     def harmonic_gains(self, orders: np.ndarray | list[float]) -> np.ndarray:
         """Complex gains ``G[o, k, j]`` of the path at mesh orders ``orders``."""
         orders = np.asarray(orders, dtype=np.float64).reshape(-1)
@@ -131,8 +153,11 @@ class SecondaryPath:
             "force_unit": self.force_unit, "decay_length": self.decay_length,
             "truncated_energy": self.truncated_energy, "cost": self.cost, "meta": self.meta,
         }
+        extra = {}
+        if self.harmonic_matrix is not None:
+            extra = {"harmonic_orders": self.harmonic_orders, "harmonic_matrix": self.harmonic_matrix}
         np.savez(path, fir=self.fir, impulse_response=self.impulse_response,
-                 header=np.array(json.dumps(header, default=_json_default)))
+                 header=np.array(json.dumps(header, default=_json_default)), **extra)
         return path
 
     @classmethod
@@ -148,7 +173,9 @@ class SecondaryPath:
             return cls(z["fir"], z["impulse_response"], int(header["samples_per_mesh"]),
                        float(header["sample_time"]), float(header["force_unit"]),
                        int(header["decay_length"]), float(header["truncated_energy"]),
-                       header.get("cost", {}), header.get("meta", {}))
+                       header.get("cost", {}), header.get("meta", {}),
+                       z["harmonic_orders"] if "harmonic_orders" in z.files else None,
+                       z["harmonic_matrix"] if "harmonic_matrix" in z.files else None)
 
 
 def _json_default(o):
@@ -203,7 +230,9 @@ def _choose_length(h: np.ndarray, tail_tolerance: float, max_length: int) -> tup
 def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float | None = None,
                             seed: int = 12345, max_taps: int = 1024, max_length: int = 256,
                             tail_tolerance: float = 1e-3, force_unit: float | None = None,
-                            operating_controller=None, use_cache: bool = True) -> SecondaryPath:
+                            operating_controller=None, harmonic_orders: np.ndarray | None = None,
+                            harmonic_samples: int = 3200, harmonic_settle: int = 1600,
+                            use_cache: bool = True) -> SecondaryPath:
     """Identify ``S`` on a separate copy of ``env`` (see the module docstring).
 
     ``injection_rms`` defaults to 10% of the force limit (N). ``operating_controller``: the
@@ -230,7 +259,8 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()
     key = json.dumps({"env": _kwargs_key(kw), "n": n_samples, "rms": injection_rms, "seed": seed,
                       "taps": max_taps, "len": max_length, "tol": tail_tolerance, "fu": force_unit,
-                      "op": op_key}, sort_keys=True, default=_json_default)
+                      "op": op_key, "ho": None if harmonic_orders is None else list(map(float, harmonic_orders)),
+                      "hs": harmonic_samples, "hset": harmonic_settle}, sort_keys=True, default=_json_default)
     if use_cache and key in _CACHE:
         return _CACHE[key]
 
@@ -240,12 +270,12 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     fl = copy.force_limit
     rng = np.random.default_rng(seed)
 
-    def run(inject: np.ndarray | None) -> np.ndarray:
+    def run(inject: np.ndarray | None, n_run: int = n_samples) -> np.ndarray:
         obs, _ = copy.reset(seed=seed)
         if operating_controller is not None:
             operating_controller.reset()
-        out = np.empty((n_samples, K))
-        for i in range(n_samples):
+        out = np.empty((n_run, K))
+        for i in range(n_run):
             a = np.zeros(J)
             if operating_controller is not None:
                 a = np.asarray(operating_controller.predict(obs)[0], dtype=np.float64)
@@ -271,6 +301,15 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
         h[:, j, :] = _ls_fir(v / force_unit, ej - e0, max_taps)
     length, decay, truncated = _choose_length(h, tail_tolerance, max_length)
     total_samples = n_samples * (J + 1)
+    hm = None
+    ho = None
+    if harmonic_orders is not None:
+        ho = np.asarray(harmonic_orders, dtype=np.float64).reshape(-1)
+        if ho.size == 0 or np.any(ho <= 0) or not np.all(np.isfinite(ho)):
+            raise ValueError(f"harmonic_orders = {harmonic_orders!r} is invalid: give positive mesh orders")
+        hm, n_h = _harmonic_matrix(run, copy, ho, injection_rms / force_unit, force_unit, harmonic_settle,
+                                   harmonic_samples)
+        total_samples += n_h
     cost = {"samples": int(total_samples), "injected_samples": int(n_samples * J),
             "injection_rms_N": float(np.mean(applied_rms)),
             "plant_time_s": float(total_samples * copy.sample_time),
@@ -280,11 +319,52 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
             "chosen_length": length, "tail_tolerance": tail_tolerance,
             "operating_controller": op_key}
     sp = SecondaryPath(h[:, :, :length].copy(), h, copy.system.samples_per_mesh, copy.sample_time,
-                       float(force_unit), decay, truncated, cost, meta)
+                       float(force_unit), decay, truncated, cost, meta, ho, hm)
     copy.close()
     if use_cache:
         _CACHE[key] = sp
     return sp
+
+
+def _harmonic_matrix(run, env, orders, amp, force_unit, settle, n_an):
+    """Sine-injection estimate of ``C[m, k, j, o, c, ab]``; returns ``(C, samples used)``."""
+    N = env.system.samples_per_mesh
+    J = len(env.actuators)
+    n_run = settle + n_an
+    e0 = run(None, n_run)
+    K = e0.shape[1]
+    # phase of the controller's unwrapped mesh phase: Phi_n = phi_0 + 2 pi n / N, n = observation index
+    i_in = np.arange(n_run)  # force of sample i acts during i -> i + 1, applied at controller phase Phi_i
+    phi0 = 2.0 * math.pi * env.system.phase_of_step(int(_START_STEP(env)))
+    Phi_in = phi0 + 2.0 * math.pi * i_in / N
+    Phi_out = Phi_in + 2.0 * math.pi / N  # observation i (after step i) is controller sample i + 1
+    sl = slice(settle, n_run)
+    O = orders.shape[0]
+    C = np.zeros((O, K, J, O, 2, 2))
+    used = n_run
+    for j in range(J):
+        for o in range(O):
+            for c in range(2):
+                f = np.sin if c == 0 else np.cos
+                inj = np.zeros((n_run, J))
+                inj[:, j] = amp * force_unit * f(orders[o] * Phi_in)
+                d = run(inj, n_run) - e0
+                used += n_run
+                for m in range(O):
+                    s_m = np.sin(orders[m] * Phi_out[sl])
+                    c_m = np.cos(orders[m] * Phi_out[sl])
+                    # least squares on [sin, cos] (exact projection when the window holds whole periods)
+                    A = np.stack([s_m, c_m], axis=1)
+                    coef, *_ = np.linalg.lstsq(A, d[sl], rcond=None)  # (2, K)
+                    C[m, :, j, o, c, 0] = coef[0] / amp
+                    C[m, :, j, o, c, 1] = coef[1] / amp
+    return C, used
+
+
+def _START_STEP(env) -> int:
+    from gear_env.env import starting_state
+
+    return starting_state(env.system, env.burn_in_periods)[1]
 
 
 def default_force_unit(env) -> float:

@@ -1,0 +1,240 @@
+"""Adaptive controllers: promises of the update rules on linear test plants, and the policy contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import controllers
+from controllers.adaptive import FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS
+from controllers.kernels import F_UMAX, versiera_step
+from controllers.secondary_path import SecondaryPath, default_force_unit
+from gear_env.env import GearVibrationEnv
+
+N = 20  # samples per mesh period of the test env
+
+
+@pytest.fixture(scope="module")
+def env():
+    return GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=10)
+
+
+def path_from_taps(env, s: np.ndarray) -> SecondaryPath:
+    return SecondaryPath(s, s, N, env.sample_time, default_force_unit(env), s.shape[2], 0.0)
+
+
+def obs_vector(e, Phi, H=3):
+    o = np.zeros(2 + 2 * H)
+    o[:2] = e
+    h = np.arange(1, H + 1)
+    o[2::2] = np.sin(h * Phi)
+    o[3::2] = np.cos(h * Phi)
+    return o
+
+
+def simulate(ctrl, s, d_fn, n):
+    """Linear plant e = d + S * u (taps at delays 1..L); returns errors (n, K)."""
+    umax = ctrl._fcfg[F_UMAX]
+    L = s.shape[2]
+    u_hist = np.zeros((s.shape[1], L))
+    E = np.empty((n, s.shape[0]))
+    for i in range(n):
+        Phi = 2 * np.pi * i / N
+        e = d_fn(i, Phi) + np.einsum("kji,ji->k", s, u_hist)
+        a, _ = ctrl.predict(obs_vector(e, Phi))
+        u_hist[:, 1:] = u_hist[:, :-1]
+        u_hist[:, 0] = np.asarray(a, dtype=np.float64) * umax
+        E[i] = e
+    return E
+
+
+def test_fxlms_matches_lms_when_secondary_path_is_identity(env):
+    # identity path (one-sample delay, no cross terms) and a 'sensor' reference: the update is
+    # plain LMS on the reference tap line; compute that LMS here and compare to 1e-12
+    s = np.zeros((2, 2, 1))
+    s[0, 0, 0] = s[1, 1, 0] = 1.0
+    mu, L = 1e-3, 4
+    ctrl = FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=mu,
+                 filter_length=L)
+    ctrl.reset()
+    umax = ctrl._fcfg[F_UMAX]
+    rng = np.random.default_rng(1)
+    e_seq = rng.normal(size=(300, 2))
+    w = np.zeros((2, 2, L))  # (j, r, t)
+    x_taps = np.zeros((2, L))
+    fr_taps = np.zeros((2, 2, 2, L))  # (k, j, r, t)
+    x_prev = np.zeros(2)
+    for i in range(300):
+        e = e_seq[i]
+        ctrl.predict(obs_vector(e, 2 * np.pi * i / N))
+        # reference LMS: filtered reference through identity = previous reference sample
+        fr_taps[..., 1:] = fr_taps[..., :-1]
+        for k in range(2):
+            fr_taps[k, k, :, 0] = x_prev
+            fr_taps[k, 1 - k, :, 0] = 0.0
+        if i > 0:
+            w -= 2 * mu * np.einsum("k,kjrt->jrt", e, fr_taps)
+        x_taps[:, 1:] = x_taps[:, :-1]
+        x_taps[:, 0] = e
+        x_prev = e.copy()
+        y = np.einsum("jrt,rt->j", w, x_taps)
+        assert np.all(np.abs(y) < umax)
+    np.testing.assert_allclose(ctrl.weights["broadband"], w, rtol=0, atol=1e-12)
+
+
+def test_fxlms_converges_to_the_known_optimum(env):
+    # single path, IMC reference with the exact model: x = d. For d = A sin(w n) the optimum
+    # 2-tap filter makes S * (w0 x(n) + w1 x(n-1)) = -d; FxLMS must reach zero error and those weights
+    s = np.zeros((2, 2, 1))
+    s[0, 0, 0] = 0.8
+    s[1, 1, 0] = 0.5
+    ctrl = FxLMS(env, secondary_path=path_from_taps(env, s), step_size=2e-2, filter_length=2)
+    E = simulate(ctrl, s, lambda i, Phi: np.array([np.sin(Phi), np.cos(2 * Phi)]), 20000)
+    assert np.sqrt(np.mean(E[-500:] ** 2)) < 1e-3
+    # optimum: u(n) = -d(n+1)/S = w0 d(n) + w1 d(n-1): sin(a + w) = 2 cos w sin a - sin(a - w)
+    w_ = 2 * np.pi / N
+    for j, g, w in ((0, 0.8, w_), (1, 0.5, 2 * w_)):
+        np.testing.assert_allclose(ctrl.weights["broadband"][j, j], [-2 * np.cos(w) / g, 1.0 / g], atol=1e-3)
+        assert np.all(np.abs(ctrl.weights["broadband"][j, 1 - j]) < 1e-3)
+
+
+def test_notch_cancels_a_tone_through_a_known_path_by_40_dB(env):
+    s = np.zeros((2, 2, 5))
+    s[0, 0] = [0.5, -0.3, 0.2, 0.1, 0.05]
+    s[1, 1] = [0.4, 0.2, -0.1, 0.0, 0.02]
+    s[0, 1] = [0.1, 0.0, 0.05, 0.0, 0.0]
+    s[1, 0] = [0.05, 0.1, 0.0, 0.0, 0.0]
+    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=3,
+                      subharmonic_denominator=1, step_size=0.1, normalised=True)
+
+    def d(i, Phi):
+        # small enough that the forces stay inside the force limit (no clipping)
+        return 0.1 * np.array([np.sin(Phi + 0.3) + 0.5 * np.cos(2 * Phi), 0.7 * np.sin(3 * Phi)])
+
+    E = simulate(ctrl, s, d, 4000)
+    D = np.array([d(i, 2 * np.pi * i / N) for i in range(4000)])
+    reduction = 20 * np.log10(np.sqrt(np.mean(E[-500:] ** 2)) / np.sqrt(np.mean(D[-500:] ** 2)))
+    assert reduction <= -40.0
+
+
+def test_combined_structure_converges_on_linear_plant(env):
+    s = np.zeros((2, 2, 4))
+    s[0, 0] = [0.6, 0.2, 0.1, 0.0]
+    s[1, 1] = [0.5, -0.1, 0.05, 0.0]
+    for cls, kw in ((FxLMSNotch, {"step_size": 5e-3}),
+                    (VSMFxLMS, {"beta": 1e-2, "alpha": 10.0, "momentum": 0.3})):
+        ctrl = cls(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                   subharmonic_denominator=1, filter_length=4, **kw)
+        E = simulate(ctrl, s, lambda i, Phi: np.array([np.sin(Phi), 0.5 * np.cos(2 * Phi + 1.0)]), 4000)
+        assert np.sqrt(np.mean(E[-500:] ** 2)) < 0.05 * np.sqrt(np.mean(E[:100] ** 2)), cls.name
+
+
+def test_momentum_update_obeys_eq22(env):
+    s = np.zeros((2, 2, 2))
+    s[0, 0] = [0.7, 0.2]
+    s[1, 1] = [0.5, 0.1]
+    mu, eta = 3e-3, 0.6
+    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                      subharmonic_denominator=1, step_size=mu, momentum=eta)
+    rng = np.random.default_rng(3)
+    w_prev = np.zeros((2, 2, 2))
+    w = np.zeros((2, 2, 2))
+    for i in range(50):
+        Phi = 2 * np.pi * i / N
+        e = rng.normal(size=2)
+        ctrl.predict(obs_vector(e, Phi))
+        if i == 0:
+            assert np.all(ctrl.weights["notch"] == 0.0)
+            continue
+        grad = np.einsum("k,kjoc->joc", e, ctrl._rn)  # filtered references used at this sample
+        expected = w - 2 * mu * grad + eta * (w - w_prev)
+        np.testing.assert_allclose(ctrl.weights["notch"], expected, rtol=0, atol=1e-13)
+        w_prev, w = w, expected
+
+
+def test_versiera_step_is_bounded_and_grows_with_weighted_error_energy():
+    beta, alpha, L = 0.01, 5.0, 4
+    eh = np.zeros(L)
+    prev = -1.0
+    for v in (0.0, 0.1, 1.0, 10.0, 1e6):
+        eh[:] = v
+        mu = versiera_step(beta, alpha, eh, L - 1, L)
+        assert 0.0 <= mu < beta
+        assert mu > prev or (v == 1e6 and mu >= prev)
+        prev = mu
+    # weights l / L: the newest sample (head) counts 1, the oldest 1/L (Eq. 15)
+    eh[:] = 0.0
+    head = 2
+    eh[head] = 1.0
+    assert versiera_step(beta, alpha, eh, head, L) == pytest.approx(beta * (1 - 1 / (1 + alpha * 1.0)), abs=1e-15)
+    eh[:] = 0.0
+    eh[(head + 1) % L] = 1.0  # the oldest of the block
+    assert versiera_step(beta, alpha, eh, head, L) == pytest.approx(beta * (1 - 1 / (1 + alpha / L)), abs=1e-15)
+    # L = 1 is Eq. 14
+    assert versiera_step(beta, alpha, np.array([2.0]), 0, 1) == pytest.approx(beta * (1 - 1 / (1 + 2 * alpha)))
+
+
+def test_diverging_filter_stops_and_never_outputs_nan(env):
+    s = np.zeros((2, 2, 1))
+    s[0, 0, 0] = s[1, 1, 0] = 1.0
+    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=1,
+                      subharmonic_denominator=1, step_size=50.0, max_weight=1e6)
+    E = simulate(ctrl, -s, lambda i, Phi: np.array([np.sin(Phi), 0.0]), 300)  # wrong-sign plant
+    assert ctrl.diverged and ctrl.info["diverged"]
+    assert np.all(np.isfinite(E))
+    a, _ = ctrl.predict(obs_vector([np.nan, 1.0], 0.0))
+    assert np.all(a == 0.0)
+    ctrl.reset()
+    assert not ctrl.diverged and np.all(ctrl.weights["notch"] == 0.0)
+
+
+def test_same_seed_same_actions_and_reset_clears_state(env):
+    s = np.zeros((2, 2, 3))
+    s[0, 0] = [0.6, 0.2, 0.1]
+    s[1, 1] = [0.5, -0.1, 0.05]
+    ctrl = VSMFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                    subharmonic_denominator=2, filter_length=4, beta=1e-2)
+
+    def actions():
+        ctrl.reset()
+        rng = np.random.default_rng(7)
+        out = []
+        for i in range(200):
+            a, _ = ctrl.predict(obs_vector(rng.normal(size=2), 2 * np.pi * i / N))
+            out.append(a)
+        return np.array(out)
+
+    a1 = actions()
+    assert np.any(a1 != 0)
+    a2 = actions()
+    np.testing.assert_array_equal(a1, a2)
+    ctrl.reset()
+    assert np.all(ctrl.weights["broadband"] == 0) and np.all(ctrl.weights["notch"] == 0)
+    assert ctrl.info["samples"] == 0
+
+
+def test_velocity_feedback_is_minus_gain_times_backward_difference(env):
+    g = 2e4
+    ctrl = controllers.make("velocity-feedback", env=env, gain=g)
+    bc, T, fl = env.params.displacement_scale, env.sample_time, env.force_limit
+    y = np.array([[0.0, 0.0], [0.01, -0.02], [0.03, -0.01]])
+    out = [ctrl.predict(obs_vector(v, 0.0))[0] for v in y]
+    assert np.all(out[0] == 0)
+    for i in (1, 2):
+        expected = np.clip(-g * (y[i] - y[i - 1]) * bc / T / fl, -1, 1)
+        np.testing.assert_allclose(out[i], expected, rtol=1e-6)
+
+
+def test_registry_names_and_bad_input(env):
+    for name in ("none", "velocity-feedback", "fxlms", "notch-fxlms", "fxlms+notch", "vsmfxlms", "vsmfxlms+vfb"):
+        assert name in controllers.available()
+    with pytest.raises(ValueError, match="step_rule"):
+        FxLMS(env, secondary_path=path_from_taps(env, np.ones((2, 2, 1))), step_rule="adam")
+    with pytest.raises(ValueError, match="momentum"):
+        VSMFxLMS(env, secondary_path=path_from_taps(env, np.ones((2, 2, 1))), momentum=1.0)
+    with pytest.raises(ValueError, match="reference"):
+        FxLMS(env, secondary_path=path_from_taps(env, np.ones((2, 2, 1))), reference="mic")
+    with pytest.raises(ValueError, match="env is required"):
+        controllers.make("fxlms")
+    with pytest.raises(ValueError, match="harmonics >= 1"):
+        controllers.make("none", env=GearVibrationEnv(harmonics=0, burn_in_periods=10))
