@@ -313,7 +313,9 @@ class KernelController(Controller):
         if observation.shape[0] != len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics:
             raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives "
                              f"{len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics}")
-        controller_update(observation, *self._kernel_args(), self._out)
+        # the env's observations are float32: use the float32 specialisation, the one the compiled
+        # closed loop runs, so both paths give bit-identical results
+        controller_update(observation.astype(np.float32), *self._kernel_args(), self._out)
         self.diverged = bool(self._st[S_DIV])
         return self._out.copy()
 

@@ -1,0 +1,99 @@
+"""Secondary-path identification on a copy of the env, its file, and the compiled closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import controllers
+from controllers.secondary_path import SecondaryPath, clear_cache, identify_secondary_path
+from gear_env.env import GearVibrationEnv
+
+
+@pytest.fixture(scope="module")
+def env():
+    return GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=200)
+
+
+@pytest.fixture(scope="module")
+def path(env):
+    return identify_secondary_path(env, n_samples=4096, max_taps=512, max_length=128,
+                                   harmonic_orders=[1.0, 2.0], harmonic_samples=400, harmonic_settle=800)
+
+
+def test_identified_fir_predicts_a_sine_response(env, path):
+    # independent check: a 100 N sine at order 1 on actuator 0, response difference vs the FIR
+    n, N = 3000, env.system.samples_per_mesh
+    u = 100.0 * np.sin(2 * np.pi * 1.0 * np.arange(n) / N)
+
+    def run(f):
+        env.reset(seed=3)
+        out = np.empty((n, 2))
+        for i in range(n):
+            obs, *_ = env.step(np.array([f[i], 0.0]) / env.force_limit)
+            out[i] = obs[:2]
+        return out
+
+    d = run(u) - run(np.zeros(n))
+    pred = np.stack([np.convolve(u / path.force_unit, np.r_[0.0, path.fir[k, 0]])[:n] for k in range(2)], 1)
+    q = slice(1500, None)
+    for k in range(2):
+        assert np.corrcoef(d[q, k], pred[q, k])[0, 1] > 0.95
+        assert 0.7 < pred[q, k].std() / d[q, k].std() < 1.3
+    assert path.cost["samples"] > 4096 * 3 and path.cost["injection_rms_N"] == pytest.approx(200, rel=0.1)
+
+
+def test_identification_does_not_touch_the_episode_env(env):
+    env.reset(seed=0)
+    x = env.state.copy()
+    identify_secondary_path(env, n_samples=1024, max_taps=128, max_length=32, use_cache=False)
+    np.testing.assert_array_equal(env.state, x)
+
+
+def test_save_load_round_trip(tmp_path, path):
+    f = path.save(tmp_path / "s.npz")
+    back = SecondaryPath.load(f)
+    np.testing.assert_array_equal(back.fir, path.fir)
+    np.testing.assert_array_equal(back.harmonic_matrix, path.harmonic_matrix)
+    assert back.cost == path.cost
+    with pytest.raises(ValueError, match="does not exist"):
+        SecondaryPath.load(tmp_path / "missing.npz")
+
+
+def test_cache_returns_the_same_result(env):
+    clear_cache()
+    a = identify_secondary_path(env, n_samples=1024, max_taps=128, max_length=32)
+    b = identify_secondary_path(env, n_samples=1024, max_taps=128, max_length=32)
+    assert a is b
+
+
+@pytest.mark.parametrize("name,kw", [
+    ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2}),
+    ("velocity-feedback", {"gain": 3e4}),
+])
+@pytest.mark.parametrize("noise,delay", [(0.0, 0), (0.05, 2)])
+def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, delay):
+    def new_env():  # fresh env per path: reset's first observation reuses the last noise sample
+        return GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=200, sensor_noise=noise,
+                                actuator_delay=delay)
+
+    e = new_env()
+    if name == "vsmfxlms":
+        kw = dict(kw, secondary_path=path if delay == 0 else None,
+                  identification={"n_samples": 2048, "max_taps": 256, "max_length": 64,
+                                  "harmonic_samples": 400, "harmonic_settle": 400})
+        if delay == 0:
+            kw["harmonic_model"] = "fir"
+    c = controllers.make(name, env=e, **kw)
+    slow = controllers.run_episode(c, e, 600, seed=5, fast=False)
+    state_slow, count_slow = e.state.copy(), e.step_count
+    e = new_env()
+    fast = controllers.run_episode(c, e, 600, seed=5, fast=True)
+    for f in ("states", "phases", "observations", "forces"):
+        np.testing.assert_allclose(getattr(fast, f), getattr(slow, f), rtol=0, atol=1e-12, err_msg=f)
+    assert fast.diverged == slow.diverged
+    np.testing.assert_allclose(e.state, state_slow, rtol=0, atol=1e-12)
+    assert e.step_count == count_slow and e.sample_index == 600
+    # the env goes on consistently after the compiled rollout
+    obs, *_ = e.step(np.zeros(2))
+    assert np.all(np.isfinite(obs))
