@@ -1,0 +1,164 @@
+"""Search for a default parameter set whose three standard frequencies show the paper's states.
+
+Requirement (issue 3): with the defaults, ``Omega = 0.52`` is period-1, ``1.05`` quasi-periodic
+and ``2.49`` chaotic, each also at ``+-0.01`` and with the RK4 steps doubled (200 -> 400 per
+mesh period). Each candidate is checked in stages, cheapest and most selective first, and
+rejected at its first failure::
+
+    stage 1 (200 steps/period):  2.49 chaotic, 1.05 quasi-periodic
+    stage 2 (200 steps/period):  2.48, 2.50 chaotic; 1.04, 1.06 quasi-periodic; 0.51-0.53 period-1
+    stage 3 (400 steps/period):  all nine again
+
+Classification: :func:`gear_env.analysis.classify` with 1500 transient mesh periods (the
+environment's burn-in) and 2048 Poincare points, from the static equilibrium.
+
+Candidates: a seeded random sample (uniform, log-uniform for stiffnesses) in ranges around
+set C of PHYSICS.md, all within the plausible ranges listed there (friction up to 0.095,
+boundary lubrication). ``--baseline`` evaluates only the current defaults.
+
+Usage::
+
+    python benchmarks/calibration_search.py --n 120 --jobs 2 --seed 1 --out bench_out/calibration.csv
+    python benchmarks/calibration_search.py --baseline
+    python benchmarks/calibration_search.py --n 150 --around 0.04 --base excitation.amplitude_ratio=1.42
+
+Prints one line per candidate (stages passed and the numbers) and writes a CSV.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from gear_env.analysis import classify
+from gear_env.params import DEFAULT_PARAMS
+
+# (name, low, high, log-scale); all inside PHYSICS.md's plausible ranges
+RANGES = [
+    ("bearing.stiffness", 4.0e8, 6.5e8, True),
+    ("bearing.damping_ratio", 0.015, 0.025, False),
+    ("mesh.damping_ratio", 0.015, 0.022, False),
+    ("excitation.amplitude_ratio", 1.30, 1.50, False),
+    ("shaft.stiffness", 3.5e4, 5.5e4, True),
+    ("shaft.inertia_motor", 0.8e-2, 1.3e-2, True),
+    ("shaft.inertia_load", 1.7e-2, 2.6e-2, True),
+    ("friction.coefficient", 0.05, 0.095, False),
+]
+EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
+            1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
+            2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
+STAGES = [
+    [(2.49, 10), (1.05, 10)],
+    [(2.48, 10), (2.50, 10), (1.04, 10), (1.06, 10), (0.52, 10), (0.51, 10), (0.53, 10)],
+    [(om, 20) for om in (2.49, 1.05, 2.48, 2.50, 1.04, 1.06, 0.52, 0.51, 0.53)],
+]
+
+
+def _current(name: str, base: dict[str, float]) -> float:
+    if name in base:
+        return base[name]
+    group, fld = name.split(".")
+    return float(getattr(getattr(DEFAULT_PARAMS, group), fld))
+
+
+def sample(rng: np.random.Generator, n: int, around: float | None = None,
+           base: dict[str, float] | None = None) -> list[dict[str, float]]:
+    """Random candidates in RANGES, or within +-``around`` (relative) of ``base``/the defaults."""
+    base = {} if base is None else base
+    out = []
+    for _ in range(n):
+        c = {}
+        for name, lo, hi, log in RANGES:
+            if around is not None:
+                v0 = _current(name, base)
+                lo, hi = max(lo, v0 * (1 - around)), min(hi, v0 * (1 + around))
+            u = rng.uniform()
+            v = math.exp(math.log(lo) + u * (math.log(hi) - math.log(lo))) if log else lo + u * (hi - lo)
+            c[name] = float(f"{v:.3g}")
+        out.append(c)
+    return out
+
+
+def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int = 2048,
+             stages: list | None = None) -> dict:
+    params = DEFAULT_PARAMS.replace(**overrides) if overrides else DEFAULT_PARAMS
+    stages = STAGES if stages is None else stages
+    row: dict = dict(overrides)
+    passed = 0
+    t0 = time.perf_counter()
+    failed = ""
+    for stage in stages:
+        for om, sub in stage:
+            r = classify(params, om, transient=transient, n_points=n_points, substeps=sub)
+            key = f"{om:.2f}@{sub * 20}"
+            row[f"state {key}"] = r.state
+            row[f"lambda {key}"] = round(r.lyapunov, 4)
+            row[f"K {key}"] = round(r.zero_one_k, 2)
+            if r.state != EXPECTED[round(om, 2)]:
+                failed = f"{key}: {r.state}"
+                break
+            passed += 1
+        if failed:
+            break
+    row["passed"] = passed
+    row["failed"] = failed
+    row["seconds"] = round(time.perf_counter() - t0, 1)
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=120, help="number of random candidates")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=2, help="parallel processes (the machine has 2 cores)")
+    ap.add_argument("--out", type=Path, default=Path("bench_out/calibration.csv"))
+    ap.add_argument("--baseline", action="store_true", help="evaluate only the current defaults")
+    ap.add_argument("--base", action="append", default=[],
+                    help="group.field=value applied to every candidate (repeatable)")
+    ap.add_argument("--grid", action="append", default=[],
+                    help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
+                         "random sample (repeatable)")
+    ap.add_argument("--around", type=float, default=None,
+                    help="sample within +-AROUND (relative) of the --base values / defaults, clipped to RANGES")
+    ap.add_argument("--stages", type=int, default=len(STAGES), help="number of stages to run (1-3)")
+    args = ap.parse_args(argv)
+    base = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in args.base}
+    if args.baseline:
+        cands = [dict(base)]
+    elif args.grid:
+        cands = [dict(base)]
+        for g in args.grid:
+            name, vals = g.split("=")
+            cands = [dict(c, **{name: float(v)}) for c in cands for v in vals.split(",")]
+    else:
+        cands = sample(np.random.default_rng(args.seed), args.n, args.around, base)
+    stages = STAGES[: args.stages]
+    total = sum(len(s) for s in stages)
+    t0 = time.perf_counter()
+    rows = []
+    for row in Parallel(n_jobs=args.jobs, return_as="generator")(delayed(evaluate)(c, stages=stages) for c in cands):
+        rows.append(row)
+        short = {k: v for k, v in row.items() if "@" not in k and k not in ("passed", "failed", "seconds")}
+        print(f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} {row['failed']:28s} {short}",
+              flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with args.out.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    best = max(rows, key=lambda r: r["passed"])
+    print(f"best: passed {best['passed']}/{total}: {best}")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
