@@ -1,0 +1,67 @@
+"""Error-RMS reduction of the RL baseline at the standard frequencies, through controllers.run_episode.
+
+    python benchmarks/rl_eval.py                       # the shipped model, Omega 0.52 / 1.05 / 2.49
+    python benchmarks/rl_eval.py --model runs/x/final --seeds 0 1 2 --json out.json
+
+Per episode: 8000 samples (400 mesh periods) from the env's standard start, the controller on
+from the first sample; reduction = 20 log10(rms_ctrl / rms_unctrl) of the AC part of the error
+sensors over the last 2000 samples, against the same seed with zero action (negative = quieter).
+The table gives the median over seeds. Loading a model executes pickled code: trusted files only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--model", help="model directory written by gear-train (default: the shipped model)")
+    p.add_argument("--frequencies", type=float, nargs="+", default=[0.52, 1.05, 2.49])
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--samples", type=int, default=8000)
+    p.add_argument("--window", type=int, default=2000)
+    p.add_argument("--json", help="write all results here")
+    args = p.parse_args(argv)
+
+    import controllers
+    from controllers.rl.evaluate import error_rms_reduction
+
+    rows = []
+    print(f"{'Omega':>6} {'seeds':>5} {'rms unctrl':>10} {'rms ctrl':>9} {'red. dB':>8} "
+          f"{'y1 dB':>7} {'y2 dB':>7} {'force rms N':>14} {'s/episode':>9}")
+    for f in args.frequencies:
+        res = []
+        for s in args.seeds:
+            import gymnasium as gym
+
+            import gear_env  # noqa: F401
+
+            env = gym.make("GearVibration-v0", excitation_frequency=f, max_episode_steps=args.samples)
+            policy = controllers.make("rl", env=env, model_path=args.model)
+            env.close()
+            t0 = time.perf_counter()
+            r = error_rms_reduction(policy, f, seed=s, n_samples=args.samples, window=args.window)
+            r["eval_wall_s"] = time.perf_counter() - t0
+            res.append(r)
+        rows.extend(res)
+        med = lambda key, res=res: float(np.median([r[key] for r in res]))  # noqa: E731
+        per = np.median(np.array([r["reduction_db_per_sensor"] for r in res]), axis=0)
+        force = np.median(np.array([r["force_rms_N"] for r in res], dtype=float), axis=0)
+        print(f"{f:6.2f} {len(res):5d} {med('rms_uncontrolled'):10.3f} {med('rms_controlled'):9.3f} "
+              f"{med('reduction_db'):+8.2f} {per[0]:+7.2f} {per[-1]:+7.2f} "
+              f"{' '.join(f'{x:6.0f}' for x in force):>14} {med('eval_wall_s'):9.1f}"
+              + ("  DIVERGED" if any(r["diverged"] for r in res) else ""))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

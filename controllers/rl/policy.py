@@ -1,0 +1,180 @@
+"""A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
+
+``controllers.make("rl", env=env)`` loads the shipped model (SAC trained at ``Omega = 0.52``,
+``controllers/rl/models/sac_omega0.52``); ``model_path=`` selects another model directory
+written by ``gear-train`` (``model.zip``, ``metadata.json`` and, when the model was trained
+with ``VecNormalize``, ``vecnormalize.npz``).
+
+The controller is called with RAW env observations, like every other controller. It rebuilds
+the training observation pipeline (:class:`controllers.rl.wrappers.FeatureBuilder` with the
+configuration stored in ``metadata.json``, then the saved ``VecNormalize`` statistics) and
+scales the policy's action by ``action_scale`` exactly as the training wrapper did. The
+history lives in the controller and is cleared by ``reset()``.
+
+.. warning::
+   ``model.zip`` holds pickled Python objects and loading it can execute arbitrary code.
+   Load only model files you trust (the shipped one, or ones you trained yourself).
+   ``metadata.json`` and ``vecnormalize.npz`` are plain data (``np.load`` with
+   ``allow_pickle=False``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..base import Controller
+from .wrappers import FeatureBuilder, FeatureConfig
+
+__all__ = ["RLController", "DEFAULT_MODEL", "load_sb3_model", "ALGORITHMS"]
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+DEFAULT_MODEL = MODELS_DIR / "sac_omega0.52"
+ALGORITHMS = ("sac", "td3", "ppo")
+
+
+def _sb3():
+    try:
+        import stable_baselines3
+        import torch  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError("the RL baseline needs stable-baselines3 and torch: pip install gear-avc[rl]") from exc
+    return stable_baselines3
+
+
+def algorithm_class(name: str):
+    """The stable-baselines3 class of ``name`` (``"sac"``, ``"td3"``, ``"ppo"``)."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}: choose from {list(ALGORITHMS)}")
+    sb3 = _sb3()
+    return {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[name]
+
+
+def load_sb3_model(algorithm: str, path: str | Path, device: str = "cpu"):
+    """Load a stable-baselines3 model for inference. Executes pickled code: trusted files only.
+
+    Learning-rate schedules and clip ranges (pickled callables) are replaced by constants,
+    so a model saved by another Python version loads for prediction.
+    """
+    cls = algorithm_class(algorithm)
+    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+    return cls.load(str(path), device=device, custom_objects=custom)
+
+
+def save_normalization(path: str | Path, vec_normalize) -> None:
+    """Save a ``VecNormalize``'s observation statistics as plain arrays (no pickle)."""
+    rms = vec_normalize.obs_rms
+    np.savez(path, mean=np.asarray(rms.mean, dtype=np.float64), var=np.asarray(rms.var, dtype=np.float64),
+             count=np.float64(rms.count), clip_obs=np.float64(vec_normalize.clip_obs),
+             epsilon=np.float64(vec_normalize.epsilon), norm_obs=np.bool_(vec_normalize.norm_obs))
+
+
+class _Normalization:
+    """``VecNormalize``'s observation transform, frozen: ``clip((x - mean) / sqrt(var + eps))``."""
+
+    def __init__(self, path: Path, n_features: int) -> None:
+        with np.load(path, allow_pickle=False) as d:
+            self.mean = np.asarray(d["mean"], dtype=np.float64)
+            self.std = np.sqrt(np.asarray(d["var"], dtype=np.float64) + float(d["epsilon"]))
+            self.clip = float(d["clip_obs"])
+            self.enabled = bool(d["norm_obs"])
+        if self.mean.shape != (n_features,):
+            raise ValueError(f"{path}: normalisation statistics have shape {self.mean.shape}, "
+                             f"the features have ({n_features},)")
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if not self.enabled:
+            return x
+        return np.clip((x - self.mean) / self.std, -self.clip, self.clip).astype(np.float32)
+
+
+class RLController(Controller):
+    """Deploy a model trained by ``gear-train`` through the common predict protocol.
+
+    Parameters
+    ----------
+    env : gym.Env or None
+        The env the controller will act on (any wrapping; ``unwrapped`` must be a
+        ``GearVibrationEnv``). Its sensors and actuators must be the ones the model was
+        trained with. ``None`` skips the check.
+    model_path : str, Path or None
+        A model directory written by ``gear-train`` (or the ``model.zip`` inside one);
+        ``None`` = the shipped model. Loading executes pickled code: trusted files only.
+    deterministic : bool
+        Default for ``predict`` (the mean action of SAC/PPO, TD3's actor output).
+    device : str
+        Torch device (``"cpu"``).
+    """
+
+    name = "rl"
+
+    def __init__(self, env=None, model_path: str | Path | None = None, deterministic: bool = True,
+                 device: str = "cpu") -> None:
+        path = DEFAULT_MODEL if model_path is None else Path(model_path)
+        if path.is_file() and path.suffix == ".zip":
+            path = path.parent
+        if not path.is_dir():
+            raise ValueError(f"model_path {str(path)!r} is not a model directory written by gear-train")
+        meta_file = path / "metadata.json"
+        if not meta_file.is_file():
+            raise ValueError(f"{path} has no metadata.json: it is not a model directory written by gear-train")
+        self.metadata: dict[str, Any] = json.loads(meta_file.read_text())
+        try:
+            self.algorithm = str(self.metadata["algorithm"])
+            self.sensors = tuple(self.metadata["sensors"])
+            self.actuators = tuple(self.metadata["actuators"])
+            self.feature_config = FeatureConfig.from_dict(self.metadata["features"])
+        except KeyError as exc:
+            raise ValueError(f"{meta_file} lacks the entry {exc.args[0]!r}") from None
+        super().__init__(len(self.actuators))
+        if env is not None:
+            base = env.unwrapped
+            if tuple(base.sensors) != self.sensors or tuple(base.actuators) != self.actuators:
+                raise ValueError(
+                    f"the model was trained with sensors {list(self.sensors)} and actuators "
+                    f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}")
+            if getattr(base, "harmonics", 0) < 1:
+                raise ValueError("the env must have harmonics >= 1: the policy reads the mesh phase")
+        self.path = path
+        self.model = load_sb3_model(self.algorithm, path / "model.zip", device=device)
+        self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators))
+        expected = self.model.observation_space.shape
+        if expected != (self.features.n_features,):
+            raise ValueError(f"{path}: the model expects observations of shape {expected}, the stored "
+                             f"feature configuration gives ({self.features.n_features},)")
+        norm_file = path / "vecnormalize.npz"
+        self.normalization = _Normalization(norm_file, self.features.n_features) if norm_file.is_file() else None
+        self.deterministic = bool(deterministic)
+        self.trained_frequencies = tuple(self.metadata.get("frequencies", ()))
+        self._last_action = np.zeros(self.n_actions)
+        self._fresh = True
+
+    def _reset(self) -> None:
+        super()._reset()
+        self._fresh = True
+        self._last_action[:] = 0.0
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool | None = None) -> tuple[np.ndarray, Any]:
+        self._deterministic_now = self.deterministic if deterministic is None else bool(deterministic)
+        return super().predict(observation, state, episode_start, self._deterministic_now)
+
+    def policy_features(self, observation: np.ndarray) -> np.ndarray:
+        """Advance the observation pipeline by one raw observation; returns the model's input."""
+        if self._fresh:
+            x = self.features.reset(observation)
+            self._fresh = False
+        else:
+            x = self.features.step(observation, self._last_action)
+        return self.normalization(x) if self.normalization is not None else x
+
+    def _predict(self, observation: np.ndarray) -> np.ndarray:
+        x = self.policy_features(observation)
+        det = getattr(self, "_deterministic_now", self.deterministic)
+        a, _ = self.model.predict(x, deterministic=det)
+        a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1), -1.0, 1.0)
+        self._last_action[:] = a
+        return self.feature_config.action_scale * a

@@ -1,0 +1,278 @@
+"""Observation, action and reward design of the RL baseline (pure numpy, no torch).
+
+The raw ``GearVibration-v0`` observation is ``[e_1..e_K, sin(phi), cos(phi), ...]``: the
+current sensor signals (unit ``b_c``) and the mesh-phase references. A policy that cancels a
+periodic vibration needs the mesh phase (a period-1 steady state is cancelled by a force
+that is a fixed function of ``phi``, i.e. linear in ``sin/cos(h phi)``) and a short error
+history (the sensor signal alone does not say where the bearing is going). The feature
+vector built by :class:`FeatureBuilder` is therefore::
+
+    [sin(h phi), cos(h phi) for h = 1..H,                        (2H)
+     e_k(n - l) / error_scale for l = 0..L-1, k = 1..K,           (K L, clipped to +-error_clip)
+     a_j(n - m) for m = 1..M, j = 1..J]                           (J M, the policy's own actions)
+
+``phi`` is recovered from the first reference pair of the raw observation
+(``atan2(sin phi, cos phi)``), so ``H`` may exceed the env's ``harmonics``.
+
+:class:`FeatureBuilder` is the one implementation: the training wrapper
+(:class:`GearFeatureWrapper`) and the deployed policy (:class:`controllers.rl.policy.RLController`,
+which is called with RAW env observations) both use it, with the configuration stored beside
+the model, so the observation pipeline at evaluation is the one the policy was trained on.
+
+Actions: the policy's action ``a`` in ``[-1, 1]^J`` is sent to the env as
+``action_scale * a`` (``action_scale <= 1``: a smaller force range makes the exploration
+noise match the forces that cancellation needs; at ``Omega = 0.52`` an amplitude of about
+0.2 ``force_limit`` cancels the first mesh harmonic).
+
+Reward used for training (documented in the model's metadata)::
+
+    r = reward_scale * (env_reward - effort_weight * mean_j(a_j^2)),   clipped below at -reward_clip
+
+with the env's reward ``-mean_k(e_k^2)`` (``reward_weights = (1, 0)``); the clip keeps a
+diverged step (env reward ``-1e6``) from wrecking the critic.
+
+:class:`MultiFrequencyEnv` trains across frequencies: it holds one env per excitation
+frequency (the env's frequency is fixed per instance) and picks one per episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "make_env"]
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """How raw env observations become policy features, and how actions / rewards are scaled."""
+
+    harmonics: int = 3  # H, phase references sin/cos(h phi), h = 1..H
+    error_history: int = 4  # L, past sensor samples including the current one
+    action_history: int = 1  # M, previous policy actions in the features
+    error_scale: float = 2.0  # sensor signals are divided by this (b_c units)
+    error_clip: float = 10.0  # scaled sensor features are clipped to +-error_clip
+    action_scale: float = 0.5  # env action = action_scale * policy action
+    reward_scale: float = 1.0
+    effort_weight: float = 0.0  # penalty on mean(policy action^2), before reward_scale
+    reward_clip: float = 100.0  # training reward clipped below at -reward_clip
+
+    def __post_init__(self) -> None:
+        for name in ("harmonics", "error_history", "action_history"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= 1000:
+                raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [0, 1000]")
+        for name, lo, hi in (("error_scale", 1e-9, 1e9), ("error_clip", 1e-9, 1e9),
+                             ("action_scale", 1e-6, 1.0), ("reward_scale", 1e-9, 1e9),
+                             ("effort_weight", 0.0, 1e9), ("reward_clip", 1e-9, 1e12)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
+                    math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
+        if self.harmonics + self.error_history == 0:
+            raise ValueError("harmonics and error_history are both 0: the policy would see nothing")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FeatureConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown feature option(s) {sorted(unknown)}: allowed are {sorted(known)}")
+        return cls(**d)
+
+
+class FeatureBuilder:
+    """Stateful map from raw env observations (and own past actions) to policy features.
+
+    >>> fb = FeatureBuilder(FeatureConfig(harmonics=2, error_history=2, action_history=1),
+    ...                     n_sensors=1, n_actions=1)
+    >>> fb.n_features
+    7
+    >>> raw = np.array([2.0, 0.0, 1.0], dtype=np.float32)  # e = 2 b_c, phi = 0
+    >>> fb.reset(raw).tolist()
+    [0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]
+    """
+
+    def __init__(self, config: FeatureConfig, n_sensors: int, n_actions: int) -> None:
+        if not isinstance(config, FeatureConfig):
+            raise ValueError(f"config must be a FeatureConfig, got {type(config).__name__}")
+        if n_sensors < 1 or n_actions < 1:
+            raise ValueError(f"n_sensors = {n_sensors}, n_actions = {n_actions}: both must be >= 1")
+        self.config = config
+        self.n_sensors = int(n_sensors)
+        self.n_actions = int(n_actions)
+        c = config
+        self.n_features = 2 * c.harmonics + self.n_sensors * c.error_history + self.n_actions * c.action_history
+        self._h = np.arange(1, c.harmonics + 1, dtype=np.float64)
+        self._errors = np.zeros((c.error_history, self.n_sensors))
+        self._actions = np.zeros((c.action_history, self.n_actions))
+
+    @property
+    def raw_size(self) -> int:
+        """Smallest raw observation: K sensor values then at least the first reference pair."""
+        return self.n_sensors + 2
+
+    def _check(self, raw: np.ndarray) -> np.ndarray:
+        raw = np.asarray(raw, dtype=np.float64)
+        if raw.ndim != 1 or raw.shape[0] < self.raw_size:
+            raise ValueError(f"raw observation must be 1-D with >= {self.raw_size} values "
+                             f"(K = {self.n_sensors} sensors, then sin(phi), cos(phi)); got shape {raw.shape}")
+        return raw
+
+    def reset(self, raw_obs: np.ndarray) -> np.ndarray:
+        """Clear the histories (filled with the first observation's errors, zero actions)."""
+        raw = self._check(raw_obs)
+        self._errors[:] = self._scaled_errors(raw)
+        self._actions[:] = 0.0
+        return self._features(raw)
+
+    def step(self, raw_obs: np.ndarray, last_action: np.ndarray) -> np.ndarray:
+        """Features after the policy's action ``last_action`` led to ``raw_obs``."""
+        raw = self._check(raw_obs)
+        if self._errors.shape[0]:
+            self._errors[1:] = self._errors[:-1]
+            self._errors[0] = self._scaled_errors(raw)
+        if self._actions.shape[0]:
+            a = np.asarray(last_action, dtype=np.float64).reshape(-1)
+            if a.shape[0] != self.n_actions:
+                raise ValueError(f"last_action must have {self.n_actions} values, got {a.shape[0]}")
+            self._actions[1:] = self._actions[:-1]
+            self._actions[0] = np.clip(a, -1.0, 1.0)
+        return self._features(raw)
+
+    def _scaled_errors(self, raw: np.ndarray) -> np.ndarray:
+        c = self.config
+        return np.clip(raw[: self.n_sensors] / c.error_scale, -c.error_clip, c.error_clip)
+
+    def _features(self, raw: np.ndarray) -> np.ndarray:
+        k = self.n_sensors
+        phi = math.atan2(raw[k], raw[k + 1])
+        out = np.empty(self.n_features, dtype=np.float32)
+        nh = 2 * self.config.harmonics
+        out[0:nh:2] = np.sin(self._h * phi)
+        out[1:nh:2] = np.cos(self._h * phi)
+        ne = self._errors.size
+        out[nh:nh + ne] = self._errors.reshape(-1)
+        out[nh + ne:] = self._actions.reshape(-1)
+        return out
+
+    def observation_space(self) -> spaces.Box:
+        c = self.config
+        high = np.concatenate([np.ones(2 * c.harmonics), np.full(self.n_sensors * c.error_history, c.error_clip),
+                               np.ones(self.n_actions * c.action_history)]).astype(np.float32)
+        return spaces.Box(-high, high, dtype=np.float32)
+
+
+class GearFeatureWrapper(gym.Wrapper):
+    """Training view of ``GearVibration-v0``: features, scaled actions, shaped reward.
+
+    ``info["env_reward"]`` keeps the env's own reward; ``info["raw_obs"]`` the raw observation.
+    """
+
+    def __init__(self, env: gym.Env, config: FeatureConfig | None = None) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        if not hasattr(base, "sensors") or not hasattr(base, "actuators"):
+            raise ValueError("GearFeatureWrapper needs a GearVibration-v0 env (unwrapped has sensors/actuators)")
+        if getattr(base, "harmonics", 0) < 1:
+            raise ValueError("the env must have harmonics >= 1: the mesh phase is read from sin/cos(phi)")
+        self.config = config if config is not None else FeatureConfig()
+        self.features = FeatureBuilder(self.config, len(base.sensors), len(base.actuators))
+        self.observation_space = self.features.observation_space()
+        self.action_space = spaces.Box(-1.0, 1.0, (len(base.actuators),), dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        raw, info = self.env.reset(seed=seed, options=options)
+        info = dict(info)
+        info["raw_obs"] = raw
+        return self.features.reset(raw), info
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+        raw, env_reward, terminated, truncated, info = self.env.step(
+            (self.config.action_scale * a).astype(np.float32))
+        c = self.config
+        reward = c.reward_scale * (env_reward - c.effort_weight * float(np.mean(a * a)))
+        reward = max(reward, -c.reward_clip)
+        info = dict(info)
+        info["env_reward"] = env_reward
+        info["raw_obs"] = raw
+        return self.features.step(raw, a), float(reward), terminated, truncated, info
+
+
+class MultiFrequencyEnv(gym.Env):
+    """One ``GearVibration-v0`` per excitation frequency; each episode runs on one drawn at reset.
+
+    The draw uses this env's ``np_random`` (seeded by ``reset(seed=...)``), so a seeded run is
+    reproducible; ``reset(options={"excitation_frequency": f})`` picks ``f`` explicitly.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, frequencies: Sequence[float], max_episode_steps: int, **env_kwargs: Any) -> None:
+        freqs = [float(f) for f in frequencies]
+        if not freqs:
+            raise ValueError("frequencies is empty: give at least one excitation frequency")
+        self.frequencies = tuple(freqs)
+        self.envs = [gym.make("GearVibration-v0", excitation_frequency=f, max_episode_steps=max_episode_steps,
+                              **env_kwargs) for f in freqs]
+        self.observation_space = self.envs[0].observation_space
+        self.action_space = self.envs[0].action_space
+        self._current = 0
+
+    @property
+    def current(self) -> gym.Env:
+        return self.envs[self._current]
+
+    @property
+    def unwrapped(self):  # the active GearVibrationEnv (sensors, actuators, mesh phase ...)
+        return self.current.unwrapped
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        if "excitation_frequency" in options:
+            f = float(options.pop("excitation_frequency"))
+            if f not in self.frequencies:
+                raise ValueError(f"excitation_frequency {f} is not one of {self.frequencies}")
+            self._current = self.frequencies.index(f)
+        else:
+            self._current = int(self.np_random.integers(len(self.envs)))
+        sub_seed = int(self.np_random.integers(2**31 - 1))
+        obs, info = self.current.reset(seed=sub_seed, options=options or None)
+        info = dict(info)
+        info["excitation_frequency"] = self.frequencies[self._current]
+        return obs, info
+
+    def step(self, action):
+        return self.current.step(action)
+
+    def close(self) -> None:
+        for e in self.envs:
+            e.close()
+
+
+def make_env(frequencies: Sequence[float] | float, max_episode_steps: int, config: FeatureConfig,
+             env_kwargs: dict[str, Any] | None = None) -> gym.Env:
+    """Training env: ``GearVibration-v0`` (or :class:`MultiFrequencyEnv`) + :class:`GearFeatureWrapper`."""
+    import gear_env  # noqa: F401  (registers GearVibration-v0)
+
+    env_kwargs = {} if env_kwargs is None else dict(env_kwargs)
+    if isinstance(frequencies, (int, float)):
+        frequencies = [frequencies]
+    frequencies = [float(f) for f in frequencies]
+    if len(frequencies) == 1:
+        env = gym.make("GearVibration-v0", excitation_frequency=frequencies[0],
+                       max_episode_steps=int(max_episode_steps), **env_kwargs)
+    else:
+        env = MultiFrequencyEnv(frequencies, int(max_episode_steps), **env_kwargs)
+    return GearFeatureWrapper(env, config)
