@@ -48,8 +48,8 @@ Step-size rules, per weight set (broadband / notch):
 fixed ``mu``; versiera (Eq. 14) ``mu(n) = beta (1 - 1 / (1 + alpha e(n)^2))``; block-weighted
 versiera (Eq. 15) ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) sum_k e_k(n-L+l)^2))``
 (``L = 1`` is Eq. 14; ``0 <= mu < beta``). Optionally normalised: ``mu / (eps + P)`` with
-``P`` the power of the set's filtered references (NLMS; for the notch set per order, ``P_o = sum_kj |G_kjo|^2``, which equalises the
-convergence of all orders). Momentum (Eq. 22)::
+``P`` the power of the set's filtered references (NLMS; for the notch set per order,
+``P_o = sum_mkj |C_mkjo|^2 / 2``, which equalises the convergence of all orders). Momentum (Eq. 22)::
 
     w(n+1) = w(n) - 2 mu(n) e(n) x'(n) + eta (w(n) - w(n-1)),    0 <= eta < 1
 
@@ -403,3 +403,19 @@ def closed_loop(x, step, substeps, act_idx, force_limit, p, grid, codes, zero, s
         if div:
             return i + 1, step, True
     return n_samples, step, False
+
+
+@nb.njit(cache=True)
+def run_updates(obs_seq, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain, fb_pgain,
+                buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, actions):
+    """Run :func:`controller_update` over recorded observations ``obs_seq`` (n, obs) -> ``actions`` (n, J).
+
+    Offline filtering of recorded data, and the update-alone benchmark without Python per sample.
+    """
+    out = np.empty(actions.shape[1])
+    for i in range(obs_seq.shape[0]):
+        controller_update(obs_seq[i], err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
+                          fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
+                          rn, trig, out)
+        for j in range(out.shape[0]):
+            actions[i, j] = out[j]

@@ -29,7 +29,7 @@ def obs_vector(e, Phi, H=3):
     h = np.arange(1, H + 1)
     o[2::2] = np.sin(h * Phi)
     o[3::2] = np.cos(h * Phi)
-    return o
+    return o.astype(np.float32)  # the env's observations are float32
 
 
 def simulate(ctrl, s, d_fn, n):
@@ -59,7 +59,7 @@ def test_fxlms_matches_lms_when_secondary_path_is_identity(env):
     ctrl.reset()
     umax = ctrl._fcfg[F_UMAX]
     rng = np.random.default_rng(1)
-    e_seq = rng.normal(size=(300, 2))
+    e_seq = rng.normal(size=(300, 2)).astype(np.float32).astype(np.float64)
     w = np.zeros((2, 2, L))  # (j, r, t)
     x_taps = np.zeros((2, L))
     fr_taps = np.zeros((2, 2, 2, L))  # (k, j, r, t)
@@ -141,7 +141,7 @@ def test_momentum_update_obeys_eq22(env):
     w = np.zeros((2, 2, 2))
     for i in range(50):
         Phi = 2 * np.pi * i / N
-        e = rng.normal(size=2)
+        e = rng.normal(size=2).astype(np.float32).astype(np.float64)
         ctrl.predict(obs_vector(e, Phi))
         if i == 0:
             assert np.all(ctrl.weights["notch"] == 0.0)

@@ -1,0 +1,119 @@
+"""On-gear targets of the adaptive controllers (issue 4): every controller x 0.52 / 1.05 / 2.49.
+
+Standard episode: env defaults (samples_per_mesh 20, force_limit 2000 N, no noise, no delay),
+8000 samples = 400 mesh periods from reset(seed). Metrics over the final 25% (mean removed):
+error RMS change (dB, sum over the error sensors) vs the uncontrolled episode (same seed,
+zero force), dynamic transmission-error RMS change (dB), control RMS force (N, per actuator),
+convergence time = mesh periods until the 20-period moving error RMS stays within 3 dB of the
+final level. Identification (on a separate env copy) is cached per configuration; its cost is
+printed once.
+
+    python benchmarks/controllers_on_gear.py [--frequencies 0.52 1.05 2.49] [--jobs 2] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+SAMPLES = 8000
+
+
+def configs(omega: float) -> list[tuple[str, str, dict]]:
+    sub = {0.52: 1, 1.05: 2, 2.49: 4}.get(round(omega, 2), 4)
+    notch = {"harmonics": 5 if sub == 1 else 3, "subharmonic_denominator": sub}
+    return [
+        ("none", "none", {}),
+        ("vfb g=1e4", "velocity-feedback", {"gain": 1e4}),
+        ("vfb g=3e4 (default)", "velocity-feedback", {"gain": 3e4}),
+        ("vfb g=1e5", "velocity-feedback", {"gain": 1e5}),
+        ("vfb g=3e5", "velocity-feedback", {"gain": 3e5}),
+        ("fxlms mu=1e-3 (paper)", "fxlms", {"step_size": 1e-3}),
+        ("fxlms mu=1e-6 (paper)", "fxlms", {"step_size": 1e-6}),
+        ("fxlms nlms mu=1e-3", "fxlms", {"step_size": 1e-3, "normalised": True}),
+        ("notch nlms mu=3e-3", "notch-fxlms", dict(notch, step_size=3e-3, normalised=True)),
+        ("notch mu=3e-4", "notch-fxlms", dict(notch, step_size=3e-4)),
+        ("fxlms+notch mu=3e-4", "fxlms+notch", dict(notch, step_size=3e-4)),
+        ("vsmfxlms b=3e-3 nlms eta=0.5", "vsmfxlms", dict(notch, beta=3e-3, normalised=True, momentum=0.5)),
+        ("vsmfxlms b=1e-3 eta=0.5", "vsmfxlms", dict(notch, beta=1e-3, momentum=0.5)),
+        ("vsmfxlms mu=1e-3 eta=0.8 (C7)", "vsmfxlms", dict(notch, beta=1e-3, momentum=0.8)),
+        ("vsmfxlms+vfb g=3e4", "vsmfxlms+vfb", dict(notch, beta=3e-3, normalised=True, momentum=0.5)),
+    ]
+
+
+def metrics(rec, rec0) -> dict:
+    from gear_env.dynamics import transmission_error
+
+    q = slice(-SAMPLES // 4, None)
+
+    def err_rms(r):
+        e = r.observations[q] - r.observations[q].mean(0)
+        return float(np.sqrt((e ** 2).sum(1).mean()))
+
+    def te_rms(r, p):
+        te = transmission_error(r.states[q], r.phases[q], p)
+        return float((te - te.mean()).std())
+
+    if rec.n_done < SAMPLES:
+        return {"diverged_plant": True}
+    from gear_env.env import GearVibrationEnv  # noqa: F401
+
+    p = metrics.p
+    e = rec.observations - rec.observations.mean(0)
+    w = 400
+    run = np.sqrt(np.convolve((e ** 2).sum(1), np.ones(w) / w, "valid"))
+    final = err_rms(rec)
+    bad = np.nonzero(run > final * np.sqrt(2))[0]
+    conv = (bad[-1] + w if bad.size else 0) / rec.samples_per_mesh
+    return {"error_dB": 20 * np.log10(final / err_rms(rec0)), "te_dB": 20 * np.log10(te_rms(rec, p) / te_rms(rec0, p)),
+            "force_rms_N": rec.forces[q].std(0).round(0).tolist(), "convergence_mesh_periods": conv}
+
+
+def run_frequency(omega: float) -> list[dict]:
+    import controllers
+    from gear_env.env import GearVibrationEnv
+
+    env = GearVibrationEnv(excitation_frequency=omega)
+    metrics.p = env.system.p
+    rec0 = controllers.run_episode(controllers.make("none", env=env), env, SAMPLES, seed=0)
+    rows = []
+    for label, name, kw in configs(omega):
+        t0 = time.perf_counter()
+        c = controllers.make(name, env=env, **kw)
+        t_id = time.perf_counter() - t0
+        rec = controllers.run_episode(c, env, SAMPLES, seed=0)
+        row = {"omega": omega, "label": label, "name": name, "kwargs": kw, "plant_diverged": rec.diverged,
+               "filter_diverged": bool(getattr(c, "diverged", False)), "episode_s": rec.wall_s,
+               "prepare_s": t_id, "identification_cost": getattr(c, "prepared_cost", {})}
+        row.update(metrics(rec, rec0))
+        rows.append(row)
+        print(f"{omega:5.2f} {label:32s} err {row.get('error_dB', float('nan')):6.1f} dB  "
+              f"TE {row.get('te_dB', float('nan')):6.1f} dB  F {row.get('force_rms_N')}  "
+              f"conv {row.get('convergence_mesh_periods')}  div {row['filter_diverged']}", flush=True)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frequencies", type=float, nargs="+", default=[0.52, 1.05, 2.49])
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    print(f"standard episode: env defaults, {SAMPLES} samples, metric over the final 25%")
+    if args.jobs > 1:
+        from joblib import Parallel, delayed
+
+        out = Parallel(n_jobs=min(args.jobs, 2))(delayed(run_frequency)(o) for o in args.frequencies)
+    else:
+        out = [run_frequency(o) for o in args.frequencies]
+    rows = [r for rr in out for r in rr]
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1, default=str)
+
+
+if __name__ == "__main__":
+    main()
