@@ -359,7 +359,9 @@ class GearVibrationEnv(gym.Env):
         self._diverged = False
         self._delay_buf[:] = 0.0
         self._history = []
-        # first observation: measure without advancing
+        # first observation: measure without advancing (a fresh noise draw, like every step)
+        if self.sensor_noise > 0.0:
+            self._noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=self._noise.shape[0])
         measure(self.state, self.mesh_phase, self._u4 * 0.0, self.system.p, self._codes, self._zero,
                 self._work, self._sensors)
         self._fill_observation()

@@ -68,6 +68,17 @@ def test_same_seed_same_trajectory():
     _assert_same(_rollout(make(sensor_noise=0.1)), _rollout(make(sensor_noise=0.1)))
 
 
+def test_reset_draws_fresh_noise_for_the_first_observation():
+    env = make(sensor_noise=0.5)
+    o1, _ = env.reset(seed=4)
+    for _ in range(3):
+        env.step(np.zeros(2, dtype=np.float32))
+    o2, _ = env.reset(seed=4)
+    np.testing.assert_array_equal(o1, o2)  # not the stale noise of the last step
+    o3, _ = make(sensor_noise=0.0).reset(seed=4)
+    assert not np.array_equal(o1[:2], o3[:2])
+
+
 def test_different_seed_different_noise():
     a = _rollout(make(sensor_noise=0.1), n=5, seed=1)
     b = _rollout(make(sensor_noise=0.1), n=5, seed=2)
