@@ -79,7 +79,9 @@ METRICS: dict[str, tuple[str, str, str]] = {
     "group_rms": ("AC", "b_c", "RMS of e in each of the 40 groups (results.json)"),
     "wall_s": ("-", "s", "wall time of the episode (reset + control loop)"),
     "samples_per_s": ("-", "1/s", "control samples per second of wall time"),
-    "prepare_wall_s": ("-", "s", "wall time of the controller's prepare (identification)"),
+    "prepare_wall_s": ("-", "s", "wall time of building the controller and its prepare (identification)"),
+    "prepare_cost_*": ("-", "-", "the cost the controller's prepare(env, seed) reported (samples, injected "
+                                 "force RMS N, ...)"),
 }
 
 

@@ -33,14 +33,17 @@ SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("convergence_periods", "conv. (mesh per.)", "{:.0f}"),
     ("control_rms", "force RMS N", "{:.0f}"),
     ("saturation_fraction", "sat. %", "{:.1%}"),
-    ("wall_s", "wall s", "{:.2f}"),
+    ("prepare_cost_samples", "prep. samples", "{:.0f}"),
+    ("prepare_wall_s", "prep. s", "{:.2f}"),
+    ("wall_s", "episode s", "{:.2f}"),
 )
 
 SCALAR_STATS = ("rms", "rms_full", "rms_all_sensors", "dte_rms", "dte_rms_full", "mesh_force_rms",
                 "mesh_force_rms_full", "control_rms", "control_rms_episode", "control_peak",
                 "saturation_fraction", "peak_amplitude", "peak_order", "off_harmonic_rms",
                 "harmonic1_amplitude", "harmonic2_amplitude", "harmonic3_amplitude", "convergence_periods",
-                "convergence_s", "late_growth_db", "unstable", "diverged", "controller_diverged", "n_done", "n_requested")
+                "convergence_s", "late_growth_db", "unstable", "diverged", "controller_diverged", "n_done",
+                "n_requested")
 
 
 def load_manifest(out: Path, name: str) -> dict[str, Any] | None:
@@ -85,7 +88,7 @@ def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
                 row[k] = res.get(k)
             for k, v in (res.get("prepare") or {}).items():
                 if isinstance(v, (int, float, str, bool)) or v is None:
-                    row["prepare_" + k] = v
+                    row["prepare_cost_" + k] = v
             if ref is not None and ref.get("status") == "ok":
                 row.update(compare(st, ref["stats"]))
             else:
@@ -177,7 +180,7 @@ def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown:
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(c) + " |" for c in lines]
         return "\n".join(out)
-    widths = [max(len(str(x)) for x in col) for col in zip(header, *lines, strict=False)] if lines else [len(h) for h in header]
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *lines, strict=True)]
     fmt_line = "  ".join("{:<" + str(w) + "}" for w in widths)
     return "\n".join([fmt_line.format(*header), fmt_line.format(*["-" * w for w in widths])]
                      + [fmt_line.format(*c) for c in lines])

@@ -13,7 +13,9 @@ loads the ``.json`` files whose stored key matches, and recomputes only the miss
 failed) tasks; temporary files are never read.
 
 Workers compute and return results; the driver alone writes the cache, so the same code
-works on a remote Ray cluster without a shared file system.
+works on a remote Ray cluster without a shared file system. The tasks of one episode
+(same settings and seed, different controllers) go to one worker as a bundle, so work a
+controller's ``prepare`` caches in-process (secondary-path identification) is shared.
 """
 
 from __future__ import annotations
@@ -172,7 +174,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         env = make_env(spec)
         t0 = time.perf_counter()
         try:
-            policy = controllers.make(config["controller"], env=env, **config["kwargs"])
+            policy = _make(controllers, config["controller"], env, config["kwargs"], seed)
         except ImportError as exc:
             result.update(status="skipped", message=short_message(exc))
             return result, None
@@ -181,7 +183,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         t0 = time.perf_counter()
         if hasattr(policy, "prepare"):
             cost = dict(policy.prepare(env, seed) or {})
-        result["prepare_wall_s"] = time.perf_counter() - t0
+        result["prepare_wall_s"] = result["make_wall_s"] + time.perf_counter() - t0  # identification may run in either
         result["prepare"] = _jsonable(cost)
         rec = controllers.run_episode(policy, env, spec.n_samples, seed)
         result["wall_s"] = float(rec.wall_s)
@@ -206,6 +208,45 @@ def short_message(exc: BaseException, limit: int = 300) -> str:
     text = _ANSI.sub("", str(exc)).strip().splitlines()
     msg = f"{type(exc).__name__}: {text[0] if text else ''}"
     return msg if len(msg) <= limit else msg[: limit - 3] + "..."
+
+
+def _make(controllers, name: str, env, kwargs: dict[str, Any], seed: int):
+    """``controllers.make(name, env=env, **kwargs)``, offering the episode's ``seed`` first.
+
+    Controllers that identify their secondary path while being built (the adaptive filters)
+    then use the episode's seed there, and the ``prepare(env, seed)`` call that follows finds
+    the identification in their cache instead of repeating it. Controllers that take no
+    ``seed`` (they raise TypeError/ValueError for it) are built without.
+    """
+    if "seed" not in kwargs:
+        try:
+            return controllers.make(name, env=env, seed=seed, **kwargs)
+        except (TypeError, ValueError):
+            pass
+    return controllers.make(name, env=env, **kwargs)
+
+
+def run_bundle(configs: list[dict[str, Any]]) -> list[tuple[dict[str, Any], dict[str, np.ndarray] | None]]:
+    """Run tasks of one episode (same settings and seed) in one process, in order.
+
+    Controllers of the same episode share work that their ``prepare`` caches in-process
+    (secondary-path identification of the same operating point and seed), so the runner
+    sends them to one worker together.
+    """
+    return [run_task(cfg) for cfg in configs]
+
+
+def bundle_key(config: dict[str, Any]) -> str:
+    """The key of a task's episode: its configuration without the controller and its kwargs."""
+    return task_key({k: v for k, v in config.items() if k not in ("controller", "kwargs")})
+
+
+def _bundles(configs: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for cfg in configs:
+        groups.setdefault(bundle_key(cfg), []).append(cfg)
+    # largest first: better load balance when the workers pull bundles from a queue
+    return sorted(groups.values(), key=len, reverse=True)
 
 
 # -- the cache --------------------------------------------------------------------------------------
@@ -278,10 +319,11 @@ def run_tasks(tasks: Sequence[Task], out: str | os.PathLike, *, jobs: int | None
         bar = _progress(len(configs), len(results), desc, progress)
         try:
             runner = _run_ray if backend == "ray" else _run_joblib
-            for res, arrays in runner(missing, jobs, address):
-                _save(cache, res, arrays)
-                results[res["key"]] = res
-                bar.update(1)
+            for bundle in runner(_bundles(missing), jobs, address):
+                for res, arrays in bundle:
+                    _save(cache, res, arrays)
+                    results[res["key"]] = res
+                    bar.update(1)
         finally:
             bar.close()
     _clean_tmp(cache)
@@ -303,18 +345,18 @@ def _progress(total: int, done: int, desc: str, enabled: bool):
                 dynamic_ncols=True)
 
 
-def _run_joblib(configs: list[dict[str, Any]], jobs: int, address: str | None):
+def _run_joblib(bundles: list[list[dict[str, Any]]], jobs: int, address: str | None):
     if address is not None:
         raise ValueError("--address is for the ray backend only")
-    if jobs == 1 or len(configs) == 1:
-        for cfg in configs:
-            yield run_task(cfg)
+    if jobs == 1 or len(bundles) == 1:
+        for b in bundles:
+            yield run_bundle(b)
         return
     from joblib import Parallel, delayed
 
-    par = Parallel(n_jobs=min(jobs, len(configs)), backend="loky", return_as="generator_unordered",
+    par = Parallel(n_jobs=min(jobs, len(bundles)), backend="loky", return_as="generator_unordered",
                    batch_size=1, pre_dispatch="all")
-    yield from par(delayed(run_task)(cfg) for cfg in configs)
+    yield from par(delayed(run_bundle)(b) for b in bundles)
 
 
 def _import_ray():
@@ -325,15 +367,15 @@ def _import_ray():
     return ray
 
 
-def _run_ray(configs: list[dict[str, Any]], jobs: int, address: str | None):
+def _run_ray(bundles: list[list[dict[str, Any]]], jobs: int, address: str | None):
     ray = _import_ray()
     if not ray.is_initialized():
         if address:
             ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
-    remote = ray.remote(num_cpus=1, max_retries=1)(run_task)
-    pending = [remote.remote(cfg) for cfg in configs]
+    remote = ray.remote(num_cpus=1, max_retries=1)(run_bundle)
+    pending = [remote.remote(b) for b in bundles]
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         for ref in done:

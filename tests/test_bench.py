@@ -52,7 +52,7 @@ def test_quick_run_writes_tables_report_and_figures(tmp_path, capsys):
     for col in ("label", "frequency", "seed", "status", "rms_reduction_db", "rms_reduction_full_db",
                 "peak_reduction_db", "convergence_periods", "convergence_s", "control_rms", "control_peak",
                 "saturation_fraction", "diverged", "dte_rms_change_db", "mesh_force_rms_change_db",
-                "wall_s", "samples_per_s", "prepare_samples"):
+                "wall_s", "samples_per_s", "prepare_cost_samples"):
         assert col in rows[0], col
     assert all(r["status"] == "ok" for r in rows)
     ref = [r for r in rows if r["label"] == "test-zero"]
