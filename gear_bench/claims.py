@@ -87,7 +87,8 @@ def _f(x: float, unit: str = " dB") -> str:
 
 
 def _div(m: Metrics) -> str:
-    return f"diverged {m['diverged_n']}/{m['n']}"
+    return (f"diverged {m['diverged_n']}/{m['n']}, filter stopped {m.get('controller_diverged_n', 0)}/{m['n']}, "
+            f"unstable {m['unstable_n']}/{m['n']}")
 
 
 def _stable(m: Metrics) -> bool:
@@ -123,7 +124,7 @@ def _c4(g: Getter):
 def _c5(g: Getter):
     m = g("fxlms_1e-3", F3)
     ok = 2 * m["unstable_n"] > m["n"]
-    return ok, f"{_div(m)}, unstable {m['unstable_n']}/{m['n']}, late growth {_f(m['late_growth_db'])}"
+    return ok, f"{_div(m)}, late growth {_f(m['late_growth_db'])}"
 
 
 def _c6(g: Getter):

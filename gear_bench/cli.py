@@ -180,7 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
                                          "controller of the standard set)")
     p.add_argument("--set", action="append", default=[], metavar="NAME.KEY=VALUE",
                    help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable)")
-    p.add_argument("--no-claims", action="store_true", help="skip the extra runs behind the claims table")
+    p.add_argument("--claims", action=argparse.BooleanOptionalAction, default=None,
+                   help="run the extra episodes behind the claims table C1-C10 (default: on, off with --quick)")
     _add_common(p, DEFAULT_OUT)
     p = sub.add_parser("sweep", help="sweep controller parameters over a grid per frequency (Figs. 12-13)",
                        description="Run a controller over the Cartesian product of parameter values at each "
@@ -271,7 +272,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     tasks, manifest = plan_run(quick=quick, controllers=controllers,
                                frequencies=_pick(a.frequencies, cfg, "frequencies"),
                                seeds=_pick(a.seeds, cfg, "seeds"), overrides=overrides, episode=episode,
-                               claims=not a.no_claims and bool(cfg.get("claims", True)), plugins=plugins,
+                               claims=a.claims if a.claims is not None else bool(cfg.get("claims", not quick)),
+                               plugins=plugins,
                                reference=a.reference or cfg.get("reference", REFERENCE_CONTROLLER))
     return _execute(a, cfg, out, tasks, manifest, "run.json", write_report)
 

@@ -127,6 +127,7 @@ def aggregate(rows: list[dict[str, Any]], by: str = "label") -> dict[tuple[str, 
         agg: dict[str, Any] = {"n": len(rs), "n_ok": len(ok), "status": _status(rs),
                                "diverged_n": sum(bool(r.get("diverged")) for r in ok),
                                "unstable_n": sum(bool(r.get("unstable")) for r in ok),
+                               "controller_diverged_n": sum(bool(r.get("controller_diverged")) for r in ok),
                                "message": "; ".join(sorted({r["message"] for r in rs if r.get("message")}))}
         keys = set().union(*(r.keys() for r in ok)) if ok else set()
         for key in keys:
@@ -163,7 +164,7 @@ def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown:
     agg = aggregate(sel)
     labels = list(dict.fromkeys(r["label"] for r in sel))
     freqs = sorted({float(r["frequency"]) for r in sel})
-    header = ["controller", "Omega", "seeds"] + [h for _, h, _ in SUMMARY_COLUMNS] + ["diverged"]
+    header = ["controller", "Omega", "seeds"] + [h for _, h, _ in SUMMARY_COLUMNS] + ["diverged", "filter div."]
     lines = []
     for f in freqs:
         for lab in labels:
@@ -171,10 +172,11 @@ def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown:
             if a is None:
                 continue
             if a["n_ok"] == 0:
-                cells = [lab, f"{f:g}", f"0/{a['n']}"] + ["-"] * len(SUMMARY_COLUMNS) + [a["status"]]
+                cells = [lab, f"{f:g}", f"0/{a['n']}"] + ["-"] * len(SUMMARY_COLUMNS) + [a["status"], "-"]
             else:
                 cells = ([lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
-                         + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS] + [f"{a['diverged_n']}/{a['n_ok']}"])
+                         + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS]
+                         + [f"{a['diverged_n']}/{a['n_ok']}", f"{a['controller_diverged_n']}/{a['n_ok']}"])
             lines.append(cells)
     if markdown:
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -464,8 +466,9 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
         md.append("")
     md.append("## Paper claims C1-C10\n")
     md.append("Judged from the claim runs below (standard episodes, all seeds, seed means); the criterion "
-              "of each verdict is stated. `diverged` = the plant left the physical range; `unstable` = "
-              "diverged or the last group's RMS > 6 dB above the episode's lowest.\n")
+              "of each verdict is stated. `diverged` = the plant left the physical range; `filter stopped` = "
+              "the controller reported its filter diverged (it then stops and outputs nothing); `unstable` = "
+              "either, or the last group's RMS > 6 dB above the episode's lowest.\n")
     md.append("| claim | paper | criterion | numbers | verdict |")
     md.append("|---|---|---|---|---|")
     for c in claims_rows(rows):
