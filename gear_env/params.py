@@ -196,7 +196,7 @@ class ShaftParams:
 
     stiffness: float = 4.52e4  # N m/rad, both shafts; a 25 mm x 100 mm steel shaft gives 3e4 (set C)
     damping_ratio: float = 0.1  # -, c = 2 zeta sqrt(k I_eq), I_eq of the two inertias on the shaft
-    inertia_motor: float = 1.02e-2  # kg m^2, assumed (set C)
+    inertia_motor: float = 1.15e-2  # kg m^2, assumed; set C's 1.02e-2 raised with e0: 2.48-2.50 chaotic
     inertia_load: float = 2.16e-2  # kg m^2, assumed (set C)
 
     def __post_init__(self) -> None:
@@ -230,7 +230,7 @@ class FrictionParams:
 class ExcitationParams:
     """Static transmission error ``e(t) = e0 sin(phi_mesh)``, amplitude relative to static deflection."""
 
-    amplitude_ratio: float = 1.40  # -, e0 / (F0 / k_mean); 1.0-1.5 plausible for ground gears (set C)
+    amplitude_ratio: float = 1.42  # -, e0/(F0/k_mean), 1.0-1.5 plausible; set C 1.40, 1.42: 2.48 chaotic too
 
     def __post_init__(self) -> None:
         _check("excitation.amplitude_ratio", self.amplitude_ratio, 0.0, 10.0)
