@@ -5,8 +5,8 @@ and ``2.49`` chaotic, each also at ``+-0.01`` and with the RK4 steps doubled (20
 mesh period). Each candidate is checked in stages, cheapest and most selective first, and
 rejected at its first failure::
 
-    stage 1 (200 steps/period):  2.49 chaotic, 1.05 quasi-periodic
-    stage 2 (200 steps/period):  2.48, 2.50 chaotic; 1.04, 1.06 quasi-periodic; 0.51-0.53 period-1
+    stage 1 (200 steps/period):  1.06 quasi-periodic (the rarest), 2.49 chaotic, 1.05 quasi-periodic
+    stage 2 (200 steps/period):  2.48, 2.50 chaotic; 1.04 quasi-periodic; 0.51-0.53 period-1
     stage 3 (400 steps/period):  all nine again
 
 Classification: :func:`gear_env.analysis.classify` with 1500 transient mesh periods (the
@@ -55,8 +55,8 @@ EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
             1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
             2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
 STAGES = [
-    [(2.49, 10), (1.05, 10)],
-    [(2.48, 10), (2.50, 10), (1.04, 10), (1.06, 10), (0.52, 10), (0.51, 10), (0.53, 10)],
+    [(1.06, 10), (2.49, 10), (1.05, 10)],
+    [(2.48, 10), (2.50, 10), (1.04, 10), (0.52, 10), (0.51, 10), (0.53, 10)],
     [(om, 20) for om in (2.49, 1.05, 2.48, 2.50, 1.04, 1.06, 0.52, 0.51, 0.53)],
 ]
 
@@ -87,7 +87,8 @@ def sample(rng: np.random.Generator, n: int, around: float | None = None,
 
 
 def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int = 2048,
-             stages: list | None = None) -> dict:
+             stages: list | None = None, stop: bool = True) -> dict:
+    """Classify the stage frequencies; stop at the first failure unless ``stop`` is False."""
     params = DEFAULT_PARAMS.replace(**overrides) if overrides else DEFAULT_PARAMS
     stages = STAGES if stages is None else stages
     row: dict = dict(overrides)
@@ -102,10 +103,12 @@ def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int =
             row[f"lambda {key}"] = round(r.lyapunov, 4)
             row[f"K {key}"] = round(r.zero_one_k, 2)
             if r.state != EXPECTED[round(om, 2)]:
-                failed = f"{key}: {r.state}"
-                break
-            passed += 1
-        if failed:
+                failed = failed or f"{key}: {r.state}"
+                if stop:
+                    break
+            else:
+                passed += 1
+        if failed and stop:
             break
     row["passed"] = passed
     row["failed"] = failed
@@ -127,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                          "random sample (repeatable)")
     ap.add_argument("--around", type=float, default=None,
                     help="sample within +-AROUND (relative) of the --base values / defaults, clipped to RANGES")
+    ap.add_argument("--all", action="store_true", help="classify every stage frequency (no early stop)")
     ap.add_argument("--stages", type=int, default=len(STAGES), help="number of stages to run (1-3)")
     args = ap.parse_args(argv)
     base = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in args.base}
@@ -143,7 +147,26 @@ def main(argv: list[str] | None = None) -> int:
     total = sum(len(s) for s in stages)
     t0 = time.perf_counter()
     rows = []
-    for row in Parallel(n_jobs=args.jobs, return_as="generator")(delayed(evaluate)(c, stages=stages) for c in cands):
+    if args.all:  # every frequency of every candidate: parallel over (candidate, frequency)
+        tasks = [(ci, [[pt]]) for ci in range(len(cands)) for stage in stages for pt in stage]
+        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[ci], stages=st, stop=False)
+                                           for ci, st in tasks)
+        for ci, c in enumerate(cands):
+            row: dict = dict(c)
+            mine = [p for (cj, _), p in zip(tasks, parts, strict=True) if cj == ci]
+            for p in mine:
+                row.update({k: v for k, v in p.items() if "@" in k})
+            row["passed"] = sum(p["passed"] for p in mine)
+            row["failed"] = "; ".join(p["failed"] for p in mine if p["failed"])
+            row["seconds"] = round(sum(p["seconds"] for p in mine), 1)
+            rows.append(row)
+            print(f"passed {row['passed']}/{total}; failed: {row['failed'] or '-'}; {c}")
+            for p in mine:
+                key = next(k for k in p if k.startswith("state "))[6:]
+                print(f"   {key}: {p['state ' + key]:15s} lambda {p['lambda ' + key]:+.4f}  K {p['K ' + key]:.2f}")
+    gen = [] if args.all else Parallel(n_jobs=args.jobs, return_as="generator")(
+        delayed(evaluate)(c, stages=stages) for c in cands)
+    for row in gen:
         rows.append(row)
         short = {k: v for k, v in row.items() if "@" not in k and k not in ("passed", "failed", "seconds")}
         print(f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} {row['failed']:28s} {short}",

@@ -466,9 +466,11 @@ def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float
         return res
     # stationarity: the modulation about the dominant fraction p/q must not decay (a slow
     # transient onto a period-q orbit looks like a torus while it lasts)
-    q = int(res.peak_fraction.split("/")[1]) if res.peak_fraction and res.peak_rational_bins <= RATIONAL_BINS \
-        else 1
-    q = max(q, 1)
+    q = 1
+    if peaks:
+        d_top, frac_top = rational_distance(float(freq[peaks[0]]))
+        if d_top * n <= RATIONAL_BINS:
+            q = max(int(frac_top.split("/")[1]), 1)
     mod = np.max(np.abs(z[q:] - z[:-q]), axis=1)
     m1, m2 = float(np.mean(mod[: len(mod) // 2])), float(np.mean(mod[len(mod) // 2:]))
     res.modulation_ratio = m2 / m1 if m1 > 0 else math.nan
@@ -757,34 +759,40 @@ def plot_bifurcation(results: dict[str, BifurcationResult], path: str | Path,
     colours = {"up": "tab:blue", "down": "tab:red"}
     for d, r in results.items():
         om = np.repeat(r.omegas, r.poincare_te.shape[1])
-        ax.plot(om, r.poincare_te.ravel(), ",", color=colours[d], alpha=0.6, rasterized=True,
-                label=f"sweep {d}")
+        ax.plot(om, r.poincare_te.ravel(), ",", color=colours[d], alpha=0.6, rasterized=True)
     for m in marks:
         ax.axvline(m, color="0.5", lw=0.6, ls="--")
     ax.set(xlabel="excitation frequency $\\Omega$", ylabel="$Y/\\delta_{st}$ at the Poincare section",
            title="Bifurcation diagram (dashed: the standard frequencies 0.52, 1.05, 2.49)")
-    leg = ax.legend(loc="upper right", markerscale=20)
-    for h in leg.legend_handles:
-        h.set_marker(".")
+    from matplotlib.lines import Line2D
+
+    ax.legend(handles=[Line2D([], [], ls="", marker="o", ms=4, color=colours[d], label=f"sweep {d}")
+                       for d in results], loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
 def plot_waterfall(results: dict[str, BifurcationResult], path: str | Path, f_max: float = 3.0) -> None:
-    """TE amplitude spectrum against Omega (up sweep if present) as a log-colour map."""
+    """TE amplitude spectrum against Omega as a log-colour map, one panel per sweep direction."""
     plt = _pyplot()
-    r = results.get("up", next(iter(results.values())))
-    order = np.argsort(r.omegas)
-    keep = r.spectrum_freq <= f_max
-    spec = np.log10(np.maximum(r.spectrum[order][:, keep], 1e-6))
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    om = r.omegas[order]
-    im = ax.imshow(spec.T, origin="lower", aspect="auto", cmap="magma", vmin=-5,
-                   extent=(om[0], om[-1], 0.0, r.spectrum_freq[keep][-1]), interpolation="nearest")
-    fig.colorbar(im, ax=ax, label="log10 TE amplitude / $\\delta_{st}$")
-    ax.set(xlabel="excitation frequency $\\Omega$", ylabel="frequency / mesh frequency",
-           title=f"TE spectrum waterfall (sweep {r.direction})")
+    fig, axes = plt.subplots(len(results), 1, figsize=(8, 1.6 + 2.2 * len(results)), squeeze=False,
+                             sharex=True)
+    for ax, r in zip(axes[:, 0], results.values(), strict=True):
+        order = np.argsort(r.omegas)
+        keep = r.spectrum_freq <= f_max
+        amp = np.nan_to_num(r.spectrum[order][:, keep], nan=1e-9)
+        m = amp.shape[1] // 4 * 4  # max over groups of 4 bins: fewer pixels, lines kept (small PNG)
+        amp = amp[:, :m].reshape(amp.shape[0], -1, 4).max(axis=2)
+        spec = np.log10(np.maximum(amp, 1e-6))
+        om = r.omegas[order]
+        h = float(np.median(np.diff(om))) if len(om) > 1 else 0.01
+        im = ax.imshow(spec.T, origin="lower", aspect="auto", cmap="magma", vmin=-5,
+                       extent=(om[0] - h / 2, om[-1] + h / 2, 0.0, r.spectrum_freq[keep][m - 1]),
+                       interpolation="nearest")
+        fig.colorbar(im, ax=ax, label="log10 TE amp. / $\\delta_{st}$")
+        ax.set(ylabel="freq. / mesh freq.", title=f"TE spectrum waterfall (sweep {r.direction})")
+    axes[-1, 0].set_xlabel("excitation frequency $\\Omega$")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=72)
     plt.close(fig)
