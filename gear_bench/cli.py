@@ -336,7 +336,11 @@ def _execute(a, cfg, out: Path, tasks, manifest, manifest_name: str, writer) -> 
 def _print_claims(out: Path) -> None:
     from .report import build_rows, claims_rows, load_manifest
 
-    rows = build_rows(out, load_manifest(out, "run.json"))
+    manifest = load_manifest(out, "run.json")
+    if not any(t.get("claim_run") for t in manifest["tasks"]):
+        print("\nclaims C1-C10: their runs were not part of this run (add --claims)")
+        return
+    rows = build_rows(out, manifest)
     print("\nclaims:")
     for c in claims_rows(rows):
         v = {True: "reproduced", False: "NOT reproduced", None: "not evaluated"}[c["verdict"]]

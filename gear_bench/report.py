@@ -469,6 +469,9 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
               "of each verdict is stated. `diverged` = the plant left the physical range; `filter stopped` = "
               "the controller reported its filter diverged (it then stops and outputs nothing); `unstable` = "
               "either, or the last group's RMS > 6 dB above the episode's lowest.\n")
+    if not any(t.get("claim_run") for t in manifest["tasks"]):
+        md.append("*The claim runs were not part of this run (`gear-bench run --claims`): every claim is "
+                  "not evaluated.*\n")
     md.append("| claim | paper | criterion | numbers | verdict |")
     md.append("|---|---|---|---|---|")
     for c in claims_rows(rows):

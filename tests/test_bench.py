@@ -148,7 +148,7 @@ def test_ray_backend_equals_process_backend(tmp_path):
     by_joblib = run_tasks(tasks, tmp_path / "joblib", backend="joblib", jobs=2, progress=False)
     assert set(by_ray) == set(by_joblib) == {t.key for t in tasks}
     for k in by_ray:
-        assert by_ray[k]["status"] == by_joblib[k]["status"] == "ok"
+        assert by_ray[k]["status"] == by_joblib[k]["status"] == "ok", (by_ray[k]["message"], by_joblib[k]["message"])
         assert by_ray[k]["stats"] == by_joblib[k]["stats"]
 
 
