@@ -5,7 +5,7 @@ A standard episode (``../shared/design/BENCHMARK.md``) is fixed by an :class:`Ep
 - excitation frequency ``Omega`` in :data:`STANDARD_FREQUENCIES` = (0.52, 1.05, 2.49)
   (period-1, quasi-periodic, chaotic motion);
 - the environment's defaults: 20 control samples per mesh period (10 RK4 steps each),
-  force limit 2000 N per actuator, error sensors ``y1, y2`` and y-force actuators at
+  force limit 5000 N per actuator, error sensors ``y1, y2`` and y-force actuators at
   both bearings, no sensor noise, no actuator delay, 3 mesh-phase harmonics;
 - burn-in without control: 1500 mesh periods from the static equilibrium (the
   environment's cached starting state, which depends only on ``Omega`` and the
@@ -68,7 +68,7 @@ class EpisodeSpec:
     burn_in_periods: int = 1500  # uncontrolled, before the episode
     samples_per_mesh: int = 20
     substeps: int = 10
-    force_limit: float = 2000.0  # N per actuator
+    force_limit: float = 5000.0  # N per actuator (the env default: a 5 kN piezo-stack actuator)
     sensors: tuple[str, ...] = ("y1", "y2")
     actuators: tuple[str, ...] = ("y1", "y2")
     sensor_noise: float = 0.0  # dimensionless std

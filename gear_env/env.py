@@ -115,7 +115,9 @@ class GearVibrationEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (J,), float32)``: actuator force / ``force_limit``. Values outside
-    ``[-1, 1]`` act exactly like the bound. Default ``J = 2``:
+    ``[-1, 1]`` act exactly like the bound. The default limit, 5 kN per actuator, is a
+    standard multilayer piezo-stack size for active bearing supports: 2.5 times the mean
+    mesh force, and enough for collocated velocity feedback's 1-4 kN RMS. Default ``J = 2``:
 
     | Num | Meaning                                     | Unit            | Min | Max |
     |-----|---------------------------------------------|-----------------|-----|-----|
@@ -178,7 +180,7 @@ class GearVibrationEnv(gym.Env):
     | sensors               | sequence of str   | ("y1", "y2")     | error sensors |
     | samples_per_mesh      | int               | 20               | control samples per mesh period |
     | substeps              | int               | 10               | RK4 steps per control sample |
-    | force_limit           | float             | 2000.0           | N, force at action 1 |
+    | force_limit           | float             | 5000.0           | N, force at action 1 (a 5 kN piezo stack) |
     | sensor_noise          | float             | 0.0              | std of additive sensor noise, dimensionless units |
     | actuator_delay        | int               | 0                | samples between an action and its force |
     | harmonics             | int               | 3                | H, mesh-phase references in the observation |
@@ -214,7 +216,7 @@ class GearVibrationEnv(gym.Env):
         sensors: Sequence[str] = ("y1", "y2"),
         samples_per_mesh: int = 20,
         substeps: int = 10,
-        force_limit: float = 2000.0,
+        force_limit: float = 5000.0,
         sensor_noise: float = 0.0,
         actuator_delay: int = 0,
         harmonics: int = 3,

@@ -119,7 +119,7 @@ def test_out_of_bounds_action_acts_like_the_bound():
         o1, r1, _, _, i1 = a.step(np.array([7.0, -3.0], dtype=np.float32))
         o2, r2, _, _, i2 = b.step(np.array([1.0, -1.0], dtype=np.float32))
         np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(i1["forces"], [2000.0, -2000.0])
+        np.testing.assert_array_equal(i1["forces"], [5000.0, -5000.0])
         np.testing.assert_array_equal(i1["forces"], i2["forces"])
 
 
@@ -223,7 +223,7 @@ def test_actuator_delay_shifts_the_forces():
     env = make(actuator_delay=2)
     env.reset(seed=0)
     forces = [env.step(np.array([a, 0.0], dtype=np.float32))[4]["forces"][0] for a in (0.1, 0.2, 0.3, 0.4)]
-    np.testing.assert_allclose(forces, [0.0, 0.0, 200.0, 400.0])
+    np.testing.assert_allclose(forces, [0.0, 0.0, 500.0, 1000.0])
 
 
 def test_reset_start_is_cached_and_deterministic():
