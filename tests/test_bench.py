@@ -294,7 +294,7 @@ def test_claim_runs_are_data_with_existing_frequencies():
 # -- episodes -----------------------------------------------------------------------------------------------
 def test_standard_episode_definition():
     s = EpisodeSpec()
-    assert (s.n_samples, s.burn_in_periods, s.force_limit, s.final_window_samples) == (8000, 1500, 2000.0, 2000)
+    assert (s.n_samples, s.burn_in_periods, s.force_limit, s.final_window_samples) == (8000, 1500, 5000.0, 2000)
     assert parse_frequencies("0.52, 1.05,2.49") == (0.52, 1.05, 2.49)
     assert parse_seeds("3") == (0, 1, 2) and parse_seeds("4,7") == (4, 7) and parse_seeds(2) == (0, 1)
     with pytest.raises(ValueError, match="final_fraction"):
