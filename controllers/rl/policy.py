@@ -1,7 +1,7 @@
 """A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
 
 ``controllers.make("rl", env=env)`` loads the shipped model (SAC trained at ``Omega = 0.52``,
-``controllers/rl/models/sac_omega0.52``); ``model_path=`` selects another model directory
+``controllers/rl/models/sac_omega052``); ``model_path=`` selects another model directory
 written by ``gear-train`` (``model.zip``, ``metadata.json`` and, when the model was trained
 with ``VecNormalize``, ``vecnormalize.npz``).
 
@@ -32,7 +32,7 @@ from .wrappers import FeatureBuilder, FeatureConfig
 __all__ = ["RLController", "DEFAULT_MODEL", "load_sb3_model", "ALGORITHMS"]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-DEFAULT_MODEL = MODELS_DIR / "sac_omega0.52"
+DEFAULT_MODEL = MODELS_DIR / "sac_omega052"
 ALGORITHMS = ("sac", "td3", "ppo")
 
 
@@ -107,6 +107,10 @@ class RLController(Controller):
         Default for ``predict`` (the mean action of SAC/PPO, TD3's actor output).
     device : str
         Torch device (``"cpu"``).
+
+    The policy learned forces in newtons: when the env's ``force_limit`` differs from the
+    training env's (``metadata["env"]["force_limit"]``) the action is rescaled by their ratio
+    so that the same forces act (still clipped at the env's limit).
     """
 
     name = "rl"
@@ -130,6 +134,9 @@ class RLController(Controller):
         except KeyError as exc:
             raise ValueError(f"{meta_file} lacks the entry {exc.args[0]!r}") from None
         super().__init__(len(self.actuators))
+        trained_env = self.metadata.get("env", {})
+        self.trained_force_limit = trained_env.get("force_limit")
+        self.force_ratio = 1.0
         if env is not None:
             base = env.unwrapped
             if tuple(base.sensors) != self.sensors or tuple(base.actuators) != self.actuators:
@@ -138,6 +145,13 @@ class RLController(Controller):
                     f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}")
             if getattr(base, "harmonics", 0) < 1:
                 raise ValueError("the env must have harmonics >= 1: the policy reads the mesh phase")
+            spm = trained_env.get("samples_per_mesh")
+            if spm is not None and int(base.system.samples_per_mesh) != int(spm):
+                raise ValueError(f"the model was trained with samples_per_mesh = {spm}; the env has "
+                                 f"{base.system.samples_per_mesh} (its error history would mean other delays)")
+            if self.trained_force_limit is not None:
+                # the policy learned forces in newtons: keep them when the env's actuator limit differs
+                self.force_ratio = float(self.trained_force_limit) / float(base.force_limit)
         self.path = path
         self.model = load_sb3_model(self.algorithm, path / "model.zip", device=device)
         self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators))
@@ -177,4 +191,4 @@ class RLController(Controller):
         a, _ = self.model.predict(x, deterministic=det)
         a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1), -1.0, 1.0)
         self._last_action[:] = a
-        return self.feature_config.action_scale * a
+        return (self.feature_config.action_scale * self.force_ratio) * a

@@ -238,40 +238,51 @@ def _latest_checkpoint(out: Path) -> Path | None:
 
 
 # -- learning curve ---------------------------------------------------------------------------
-def plot_learning_curve(out: Path, uncontrolled_return: float | None = None) -> Path | None:
-    """``learning_curve.png`` from the Monitor CSVs and ``eval/evaluations.npz``."""
+def _monitor_episodes(folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(wall time, length, return) of every training episode in the Monitor CSVs, in time order."""
+    rows = []
+    for f in sorted(folder.glob("*monitor.csv")):
+        lines = f.read_text().splitlines()
+        if len(lines) < 3 or not lines[0].startswith("#"):
+            continue
+        t0 = json.loads(lines[0][1:]).get("t_start", 0.0)
+        header = lines[1].split(",")
+        ir, il, it = header.index("r"), header.index("l"), header.index("t")
+        for line in lines[2:]:
+            v = line.split(",")
+            if len(v) == len(header):
+                rows.append((t0 + float(v[it]), float(v[il]), float(v[ir])))
+    if not rows:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    a = np.array(sorted(rows))
+    return a[:, 0], a[:, 1], a[:, 2]
+
+
+def plot_learning_curve(out: Path, uncontrolled_cost: float | None = None) -> Path:
+    """``learning_curve.png``: mean per-step cost (-reward) of training and evaluation episodes."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    try:
-        from stable_baselines3.common.monitor import load_results
-
-        df = load_results(str(out / "monitor"))
-        if len(df):
-            df = df.sort_values("t")
-            ax.plot(np.cumsum(df["l"].to_numpy()), df["r"].to_numpy(), ".", ms=3, alpha=0.5,
-                    label="training episodes")
-    except Exception:  # no monitor file yet
-        pass
+    _, length, ret = _monitor_episodes(out / "monitor")
+    if len(ret):
+        ax.plot(np.cumsum(length), -ret / length, ".", ms=3, alpha=0.5, color="C0", label="training episodes")
     ev = out / "eval" / "evaluations.npz"
     if ev.is_file():
         with np.load(ev) as d:
-            ts, res = d["timesteps"], d["results"]
+            ts, cost = d["timesteps"], -d["results"] / np.maximum(d["ep_lengths"], 1)
         if len(ts):
-            m, s = res.mean(axis=1), res.std(axis=1)
-            ax.plot(ts, m, "o-", color="C1", label="evaluation (standard episodes)")
-            ax.fill_between(ts, m - s, m + s, color="C1", alpha=0.2)
-    if uncontrolled_return is not None:
-        ax.axhline(uncontrolled_return, color="k", ls="--", lw=1, label="no control (evaluation)")
+            ax.plot(ts, cost.mean(axis=1), "o-", color="C1", label="evaluation (standard episodes)")
+    if uncontrolled_cost is not None:
+        ax.axhline(uncontrolled_cost, color="k", ls="--", lw=1, label="no control (evaluation episodes)")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return")
-    ax.set_yscale("symlog")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right")
-    ax.set_title(out.name)
+    ax.set_ylabel("mean cost per step (-reward)")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(f"{out.name}: training reward (effort_weight 0: mean squared error, b_c^2)", fontsize=9)
     fig.tight_layout()
     path = out / "learning_curve.png"
     fig.savefig(path, dpi=110)
@@ -279,20 +290,22 @@ def plot_learning_curve(out: Path, uncontrolled_return: float | None = None) -> 
     return path
 
 
-def _uncontrolled_return(eval_venv) -> float:
+def _uncontrolled_cost(eval_venv) -> float:
+    """Mean per-step cost (-reward) of the evaluation episodes with zero action."""
     eval_venv.env_method("restart")
     n = len(eval_venv.get_attr("episodes")[0])
-    returns = []
+    costs = []
     eval_venv.reset()
-    total = 0.0
-    while len(returns) < n:
+    total, steps = 0.0, 0
+    while len(costs) < n:
         _, r, done, _ = eval_venv.step(np.zeros((1, eval_venv.action_space.shape[0]), dtype=np.float32))
-        total += float(eval_venv.get_original_reward()[0] if hasattr(eval_venv, "get_original_reward") else r[0])
+        total -= float(eval_venv.get_original_reward()[0] if hasattr(eval_venv, "get_original_reward") else r[0])
+        steps += 1
         if done[0]:
-            returns.append(total)
-            total = 0.0
+            costs.append(total / steps)
+            total, steps = 0.0, 0
     eval_venv.env_method("restart")
-    return float(np.mean(returns))
+    return float(np.mean(costs))
 
 
 # -- training ---------------------------------------------------------------------------------
@@ -411,7 +424,7 @@ def train(args: argparse.Namespace) -> Path:
             evalcb.evaluations_timesteps = d["timesteps"].tolist()
             evalcb.evaluations_results = d["results"].tolist()
             evalcb.evaluations_length = d["ep_lengths"].tolist()
-    unc = _uncontrolled_return(eval_venv)
+    unc = _uncontrolled_cost(eval_venv)
     remaining = trainer["n_timesteps"] - model.num_timesteps
     interrupted = False
     if remaining > 0:
@@ -455,6 +468,9 @@ def train(args: argparse.Namespace) -> Path:
         "env_kwargs": trainer["env_kwargs"],
         "frequencies": args.frequencies,
         "max_episode_steps": trainer["max_episode_steps"],
+        "env": {"force_limit": float(base.force_limit), "samples_per_mesh": int(base.system.samples_per_mesh),
+                "substeps": int(base.system.substeps), "harmonics": int(base.harmonics),
+                "sensor_noise": float(base.sensor_noise), "actuator_delay": int(base.actuator_delay)},
         "sensors": list(base.sensors),
         "actuators": list(base.actuators),
         "seed": args.seed,

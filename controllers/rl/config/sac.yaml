@@ -14,7 +14,7 @@ features:
   action_history: 1       # the previous action
   error_scale: 2.0        # b_c units -> O(1)
   error_clip: 10.0
-  action_scale: 0.4       # policy action 1 = 0.4 force_limit = 800 N (h1 cancellation needs ~0.3)
+  action_scale: 0.5       # policy action 1 = 0.5 force_limit (2.5 kN at the standard 5 kN limit)
   reward_scale: 1.0
   effort_weight: 0.0
   reward_clip: 100.0

@@ -11,7 +11,7 @@ features:
   action_history: 1
   error_scale: 2.0
   error_clip: 10.0
-  action_scale: 0.4
+  action_scale: 0.5
   reward_scale: 1.0
   effort_weight: 0.0
   reward_clip: 100.0
