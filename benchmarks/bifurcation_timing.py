@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     med = statistics.median(times)
     print(f"{len(omegas)} frequencies x 2 directions, {args.transient}+{args.record} mesh periods, "
           f"{args.jobs} jobs: median {med:.1f} s over {len(times)} run(s) {[round(t, 1) for t in times]}; "
-          f"{steps / med / 1e6:.2f} M RK4 steps/s in total; target 120 s -> {'met' if med <= 120 else 'MISSED'}")
+          f"{steps / med / 1e6:.2f} M RK4 steps/s in total; "
+          f"target 120 s -> {'met' if med <= 120 else 'MISSED'}")
     if args.out is not None and res is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         plot_bifurcation(res, args.out / "bifurcation.png")

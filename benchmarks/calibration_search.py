@@ -5,7 +5,7 @@ and ``2.49`` chaotic, each also at ``+-0.01`` and with the RK4 steps doubled (20
 mesh period). Each candidate is checked in stages, cheapest and most selective first, and
 rejected at its first failure::
 
-    stage 1 (200 steps/period):  1.06 quasi-periodic (the rarest), 2.49 chaotic, 1.05 quasi-periodic
+    stage 1 (200 steps/period):  2.49 chaotic, 1.05 and 1.06 quasi-periodic
     stage 2 (200 steps/period):  2.48, 2.50 chaotic; 1.04 quasi-periodic; 0.51-0.53 period-1
     stage 3 (400 steps/period):  all nine again
 
@@ -51,11 +51,34 @@ RANGES = [
     ("shaft.inertia_load", 1.7e-2, 2.6e-2, True),
     ("friction.coefficient", 0.05, 0.095, False),
 ]
+# --space wide: the whole plausible ranges of PHYSICS.md (bearing stiffness 2e8-2e9 etc.)
+WIDE_RANGES = [
+    ("bearing.stiffness", 2.0e8, 2.0e9, True),
+    ("bearing.damping_ratio", 0.01, 0.03, False),
+    ("mesh.damping_ratio", 0.01, 0.02, False),
+    ("excitation.amplitude_ratio", 1.0, 1.5, False),
+    ("shaft.stiffness", 3.0e4, 6.0e4, True),
+    ("shaft.inertia_motor", 5.0e-3, 2.0e-2, True),
+    ("shaft.inertia_load", 1.0e-2, 3.0e-2, True),
+    ("friction.coefficient", 0.03, 0.09, False),
+]
+# --space seta: around set A of PHYSICS.md (mesh damping acting also when the teeth separate),
+# whose tori have a Lyapunov exponent of 0 to +-0.003 and whose quasi-periodic window is wide
+SETA_RANGES = [
+    ("bearing.stiffness", 4.8e8, 5.8e8, True),
+    ("bearing.damping_ratio", 0.01, 0.025, False),
+    ("mesh.damping_ratio", 0.010, 0.016, False),
+    ("excitation.amplitude_ratio", 1.40, 1.50, False),
+    ("shaft.stiffness", 5.0e4, 6.0e4, True),
+    ("shaft.inertia_motor", 5.0e-3, 1.2e-2, True),
+    ("shaft.inertia_load", 1.5e-2, 2.5e-2, True),
+    ("friction.coefficient", 0.03, 0.09, False),
+]
 EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
             1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
             2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
 STAGES = [
-    [(1.06, 10), (2.49, 10), (1.05, 10)],
+    [(2.49, 10), (1.05, 10), (1.06, 10)],
     [(2.48, 10), (2.50, 10), (1.04, 10), (0.52, 10), (0.51, 10), (0.53, 10)],
     [(om, 20) for om in (2.49, 1.05, 2.48, 2.50, 1.04, 1.06, 0.52, 0.51, 0.53)],
 ]
@@ -69,13 +92,13 @@ def _current(name: str, base: dict[str, float]) -> float:
 
 
 def sample(rng: np.random.Generator, n: int, around: float | None = None,
-           base: dict[str, float] | None = None) -> list[dict[str, float]]:
+           base: dict[str, float] | None = None, ranges: list | None = None) -> list[dict[str, float]]:
     """Random candidates in RANGES, or within +-``around`` (relative) of ``base``/the defaults."""
     base = {} if base is None else base
     out = []
     for _ in range(n):
-        c = {}
-        for name, lo, hi, log in RANGES:
+        c = dict(base)
+        for name, lo, hi, log in (RANGES if ranges is None else ranges):
             if around is not None:
                 v0 = _current(name, base)
                 lo, hi = max(lo, v0 * (1 - around)), min(hi, v0 * (1 + around))
@@ -116,6 +139,10 @@ def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int =
     return row
 
 
+def _value(text: str) -> float | bool:
+    return text.lower() == "true" if text.lower() in ("true", "false") else float(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=120, help="number of random candidates")
@@ -128,12 +155,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", action="append", default=[],
                     help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
                          "random sample (repeatable)")
+    ap.add_argument("--space", choices=("setc", "wide", "seta"), default="setc",
+                    help="sampling ranges: around set C (default) or PHYSICS.md's whole plausible ranges")
     ap.add_argument("--around", type=float, default=None,
-                    help="sample within +-AROUND (relative) of the --base values / defaults, clipped to RANGES")
+                    help="sample within +-AROUND (relative) of the --base values / defaults, "
+                         "clipped to the ranges")
     ap.add_argument("--all", action="store_true", help="classify every stage frequency (no early stop)")
     ap.add_argument("--stages", type=int, default=len(STAGES), help="number of stages to run (1-3)")
     args = ap.parse_args(argv)
-    base = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in args.base}
+    base = {kv.split("=")[0]: _value(kv.split("=")[1]) for kv in args.base}
     if args.baseline:
         cands = [dict(base)]
     elif args.grid:
@@ -142,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
             name, vals = g.split("=")
             cands = [dict(c, **{name: float(v)}) for c in cands for v in vals.split(",")]
     else:
-        cands = sample(np.random.default_rng(args.seed), args.n, args.around, base)
+        cands = sample(np.random.default_rng(args.seed), args.n, args.around, base,
+                       {"wide": WIDE_RANGES, "seta": SETA_RANGES}.get(args.space, RANGES))
     stages = STAGES[: args.stages]
     total = sum(len(s) for s in stages)
     t0 = time.perf_counter()
@@ -163,13 +194,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"passed {row['passed']}/{total}; failed: {row['failed'] or '-'}; {c}")
             for p in mine:
                 key = next(k for k in p if k.startswith("state "))[6:]
-                print(f"   {key}: {p['state ' + key]:15s} lambda {p['lambda ' + key]:+.4f}  K {p['K ' + key]:.2f}")
+                st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
+                print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
     gen = [] if args.all else Parallel(n_jobs=args.jobs, return_as="generator")(
         delayed(evaluate)(c, stages=stages) for c in cands)
     for row in gen:
         rows.append(row)
         short = {k: v for k, v in row.items() if "@" not in k and k not in ("passed", "failed", "seconds")}
-        print(f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} {row['failed']:28s} {short}",
+        print(f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} "
+              f"{row['failed']:28s} {short}",
               flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))

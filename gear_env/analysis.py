@@ -17,36 +17,49 @@ Classifier (:func:`classify`) and its thresholds
 ------------------------------------------------
 ``N`` Poincare points (default 2048) are recorded after a transient (default 1500 mesh periods,
 the environment's burn-in), together with a twin trajectory for the largest Lyapunov exponent.
+``z`` below are the scaled elastic coordinates at the section.
 
-* **Periodic.** The smallest ``n <= PERIOD_MAX`` (32) with ``max_i |z_{i+n} - z_i| <= tol`` over
-  the whole record, ``tol = POINT_TOL = 1e-3`` (in static deflections, i.e. ~4 nm, and the
-  same in the scaled velocities). Reason: an RK4 orbit on the integer phase grid repeats to
-  round-off (~1e-12) once converged; 1500 transient periods at a contraction of ~0.01 per
-  period leave ~1e-6, far below 1e-3; a torus or a chaotic set has point spacings of order
-  0.01-1, far above. The distinct-point count (greedy clustering at the same ``tol``) must be
-  the same in the first half of the record and in the whole record (the "record doubling"
-  check): a slow transient or a long orbit still being approached fails it.
-* **Lyapunov exponent** ``lambda`` per mesh period: two trajectories ``D0 = 1e-7`` apart in the
-  scaled elastic norm, renormalised every mesh period; mean log growth. ``LYAP_TOL = 0.02``:
-  the finite-time estimate for a torus over 2048 periods scatters by a few 1e-3 (measured:
-  |lambda| < 0.007 on the tori of the calibrated set), chaotic attractors of this model give
-  0.05-0.3. Chaos needs ``lambda > LYAP_TOL`` in *both* halves of the record.
-* **Poincare-sequence spectrum** of the scaled transmission error at the section (Hann window).
-  A torus gives discrete lines; the strongest one must lie at a frequency (cycles per mesh
-  period) more than ``RATIONAL_BINS = 3`` frequency bins from every fraction ``p/q`` with
-  ``q <= RATIONAL_Q = 12`` (a period-q orbit or a phase-locked torus has its lines exactly
-  there; the Hann main lobe is 2 bins wide). ``line_fraction`` = share of the power within
-  +-3 bins of the 10 strongest peaks: a torus concentrates it (> ``LINE_FRACTION_TORUS`` =
-  0.8), chaos spreads it.
-* **0-1 test for chaos** (Gottwald and Melbourne) on the same sequence, ``K`` in [0, 1]:
-  reported as an independent second criterion; chaos needs ``K > K_CHAOS = 0.5``, a torus
-  ``K < K_CHAOS``.
+* **Periodic.** The smallest ``n <= N/4`` with ``max_i |z_{i+n} - z_i| <= POINT_TOL = 1e-3``
+  (static deflections, ~4 nm; the same in scaled velocities) over the whole record, and the
+  *same* ``n`` found in the first half of the record alone (the record-doubling check: a slow
+  transient or an orbit still being approached gives a different or no period). Reason: an RK4
+  orbit on the integer phase grid repeats to round-off (~1e-12) once converged; 1500 transient
+  periods at the contraction measured here (0.005-0.02 per period) leave < 1e-3; a torus or a
+  chaotic set has return distances of order 0.01-1. Distinct points (greedy max-norm clusters
+  at ``POINT_TOL``) are reported for both halves. Long periods are reported as such
+  (``"period-68"`` is a phase-locked orbit, not a torus).
+* **Lyapunov exponent** ``lambda`` per mesh period: two trajectories ``LYAP_D0 = 1e-7`` apart
+  in the scaled elastic norm, renormalised every mesh period; mean log growth, also per half
+  of the record. ``LYAP_TOL = 0.02``: chaos needs ``lambda > 0.02`` in *both* halves. Measured
+  on this model: chaotic attractors 0.03-0.09; periodic orbits -0.005 to -0.022 (checked
+  against the Floquet multipliers at 0.52: -0.020); tori within +-0.01 (mostly +-0.003) with
+  the Kahraman-Singh mesh damping (``mesh.damping_when_separated = True``), but -0.004 to -0.012
+  with the default contact-only damping, whose mesh force jumps when the teeth separate (the
+  flow map is then only piecewise smooth). So ``lambda`` separates chaos from regular motion;
+  torus and long periodic orbit are separated by the points and the spectrum.
+* **Poincare-sequence spectrum** of the scaled TE at the section (Hann window). A torus has
+  discrete lines; among the 10 strongest lines with at least ``LINE_SIGNIFICANT = 1e-6`` of the
+  top line's power (a torus around a period-2 orbit has its top line at 1/2 and the torus
+  lines ~35-40 dB lower, at 1.05 here; the round-off floor is below -120 dB) one must lie
+  more than ``RATIONAL_BINS = 3`` bins from every fraction
+  ``p/q`` with ``q <= RATIONAL_Q = 12`` (the Hann main lobe is +-2 bins; periodic orbits have
+  their lines exactly on such fractions). ``line_fraction`` = power share within +-3 bins of
+  those 10 lines; a torus needs ``> LINE_FRACTION_TORUS = 0.8``.
+* **Growth and stationarity** (torus only): the distinct-point count at ``FINE_TOL = 1e-6``
+  must grow by >= 1.5x from the first half to the whole record (a torus curve is never covered
+  at 1e-6; at 1e-3 a small torus saturates, which is why a finer tolerance is used here); and
+  the modulation ``mean |z_{i+q} - z_i|`` about the strongest line's fraction ``1/q`` must not
+  decay: second half >= ``STATIONARY_RATIO = 0.8`` x first half (a slowly decaying transient
+  onto a period-q orbit otherwise looks like a torus).
+* **0-1 test for chaos** (Gottwald and Melbourne) on the same sequence, ``K`` in [0, 1]: the
+  independent second criterion. Chaos needs ``K > K_CHAOS = 0.5``, a torus ``K < 0.5``. A
+  constant sequence (period-1; std <= ``POINT_TOL``) has ``K = 0`` by definition.
 
-States: ``"period-n"``; ``"quasi-periodic"`` (no period, ``|lambda| <= LYAP_TOL``, a line at
-a non-simple fraction, concentrated spectrum, point count growing with the record, ``K`` small);
-``"chaotic"`` (``lambda > LYAP_TOL`` in both halves and ``K > K_CHAOS``); otherwise
-``"unresolved"`` with the reason in ``notes`` (e.g. a long period or criteria that disagree),
-and ``"diverged"``.
+States: ``"period-n"``; ``"quasi-periodic"`` (no period, every torus check above passes);
+``"chaotic"`` (``lambda > LYAP_TOL`` in both halves *and* ``K > K_CHAOS``); otherwise
+``"unresolved"`` with the reason in ``notes`` (e.g. criteria that disagree), or ``"diverged"``.
+Without a Lyapunov record (synthetic signals) chaos is called from ``K`` and a broadband
+spectrum.
 """
 
 from __future__ import annotations
@@ -93,7 +106,7 @@ __all__ = [
 
 SAMPLES_PER_MESH = 20  # the environment's sampling; substeps set the RK4 steps per mesh period
 POINT_TOL = 1e-3  # distinct-point / period tolerance in static deflections (see module doc)
-PERIOD_MAX = 32  # longest period the classifier calls "period-n"
+PERIOD_MAX = 32  # longest period tracked in bifurcation sweeps (classify searches up to N/4)
 LYAP_TOL = 0.02  # |lambda| per mesh period below which the exponent counts as zero
 LYAP_D0 = 1e-7  # twin-trajectory separation, scaled elastic norm
 K_CHAOS = 0.5  # 0-1 test threshold
@@ -101,7 +114,7 @@ RATIONAL_Q = 12  # largest denominator of a "simple fraction"
 RATIONAL_BINS = 3.0  # distance in frequency bins from a simple fraction for a torus line
 LINE_FRACTION_TORUS = 0.8  # power share of the 10 strongest lines for a torus
 FINE_TOL = 1e-6  # point tolerance of the torus growth check (a torus curve never saturates it)
-LINE_SIGNIFICANT = 1e-4  # a spectral line counts if it has >= 1e-4 of the strongest line's power
+LINE_SIGNIFICANT = 1e-6  # a spectral line counts if it has >= 1e-6 of the strongest line's power
 STATIONARY_RATIO = 0.8  # torus: the modulation in the second half >= 0.8 x that in the first
 N_ELASTIC = 14
 
