@@ -41,10 +41,14 @@ def test_standard_frequencies_classify_as_stated(omega):
 
 def test_environment_start_is_on_the_stated_attractor():
     """The env's burn-in state (1500 periods at 20 x 10 steps), continued, classifies as stated."""
+    from gear_env.env import GearVibrationEnv, starting_state
+
     for omega in STANDARD_FREQUENCIES:
-        system = make_system(DEFAULT_PARAMS, omega, 10)
-        x, _ = system.burn_in(1500)
-        res = classify(DEFAULT_PARAMS, omega, transient=0, x0=x, n_points=1024)
+        env = GearVibrationEnv(excitation_frequency=omega)
+        assert env.system.steps_per_mesh == 200 and env.burn_in_periods == 1500
+        x, step = starting_state(env.system, env.burn_in_periods)
+        assert step % env.system.steps_per_mesh == 0
+        res = classify(env.params, omega, transient=0, x0=x, n_points=1024)
         assert res.state == EXPECTED[omega], res.summary()
 
 
