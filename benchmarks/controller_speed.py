@@ -1,12 +1,18 @@
 """Performance ratios of the adaptive controllers (issue 4), measured side by side in one run.
 
-1. closed loop (plant + VSMFxLMS in one compiled loop, ``rollout_compiled``) vs the plant
-   alone (``GearSystem.run`` with no forces), samples per second: target >= 0.6x;
-2. the filter update alone (``controller_update``, broadband FxLMS of length L, J = K = 1
-   equivalent work) vs a plain Python/NumPy LMS loop and padasip's ``FilterLMS.adapt`` of the
-   same length, updates per second: target >= 10x.
+1. closed loop (plant + controller in one compiled loop, ``rollout_compiled``) vs the plant
+   alone, samples per second: target >= 0.6x. The plant alone is measured twice: the same
+   env sampled by ``GearSystem.run`` with zero force (compiled loop, same samples_per_mesh /
+   substeps), and the compiled closed loop with the ``"none"`` controller;
+2. the filter update alone, timed over a recorded observation sequence by the compiled
+   ``run_updates`` loop (no Python per sample), vs a plain Python/NumPy LMS loop and
+   padasip's per-sample ``FilterLMS.adapt`` of the same length: target >= 10x. Single channel
+   (one sensor, one actuator, 1-tap path: the same work as LMS plus the filtered reference)
+   and the 2 x 2 multichannel form.
 
-    python benchmarks/controller_speed.py [--repeats 5]
+Rates are medians over ``--repeats`` interleaved repetitions.
+
+    python benchmarks/controller_speed.py [--repeats 7]
 """
 
 # ruff: noqa: B023  (the timed closures run inside their loop iteration)
@@ -18,98 +24,132 @@ import time
 import numpy as np
 
 
-def median_rate(fn, n, repeats):
-    rates = []
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def medians(fns: dict, n: int, repeats: int) -> dict[str, float]:
+    """Interleaved repetitions (noise hits all alike); median samples/s of each."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        rates.append(n / (time.perf_counter() - t0))
-    return float(np.median(rates))
+        for k, fn in fns.items():
+            times[k].append(timed(fn))
+    return {k: n / float(np.median(v)) for k, v in times.items()}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeats", type=int, default=5)
-    args = ap.parse_args()
+def closed_loop_ratios(repeats: int) -> None:
+    import controllers
+    from gear_env.env import GearVibrationEnv
+
+    n = 8000
+    rows = []
+    for omega in (0.52, 2.49):
+        env = GearVibrationEnv(excitation_frequency=omega)
+        ctrls = {"none": controllers.make("none", env=env),
+                 "vsmfxlms (standard preset)": controllers.make("vsmfxlms", env=env, preset="standard"),
+                 "vsmfxlms+vfb (standard preset)": controllers.make("vsmfxlms+vfb", env=env, preset="standard"),
+                 "fxlms+notch (standard preset)": controllers.make("fxlms+notch", env=env, preset="standard")}
+        for c in ctrls.values():
+            c.prepare(env, 0)
+            controllers.run_episode(c, env, 200, seed=0)  # compile
+        env.reset(seed=0)
+        step0, xs = env.step_count, env.state.copy()
+
+        def plant():
+            env.system.run(xs.copy(), n, step=step0, record=True)
+
+        fns = {"plant": plant}
+        for name, c in ctrls.items():
+            fns[name] = (lambda c=c: controllers.run_episode(c, env, n, seed=0))
+        plant()
+        r = medians(fns, n, repeats)
+        print(f"Omega={omega}: plant alone (GearSystem.run, zero force) {r['plant']:,.0f} samples/s")
+        for name, c in ctrls.items():
+            desc = ""
+            if name != "none":
+                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={c._Lw}, ref={c.reference}, "
+                        f"orders={len(c.orders)}, notch entries={c.info['notch_table_entries']}]")
+            print(f"  {name:32s} {r[name]:>10,.0f} samples/s  ratio to plant {r[name] / r['plant']:.2f}, "
+                  f"to 'none' loop {r[name] / r['none']:.2f}{desc}")
+            rows.append((omega, name, r[name] / r["plant"]))
+    print("target: closed loop >= 0.6x the plant alone")
+
+
+def update_ratios(repeats: int) -> None:
     import controllers
     from controllers.kernels import run_updates
     from controllers.secondary_path import SecondaryPath, default_force_unit
     from gear_env.env import GearVibrationEnv
 
-    n = 8000
-    env = GearVibrationEnv(excitation_frequency=0.52)
-    ctrl = controllers.make("vsmfxlms", env=env, harmonics=5, subharmonic_denominator=1)
-    controllers.run_episode(ctrl, env, 200, seed=0)  # compile
-    env.reset(seed=0)
-    step0 = env.step_count
-    xs = env.state.copy()
+    m = 20000
+    rng = np.random.default_rng(0)
+    for chans in (1, 2):
+        names = ("y1",) if chans == 1 else ("y1", "y2")
+        env = GearVibrationEnv(excitation_frequency=0.52, sensors=names, actuators=names, burn_in_periods=10)
+        for L in (16, 64):
+            s = np.zeros((chans, chans, 1))
+            for c in range(chans):
+                s[c, c, 0] = 1.0
+            sp = SecondaryPath(s, s, 20, env.sample_time, default_force_unit(env), 1, 0.0)
+            f = controllers.make("fxlms", env=env, secondary_path=sp, filter_length=L, step_size=1e-4,
+                                 reference="sensor")
+            obs = np.zeros((m, chans + 6), dtype=np.float32)
+            obs[:, :chans] = rng.normal(size=(m, chans)) * 0.1
+            obs[:, chans + 1] = 1.0
+            acts = np.zeros((m, chans))
+            args_k = f._kernel_args()
+            run_updates(obs[:10], *args_k, actions=acts[:10])  # compile
+            x_in = obs[:, 0].astype(np.float64)
+            d_in = np.roll(x_in, 1)
 
-    def plant():
-        env.system.run(xs, n, step=step0, record=True)
+            def kern():
+                run_updates(obs, *args_k, actions=acts)
 
-    def loop():
-        controllers.run_episode(ctrl, env, n, seed=0)
-
-    plant()
-    r_plant = median_rate(plant, n, args.repeats)
-    r_loop = median_rate(loop, n, args.repeats)
-    print(f"plant alone {r_plant:,.0f} samples/s; plant + vsmfxlms (L_S={ctrl.info['secondary_path_length']}, "
-          f"orders={len(ctrl.orders)}, L_W={ctrl._Lw}) {r_loop:,.0f} samples/s; ratio {r_loop / r_plant:.2f} "
-          "(target >= 0.6)")
-
-    # update alone: single channel broadband FxLMS, filter length L, identity path of 1 tap
-    for L in (16, 64):
-        s = np.zeros((2, 2, 1))
-        s[0, 0, 0] = s[1, 1, 0] = 1.0
-        sp = SecondaryPath(s, s, 20, env.sample_time, default_force_unit(env), 1, 0.0)
-        f = controllers.make("fxlms", env=env, secondary_path=sp, filter_length=L, step_size=1e-4,
-                             reference="sensor")
-        m = 20000
-        obs = np.zeros((m, 8), dtype=np.float32)
-        obs[:, :2] = np.random.default_rng(0).normal(size=(m, 2)) * 0.1
-        obs[:, 3] = 1.0
-        acts = np.zeros((m, 2))
-        args_k = f._kernel_args()
-
-        def kern():
-            run_updates(obs, *args_k, acts)
-
-        kern()
-        # the kernel does a 2x2 multichannel update (4 filtered-reference lines, 4 weight sets):
-        r_kern = median_rate(kern, m, args.repeats)
-
-        def numpy_lms():
-            w = np.zeros(L)
-            xb = np.zeros(L)
-            for i in range(m):
-                xb[1:] = xb[:-1]
-                xb[0] = obs[i, 0]
-                y = w @ xb
-                e = obs[i, 1] - y
-                w += 1e-4 * e * xb
-
-        r_np = median_rate(numpy_lms, m, args.repeats)
-        line = (f"L={L}: compiled 2x2 FxLMS update {r_kern:,.0f}/s vs NumPy LMS "
-                f"{r_np:,.0f}/s: {r_kern / r_np:.1f}x")
-        try:
-            import padasip as pa
-
-            filt = pa.filters.FilterLMS(L, mu=1e-4, w="zeros")
-            xb = np.zeros(L)
-
-            def pada():
+            def numpy_lms():
+                w = np.zeros(L)
+                xb = np.zeros(L)
                 for i in range(m):
                     xb[1:] = xb[:-1]
-                    xb[0] = obs[i, 0]
-                    filt.adapt(obs[i, 1], xb)
+                    xb[0] = x_in[i]
+                    y = w @ xb
+                    e = d_in[i] - y
+                    w += 1e-4 * e * xb
 
-            r_pa = median_rate(pada, m, args.repeats)
-            line += f"; padasip adapt {r_pa:,.0f}/s: {r_kern / r_pa:.1f}x"
-            # inside the compiled closed loop the update costs (1/r_loop - 1/r_plant) per sample
-            line += f"; in-loop update {1.0 / max(1e-12, 1.0 / r_loop - 1.0 / r_plant):,.0f}/s"
-        except ImportError:
-            line += "; padasip not installed (pip install gear-avc[bench])"
-        print(line + " (target >= 10x)")
+            fns = {"kernel": kern, "numpy": numpy_lms}
+            try:
+                import padasip as pa
+
+                filt = pa.filters.FilterLMS(L, mu=1e-4, w="zeros")
+                xb = np.zeros(L)
+
+                def pada():
+                    for i in range(m):
+                        xb[1:] = xb[:-1]
+                        xb[0] = x_in[i]
+                        filt.adapt(d_in[i], xb)
+
+                fns["padasip"] = pada
+            except ImportError:
+                pass
+            r = medians(fns, m, repeats)
+            line = (f"{chans}x{chans} FxLMS L={L}: compiled update (run_updates) {r['kernel']:,.0f}/s; "
+                    f"NumPy LMS {r['numpy']:,.0f}/s -> {r['kernel'] / r['numpy']:.1f}x")
+            if "padasip" in r:
+                line += f"; padasip adapt {r['padasip']:,.0f}/s -> {r['kernel'] / r['padasip']:.1f}x"
+            else:
+                line += "; padasip not installed (pip install gear-avc[bench])"
+            print(line)
+    print("target: update alone >= 10x the NumPy LMS loop")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    closed_loop_ratios(args.repeats)
+    update_ratios(args.repeats)
 
 
 if __name__ == "__main__":

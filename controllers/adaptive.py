@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from os import PathLike
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,7 @@ from .kernels import (
     F_LEAK_N,
     F_MU_B,
     F_MU_N,
+    F_OBASE,
     F_UMAX,
     F_WMAX,
     I_J,
@@ -58,6 +60,7 @@ from .kernels import (
     I_LB,
     I_LS,
     I_LW,
+    I_LX,
     I_NO,
     I_NORM_B,
     I_NORM_N,
@@ -66,6 +69,7 @@ from .kernels import (
     I_REF,
     I_RULE_B,
     I_RULE_N,
+    I_TRIG_REC,
     I_USE_B,
     I_USE_FB,
     I_USE_N,
@@ -82,10 +86,10 @@ from .kernels import (
     S_MU_B,
     S_MU_N,
     S_N,
-    closed_loop,
-    controller_update,
+    controller_loop,
+    run_updates,
 )
-from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path
+from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path, resolve_cache_dir
 
 __all__ = [
     "KernelController", "AdaptiveFilterController", "FxLMS", "NotchFxLMS", "FxLMSNotch", "VSMFxLMS",
@@ -93,6 +97,8 @@ __all__ = [
 ]
 
 _DISPLACEMENT_SENSORS = ("x1", "y1", "x2", "y2")
+_NO_OBS = np.zeros((1, 1), dtype=np.float32)  # replay arguments of a closed-loop call (unused)
+_NO_ACTIONS = np.zeros((1, 1))
 
 
 def mesh_orders(harmonics: int, subharmonic_denominator: int = 1) -> np.ndarray:
@@ -142,8 +148,9 @@ class KernelController(Controller):
                  velocity_filter: float = 0.0,
                  secondary_path: SecondaryPath | str | None = None,
                  identification: dict[str, Any] | None = None,
-                 harmonic_model: str = "measured",
-                 force_unit: float | None = None, seed: int | None = None) -> None:
+                 harmonic_model: str = "measured", harmonic_tolerance: float = 0.0,
+                 identification_seed: int = 12345, identification_cache: str | None = None,
+                 force_unit: float | None = None) -> None:
         if env is None or not hasattr(env, "unwrapped"):
             raise ValueError("env is required: pass the GearVibrationEnv (or gym.make env) to control")
         base = env.unwrapped
@@ -238,16 +245,16 @@ class KernelController(Controller):
         if secondary_path is not None and not isinstance(secondary_path, SecondaryPath):
             raise ValueError(f"secondary_path must be a SecondaryPath, a file name or None, "
                              f"got {type(secondary_path).__name__}")
+        self.harmonic_tolerance = _num("harmonic_tolerance", harmonic_tolerance, 0.0, 1.0, hi_open=True)
+        self.identification_seed = _int("identification_seed", identification_seed, 0, 2**63 - 1)
+        if identification_cache is not None and not isinstance(identification_cache, (str, PathLike)):
+            raise ValueError(f"identification_cache must be a directory name or None, got {identification_cache!r}")
+        self.identification_cache = identification_cache
         self._K, self._J, self._R, self._Lw = K, J, R, Lw
         self._err_idx, self._ref_idx = err_idx, ref_idx
-        self.seed = seed
-        if self.broadband or self.notch:
-            if secondary_path is None:
-                self.prepare(env, seed)
-            else:
-                self._set_path(secondary_path)
-        else:
-            self._set_path(None)
+        # identification happens in prepare() (or lazily before the first sample), never here
+        self._needs_path = (self.broadband or self.notch) and secondary_path is None
+        self._set_path(secondary_path)
         self.diverged = False
 
     # -- configuration ---------------------------------------------------------------------
@@ -264,17 +271,33 @@ class KernelController(Controller):
                                 velocity_filter=self.velocity_filter, force_unit=self.force_unit)
 
     def _prepare(self, env, seed: int | None) -> dict[str, Any]:
+        """Identify the secondary path of the operating point (once: cached in-process and on disk).
+
+        The identification belongs to the operating point (the env configuration and
+        frequency), not to the episode: it runs on a copy of ``env`` with the controller's
+        ``identification_seed``; the episode ``seed`` is not used. A controller built with
+        a ``secondary_path`` has nothing to do.
+        """
         if not (self.broadband or self.notch):
             return {}
+        if not self._needs_path and self.secondary_path is not None:
+            return dict(self.secondary_path.cost, reused=True)
+        if env is None:
+            env = self.env_unwrapped
         kw = dict(self.identification)
         kw.setdefault("force_unit", self.force_unit)
         if self.notch and self.harmonic_model == "measured":
             kw.setdefault("harmonic_orders", self.orders)
-        if seed is not None:
-            kw.setdefault("seed", seed)
+        kw.setdefault("seed", self.identification_seed)
+        kw.setdefault("cache_dir", resolve_cache_dir(self.identification_cache))
         sp = identify_secondary_path(env, operating_controller=self._operating_controller(), **kw)
         self._set_path(sp)
-        return dict(sp.cost)
+        self._needs_path = False
+        return dict(sp.cost, reused=bool(sp.meta.get("reused", False)))
+
+    def _ensure_path(self) -> None:
+        if self._needs_path:
+            self.prepare(self.env_unwrapped, None)
 
     def _set_path(self, sp: SecondaryPath | None) -> None:
         K, J, R, Lw = self._K, self._J, self._R, self._Lw
@@ -296,9 +319,22 @@ class KernelController(Controller):
         self._harm = np.ascontiguousarray(harm)
         Ls = self._sh.shape[2]
         No = len(self.orders)
+        # sparse notch table: rn[((k J + j) No + o) 2 + c] += C[m, k, j, o, c, ab] trig[m, ab]
+        Cabs = np.abs(harm)
+        keep = Cabs > self.harmonic_tolerance * (Cabs.max() if Cabs.size else 0.0)
+        m_i, k_i, j_i, o_i, c_i, ab_i = np.nonzero(keep)
+        self._hdst = (((k_i * J + j_i) * No + o_i) * 2 + c_i).astype(np.int64)
+        self._hsrc = (m_i * 2 + ab_i).astype(np.int64)
+        self._hval = np.ascontiguousarray(harm[keep], dtype=np.float64)
+        self._npow = 0.5 * (harm ** 2).sum(axis=(0, 1, 2, 4, 5))  # per order o (NLMS notch)
+        rec, obase, omult = _order_multiples(self.orders)
+        self._omult = omult
+        self._nnz = int(self._hval.shape[0])
         icfg = np.zeros(N_ICFG, dtype=np.int64)
         icfg[I_K], icfg[I_J], icfg[I_R], icfg[I_LW], icfg[I_LS], icfg[I_NO] = K, J, R, Lw, Ls, No
+        icfg[I_LX] = max(Ls, Lw)
         icfg[I_LB] = self.block_length
+        icfg[I_TRIG_REC] = int(rec)
         versiera = RULE_VERSIERA if self.step_rule == "versiera" else RULE_FIXED
         icfg[I_RULE_B] = icfg[I_RULE_N] = versiera
         icfg[I_NORM_B] = icfg[I_NORM_N] = int(self.normalised)
@@ -313,16 +349,18 @@ class KernelController(Controller):
         fcfg[F_EPS], fcfg[F_WMAX] = self.regularisation, self.max_weight
         fcfg[F_UMAX] = base.force_limit / self.force_unit
         fcfg[F_FB_A] = self.velocity_filter
+        fcfg[F_OBASE] = obase
         self._icfg, self._fcfg = icfg, fcfg
         self._alloc()
 
     def _alloc(self) -> None:
+        """Fresh state: circular tap lines (stored twice), weights, histories, scratch."""
         K, J, R, Lw = self._K, self._J, self._R, self._Lw
         Ls, No = self._sh.shape[2], len(self.orders)
-        self._buf_x = np.zeros((R, Ls))
-        self._buf_u = np.zeros((J, Ls))
-        self._fr = np.zeros((K, J, R, Lw))
-        self._xt = np.zeros((R, Lw))
+        Lx = int(self._icfg[I_LX])
+        self._xbuf = np.zeros((R, 2 * Lx))
+        self._ubuf = np.zeros((J, 2 * Ls))
+        self._fr = np.zeros((K, J, R, 2 * Lw))
         self._wb = np.zeros((J, R, Lw))
         self._wb_prev = np.zeros((J, R, Lw))
         self._wn = np.zeros((J, No, 2))
@@ -332,19 +370,23 @@ class KernelController(Controller):
         self._st[S_ADAPT] = 1.0
         self._vel = np.zeros(2 * J)
         self._e_prev = np.zeros(K)
-        self._rn = np.zeros((K, J, No, 2))
+        self._rn_flat = np.zeros(K * J * No * 2)
+        self._rn = self._rn_flat.reshape(K, J, No, 2)  # view: notch filtered references of the last sample
         self._trig = np.zeros((No, 2))
-        self._out = np.zeros(J)
+        self._tbl = np.zeros((int(self._omult.max()) + 1 if No else 1, 2))
+        self._dhat = np.zeros(K)
 
     def _kernel_args(self) -> tuple:
-        return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._sh, self._harm,
-                self._fb_sensor, self._fb_gain, self._fb_pgain, self._buf_x, self._buf_u, self._fr, self._xt,
-                self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh, self._st, self._vel,
-                self._e_prev, self._rn, self._trig)
+        """The controller's arrays, in the order of ``controllers.kernels.controller_loop``."""
+        return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._omult, self._sh,
+                self._hdst, self._hsrc, self._hval, self._npow, self._fb_sensor, self._fb_gain, self._fb_pgain,
+                self._xbuf, self._ubuf, self._fr, self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh,
+                self._st, self._vel, self._e_prev, self._rn_flat, self._trig, self._tbl, self._dhat)
 
     # -- policy protocol ---------------------------------------------------------------------
     def _reset(self) -> None:
         super()._reset()
+        self._ensure_path()
         self._alloc()
         self.diverged = False
 
@@ -352,11 +394,12 @@ class KernelController(Controller):
         if observation.shape[0] != len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics:
             raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives "
                              f"{len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics}")
+        self._ensure_path()
         # the env's observations are float32: use the float32 specialisation, the one the compiled
         # closed loop runs, so both paths give bit-identical results
-        controller_update(observation.astype(np.float32), *self._kernel_args(), self._out)
+        act = run_updates(observation.astype(np.float32)[None, :], *self._kernel_args())
         self.diverged = bool(self._st[S_DIV])
-        return self._out.copy()
+        return act[0]
 
     @property
     def weights(self) -> dict[str, np.ndarray]:
@@ -368,6 +411,7 @@ class KernelController(Controller):
         return {"diverged": bool(self._st[S_DIV]), "samples": int(self._st[S_N]),
                 "step_size_broadband": float(self._st[S_MU_B]), "step_size_notch": float(self._st[S_MU_N]),
                 "secondary_path_length": int(self._sh.shape[2]),
+                "notch_table_entries": self._nnz,
                 "identification_cost": dict(self.prepared_cost)}
 
     def set_adaptation(self, on: bool) -> None:
@@ -375,36 +419,46 @@ class KernelController(Controller):
         self._st[S_ADAPT] = 1.0 if on else 0.0
 
     # -- compiled closed loop ------------------------------------------------------------------
-    def rollout_compiled(self, env, n_samples: int, first_obs: np.ndarray) -> EpisodeRecord:
+    def rollout_compiled(self, env, n_samples: int, first_obs: np.ndarray, *,
+                         inject: np.ndarray | None = None, record_states: bool = True) -> EpisodeRecord:
         """Whole episode in compiled code from the state ``env`` was just reset to.
 
         Same record as ``run_episode``'s predict loop (tested); afterwards ``env`` holds the
         final state, ``step_count``, ``sample_index``, observation, delay line and noise.
+        ``inject`` (n_samples, J), in action units, is added to the controller's actions
+        (identification signals). ``record_states=False`` leaves ``states`` empty.
         """
         base = env.unwrapped
         if base is not self.env_unwrapped and (len(base.actuators) != self._J):
             raise ValueError("rollout_compiled: env does not match the controller's environment")
         n = _int("n_samples", n_samples, 1, 10**9)
+        self._ensure_path()
         t0 = time.perf_counter()
         obs = base._obs  # float32, equal to first_obs
         if not np.array_equal(np.asarray(first_obs, dtype=np.float32), obs):
             obs[:] = np.asarray(first_obs, dtype=np.float32)
         K = len(base.sensors)
+        if inject is None:
+            inj = np.zeros((0, self._J))
+        else:
+            inj = np.ascontiguousarray(inject, dtype=np.float64)
+            if inj.shape != (n, self._J) or not np.all(np.isfinite(inj)):
+                raise ValueError(f"inject must be finite with shape {(n, self._J)}, got {inj.shape}")
         if base.sensor_noise > 0.0:
             noise = base.np_random.normal(0.0, base.sensor_noise, size=(n, K))
         else:
             noise = np.zeros((0, K))
-        states = np.empty((n, 16))
+        states = np.empty((n if record_states else 0, 16))
         phases = np.empty(n)
         observations = np.empty((n, K))
         forces = np.empty((n, self._J))
         te_last = np.zeros(1)
         sysm = base.system
-        n_done, step, div = closed_loop(
-            base.state, base.step_count, sysm.substeps, base._act_idx, base.force_limit, sysm.p, sysm.grid,
-            base._codes, base._zero, base._scale, noise, base.harmonics, base._work, base._sensors, base._u4,
-            obs, base._delay_buf, n, *self._kernel_args(), states, phases, observations, forces,
-            te_last)
+        n_done, step, div = controller_loop(
+            n, True, _NO_OBS, base.state, base.step_count, sysm.substeps, base._act_idx, base.force_limit, sysm.p,
+            sysm.grid, base._codes, base._zero, base._scale, noise, base.harmonics, base._work, base._sensors,
+            base._u4, obs, base._delay_buf, inj, states, phases, observations, forces, te_last, _NO_ACTIONS,
+            *self._kernel_args())
         base.step_count = int(step)
         base.sample_index += int(n_done)
         base._diverged = bool(div)
@@ -416,6 +470,18 @@ class KernelController(Controller):
         self._started = True
         return EpisodeRecord(states[:n_done], phases[:n_done], observations[:n_done], forces[:n_done],
                              bool(div), n, time.perf_counter() - t0, base.sample_time, sysm.samples_per_mesh)
+
+
+def _order_multiples(orders: np.ndarray) -> tuple[bool, float, np.ndarray]:
+    """``(True, b, m)`` when ``orders = m b`` for integers ``m <= 256`` (``b = 1 / M``), else ``(False, 1, 0)``."""
+    orders = np.asarray(orders, dtype=np.float64)
+    if orders.size == 0:
+        return False, 1.0, np.zeros(0, dtype=np.int64)
+    for M in range(1, 65):
+        m = np.round(orders * M)
+        if np.all(np.abs(orders * M - m) < 1e-9) and m.max() <= 256 and m.min() >= 1:
+            return True, 1.0 / M, m.astype(np.int64)
+    return False, 1.0, np.zeros(orders.size, dtype=np.int64)
 
 
 class AdaptiveFilterController(KernelController):

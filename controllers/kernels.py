@@ -75,17 +75,29 @@ import numpy as np
 
 from gear_env.env import _env_step
 
+# Implementation notes (speed). Every tap line is a circular buffer stored twice
+# (``buf[p] = buf[p + L] = newest``), so the window ``buf[p : p + L]`` (newest first) is
+# always contiguous: no shifting, and the dot products vectorise. No array is allocated per
+# call. The notch filtered references use a sparse list of the non-zero entries of the
+# harmonic transfer matrix (``hdst, hsrc, hval``: ``rn[hdst] += hval * trig[hsrc]``), the
+# sin/cos of all orders come from one sin/cos pair and the angle-addition recursion when the
+# orders are integer multiples of a base order, and the per-order notch power of the NLMS
+# option is precomputed. Floating-point reassociation (``fastmath`` without the no-NaN /
+# no-inf assumptions, so the divergence checks stay valid) lets LLVM vectorise the sums.
+FASTMATH = {"reassoc", "contract", "nsz"}
+
 # -- integer configuration (icfg) --------------------------------------------------------
 I_K, I_J, I_R, I_LW, I_LS, I_NO, I_LB, I_RULE_B, I_RULE_N, I_NORM_B, I_NORM_N = range(11)
-I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB = range(11, 16)
-N_ICFG = 16
+I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB, I_TRIG_REC, I_LX = range(11, 18)
+N_ICFG = 18
 # -- float configuration (fcfg) ----------------------------------------------------------
 (F_MU_B, F_MU_N, F_ALPHA, F_BETA_B, F_BETA_N, F_ETA_B, F_ETA_N, F_LEAK_B, F_LEAK_N, F_EPS,
- F_WMAX, F_UMAX, F_FB_A) = range(13)
-N_FCFG = 13
+ F_WMAX, F_UMAX, F_FB_A, F_OBASE) = range(14)
+N_FCFG = 14
 # -- scalar state (st) -------------------------------------------------------------------
-(S_PHI, S_PHI_PREV, S_N, S_DIV, S_MU_B, S_MU_N, S_EB, S_UB, S_UN, S_ADAPT) = range(10)
-N_ST = 10
+(S_PHI, S_PHI_PREV, S_N, S_DIV, S_MU_B, S_MU_N, S_EB, S_UB, S_UN, S_ADAPT, S_PX, S_PU,
+ S_PF) = range(13)
+N_ST = 13
 
 RULE_FIXED = 0
 RULE_VERSIERA = 1
@@ -106,316 +118,355 @@ def versiera_step(beta, alpha, eh, head, L):
     return beta * (1.0 - 1.0 / (1.0 + alpha * s))
 
 
-@nb.njit(cache=True)
-def controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
-                      fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
-                      rn, trig, out):
-    """One control sample: adapt from the error in ``obs``, write the next action into ``out``.
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force_limit, p, grid, codes, zero,
+                    scale, noise, n_harm, work, sensors, u4, obs, delay_buf, inject, rec_states, rec_phase,
+                    rec_obs, rec_forces, te_last, actions,
+                    err_idx, ref_idx, icfg, fcfg, orders, omult, sh, hdst, hsrc, hval, npow, fb_sensor, fb_gain,
+                    fb_pgain, xbuf, ubuf, fr, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, tbl, dhat):
+    """The one compiled kernel: ``n_samples`` control samples, with or without the plant.
 
-    ``obs`` is the observation (any float dtype); ``out`` (J) receives the action in units of
-    the force limit (before the caller's float32 rounding and clipping). See the module
-    docstring for the equations; arrays are the controller's state (see ``KernelController``).
+    ``plant=True`` (closed loop): the controller reads the env observation ``obs``, its
+    action is rounded to float32 and clipped as ``Controller.predict`` does, ``inject``
+    ((n, J) or (0, J), identification signals) is added, delayed as ``GearVibrationEnv.step``
+    does, the pre-drawn sensor noise row ``noise[i]`` is added, and the env's compiled
+    sample step (``gear_env.env._env_step``) advances the plant; states (if ``rec_states``
+    has rows), phases, observations and forces are recorded and ``te_last[0]`` receives the
+    transmission error of the last step. ``plant=False`` (replay): the controller reads
+    ``obs_seq[i]`` and writes its action (units of the force limit, before float32 rounding
+    and clipping) into ``actions[i]``; the plant arguments are not touched.
+
+    The per-sample update (module docstring) is written out inside the loop so that the
+    arrays are passed once per call, not once per sample. Returns ``(n_done, step, diverged)``.
     """
-    K = icfg[I_K]
     J = icfg[I_J]
-    R = icfg[I_R]
-    Lw = icfg[I_LW]
-    Ls = icfg[I_LS]
-    No = icfg[I_NO]
-    LB = icfg[I_LB]
-    use_b = icfg[I_USE_B] != 0
-    use_n = icfg[I_USE_N] != 0
-    use_fb = icfg[I_USE_FB] != 0
-    umax = fcfg[F_UMAX]
-    n = int(st[S_N])
-    diverged = st[S_DIV] != 0.0
-    adapt = st[S_ADAPT] != 0.0
+    Kobs = codes.shape[0]
+    dl = delay_buf.shape[0] - 1
+    out = np.empty(J)
+    act = np.empty(J)
+    nz = np.zeros(Kobs)
+    n_grid = grid.shape[0] - 1
+    has_inj = inject.shape[0] > 0
+    rec_x = rec_states.shape[0] > 0
+    ecur = np.zeros(icfg[I_K])  # scratch: the errors of the sample
+    grad = np.zeros(icfg[I_LW])  # scratch: the broadband gradient of one (j, r)
+    for it in range(n_samples):
+        if plant:
+            ob = obs
+        else:
+            ob = obs_seq[it]
+        K = icfg[I_K]
+        J = icfg[I_J]
+        R = icfg[I_R]
+        Lw = icfg[I_LW]
+        Ls = icfg[I_LS]
+        Lx = icfg[I_LX]
+        No = icfg[I_NO]
+        LB = icfg[I_LB]
+        use_b = icfg[I_USE_B] != 0
+        use_n = icfg[I_USE_N] != 0
+        use_fb = icfg[I_USE_FB] != 0
+        umax = fcfg[F_UMAX]
+        n = int(st[S_N])
+        diverged = st[S_DIV] != 0.0
+        adapt = st[S_ADAPT] != 0.0
 
-    # error and mesh phase (unwrapped: Phi only grows)
-    finite = True
-    esum = 0.0
-    for k in range(K):
-        v = float(obs[err_idx[k]])
-        if not math.isfinite(v):
-            finite = False
-        esum += v * v
-    pa = icfg[I_PHASE_AT]
-    phi = math.atan2(float(obs[pa]), float(obs[pa + 1]))
-    if phi < 0.0:
-        phi += TWO_PI
-    if n == 0:
-        st[S_PHI] = phi
-    else:
-        d = phi - st[S_PHI_PREV]
-        if d < 0.0:
-            d += TWO_PI
-        st[S_PHI] += d
-    st[S_PHI_PREV] = phi
-    Phi = st[S_PHI]
-    if not finite:
-        diverged = True
-
-    # notch filtered references at n: harmonic transfer matrix of the identified path
-    # rn[k, j, o, c] = sum_m C[m, k, j, o, c, 0] sin(m Phi) + C[m, k, j, o, c, 1] cos(m Phi)
-    if use_n:
-        for m in range(No):
-            trig[m, 0] = math.sin(orders[m] * Phi)
-            trig[m, 1] = math.cos(orders[m] * Phi)
+        # error and mesh phase (unwrapped: Phi only grows)
+        finite = True
+        esum = 0.0
         for k in range(K):
-            for j in range(J):
-                for o in range(No):
-                    for c in range(2):
-                        acc = 0.0
-                        for m in range(No):
-                            acc += harm[m, k, j, o, c, 0] * trig[m, 0] + harm[m, k, j, o, c, 1] * trig[m, 1]
-                        rn[k, j, o, c] = acc
-    # broadband filtered references r_kjr(n) from x(n-1-i)
-    if use_b:
-        for k in range(K):
-            for j in range(J):
-                for r in range(R):
-                    for t in range(Lw - 1, 0, -1):
-                        fr[k, j, r, t] = fr[k, j, r, t - 1]
-                    acc = 0.0
-                    for i in range(Ls):
-                        acc += sh[k, j, i] * buf_x[r, i]
-                    fr[k, j, r, 0] = acc
+            v = float(ob[err_idx[k]])
+            if not math.isfinite(v):
+                finite = False
+            esum += v * v
+            ecur[k] = v
+        pa = icfg[I_PHASE_AT]
+        phi = math.atan2(float(ob[pa]), float(ob[pa + 1]))
+        if phi < 0.0:
+            phi += TWO_PI
+        if n == 0:
+            st[S_PHI] = phi
+        else:
+            d = phi - st[S_PHI_PREV]
+            if d < 0.0:
+                d += TWO_PI
+            st[S_PHI] += d
+        st[S_PHI_PREV] = phi
+        Phi = st[S_PHI]
+        if not finite:
+            diverged = True
 
-    # error energy history for Eq. 15
-    head = n % eh.shape[0]
-    eh[head] = esum if finite else 0.0
-
-    # internal-model reconstructed disturbance (before the weights change: they made u(n-1))
-    ref_mode = icfg[I_REF]
-    dhat = np.empty(K)
-    if use_b and ref_mode == REF_IMC:
-        for k in range(K):
-            acc = float(obs[err_idx[k]])
-            for j in range(J):
-                for i in range(Ls):
-                    acc -= sh[k, j, i] * buf_u[j, i]
-                if use_n:
-                    for o in range(No):
-                        acc -= wn[j, o, 0] * rn[k, j, o, 0] + wn[j, o, 1] * rn[k, j, o, 1]
-            dhat[k] = acc
-
-    # -- adaptation ------------------------------------------------------------------------
-    if adapt and not diverged and n > 0:
-        if use_b:
-            if icfg[I_RULE_B] == RULE_VERSIERA:
-                mu = versiera_step(fcfg[F_BETA_B], fcfg[F_ALPHA], eh, head, LB)
+        # notch: sin/cos of every order, then the sparse filtered references
+        # rn[k, j, o, c] = sum_m C[m, k, j, o, c, 0] sin(m Phi) + C[m, k, j, o, c, 1] cos(m Phi)
+        if use_n:
+            if icfg[I_TRIG_REC] != 0:
+                a = Phi * fcfg[F_OBASE]
+                s1 = math.sin(a)
+                c1 = math.cos(a)
+                tbl[0, 0] = 0.0
+                tbl[0, 1] = 1.0
+                for q in range(1, tbl.shape[0]):
+                    tbl[q, 0] = tbl[q - 1, 0] * c1 + tbl[q - 1, 1] * s1
+                    tbl[q, 1] = tbl[q - 1, 1] * c1 - tbl[q - 1, 0] * s1
+                for m in range(No):
+                    trig[m, 0] = tbl[omult[m], 0]
+                    trig[m, 1] = tbl[omult[m], 1]
             else:
-                mu = fcfg[F_MU_B]
-            if icfg[I_NORM_B] != 0:
-                p = 0.0
-                for k in range(K):
-                    for j in range(J):
-                        for r in range(R):
+                for m in range(No):
+                    a = fcfg[F_OBASE] * omult[m] * Phi if omult[m] > 0 else 0.0
+                    trig[m, 0] = math.sin(a)
+                    trig[m, 1] = math.cos(a)
+            for q in range(rn.shape[0]):
+                rn[q] = 0.0
+            for q in range(hdst.shape[0]):
+                s = hsrc[q]
+                rn[hdst[q]] += hval[q] * trig[s >> 1, s & 1]
+
+        px = int(st[S_PX])
+        pu = int(st[S_PU])
+        pf = int(st[S_PF])
+        # broadband filtered references r_kjr(n) = sum_i Sh_kj[i] x_r(n-1-i) (xbuf window, before x(n))
+        if use_b:
+            pf = (pf - 1) % Lw
+            for k in range(K):
+                for j in range(J):
+                    for r in range(R):
+                        acc = 0.0
+                        for i in range(Ls):
+                            acc += sh[k, j, i] * xbuf[r, px + i]
+                        fr[k, j, r, pf] = acc
+                        fr[k, j, r, pf + Lw] = acc
+
+        # error energy history for Eq. 15
+        head = n % eh.shape[0]
+        eh[head] = esum if finite else 0.0
+
+        # internal-model reconstructed disturbance (before the weights change: they made u(n-1))
+        ref_mode = icfg[I_REF]
+        if use_b and ref_mode == REF_IMC:
+            for k in range(K):
+                acc = float(ob[err_idx[k]])
+                for j in range(J):
+                    for i in range(Ls):
+                        acc -= sh[k, j, i] * ubuf[j, pu + i]
+                    if use_n:
+                        base = (k * J + j) * No * 2
+                        for o in range(No):
+                            acc -= wn[j, o, 0] * rn[base + 2 * o] + wn[j, o, 1] * rn[base + 2 * o + 1]
+                dhat[k] = acc
+
+        # -- adaptation ------------------------------------------------------------------------
+        if adapt and not diverged and n > 0:
+            if use_b:
+                if icfg[I_RULE_B] == RULE_VERSIERA:
+                    mu = versiera_step(fcfg[F_BETA_B], fcfg[F_ALPHA], eh, head, LB)
+                else:
+                    mu = fcfg[F_MU_B]
+                if icfg[I_NORM_B] != 0:
+                    pw = 0.0
+                    for k in range(K):
+                        for j in range(J):
+                            for r in range(R):
+                                for t in range(Lw):
+                                    v = fr[k, j, r, pf + t]
+                                    pw += v * v
+                    mu = mu / (fcfg[F_EPS] + pw)
+                st[S_MU_B] = mu
+                eta = fcfg[F_ETA_B]
+                keep = 1.0 - fcfg[F_LEAK_B]
+                for j in range(J):
+                    for r in range(R):
+                        for t in range(Lw):
+                            grad[t] = 0.0
+                        for k in range(K):
+                            ek = ecur[k]
                             for t in range(Lw):
-                                p += fr[k, j, r, t] * fr[k, j, r, t]
-                mu = mu / (fcfg[F_EPS] + p)
-            st[S_MU_B] = mu
-            eta = fcfg[F_ETA_B]
-            keep = 1.0 - fcfg[F_LEAK_B]
-            for j in range(J):
+                                grad[t] += ek * fr[k, j, r, pf + t]
+                        for t in range(Lw):
+                            w = wb[j, r, t]
+                            wb[j, r, t] = keep * w - 2.0 * mu * grad[t] + eta * (w - wb_prev[j, r, t])
+                            wb_prev[j, r, t] = w
+            if use_n:
+                if icfg[I_RULE_N] == RULE_VERSIERA:
+                    mu = versiera_step(fcfg[F_BETA_N], fcfg[F_ALPHA], eh, head, LB)
+                else:
+                    mu = fcfg[F_MU_N]
+                st[S_MU_N] = mu
+                mu_set = mu
+                eta = fcfg[F_ETA_N]
+                keep = 1.0 - fcfg[F_LEAK_N]
+                for o in range(No):
+                    mu = mu_set
+                    if icfg[I_NORM_N] != 0:  # per order: mu / (eps + sum_kj |G_kjo|^2)
+                        mu = mu_set / (fcfg[F_EPS] + npow[o])
+                    for j in range(J):
+                        gs = 0.0
+                        gc = 0.0
+                        for k in range(K):
+                            ek = float(ob[err_idx[k]])
+                            base = ((k * J + j) * No + o) * 2
+                            gs += ek * rn[base]
+                            gc += ek * rn[base + 1]
+                        w = wn[j, o, 0]
+                        wnew = keep * w - 2.0 * mu * gs + eta * (w - wn_prev[j, o, 0])
+                        wn_prev[j, o, 0] = w
+                        wn[j, o, 0] = wnew
+                        w = wn[j, o, 1]
+                        wnew = keep * w - 2.0 * mu * gc + eta * (w - wn_prev[j, o, 1])
+                        wn_prev[j, o, 1] = w
+                        wn[j, o, 1] = wnew
+
+        # -- new reference x(n) and outputs ------------------------------------------------------
+        if use_b:
+            px = (px - 1) % Lx
+            for r in range(R):
+                if ref_mode == REF_IMC:
+                    xr = dhat[r]
+                else:
+                    xr = float(ob[ref_idx[r]])
+                if not math.isfinite(xr):
+                    xr = 0.0
+                    diverged = True
+                xbuf[r, px] = xr
+                xbuf[r, px + Lx] = xr
+        wmax = fcfg[F_WMAX]
+        ub_tot = 0.0
+        un_tot = 0.0
+        for j in range(J):
+            yb = 0.0
+            yn = 0.0
+            if use_b:
+                big = 0.0
                 for r in range(R):
                     for t in range(Lw):
-                        g = 0.0
-                        for k in range(K):
-                            g += float(obs[err_idx[k]]) * fr[k, j, r, t]
                         w = wb[j, r, t]
-                        wnew = keep * w - 2.0 * mu * g + eta * (w - wb_prev[j, r, t])
-                        wb_prev[j, r, t] = w
-                        wb[j, r, t] = wnew
-        if use_n:
-            if icfg[I_RULE_N] == RULE_VERSIERA:
-                mu = versiera_step(fcfg[F_BETA_N], fcfg[F_ALPHA], eh, head, LB)
-            else:
-                mu = fcfg[F_MU_N]
-            st[S_MU_N] = mu
-            mu_set = mu
-            eta = fcfg[F_ETA_N]
-            keep = 1.0 - fcfg[F_LEAK_N]
-            for o in range(No):
-                mu = mu_set
-                if icfg[I_NORM_N] != 0:  # per order: mu / (eps + sum_kj |G_kjo|^2)
-                    p = 0.0
-                    for m in range(No):
-                        for k in range(K):
-                            for j in range(J):
-                                for ab in range(2):
-                                    p += 0.5 * (harm[m, k, j, o, 0, ab] ** 2 + harm[m, k, j, o, 1, ab] ** 2)
-                    mu = mu_set / (fcfg[F_EPS] + p)
-                for j in range(J):
-                    gs = 0.0
-                    gc = 0.0
-                    for k in range(K):
-                        ek = float(obs[err_idx[k]])
-                        gs += ek * rn[k, j, o, 0]
-                        gc += ek * rn[k, j, o, 1]
-                    w = wn[j, o, 0]
-                    wnew = keep * w - 2.0 * mu * gs + eta * (w - wn_prev[j, o, 0])
-                    wn_prev[j, o, 0] = w
-                    wn[j, o, 0] = wnew
-                    w = wn[j, o, 1]
-                    wnew = keep * w - 2.0 * mu * gc + eta * (w - wn_prev[j, o, 1])
-                    wn_prev[j, o, 1] = w
-                    wn[j, o, 1] = wnew
-
-    # -- new reference x(n) and outputs ------------------------------------------------------
-    if use_b:
-        for r in range(R):
-            if ref_mode == REF_IMC:
-                xr = dhat[r]
-            else:
-                xr = float(obs[ref_idx[r]])
-            if not math.isfinite(xr):
-                xr = 0.0
-                diverged = True
-            for t in range(Lw - 1, 0, -1):
-                xt[r, t] = xt[r, t - 1]
-            xt[r, 0] = xr
-    wmax = fcfg[F_WMAX]
-    ub_tot = 0.0
-    un_tot = 0.0
-    for j in range(J):
-        yb = 0.0
-        yn = 0.0
-        if use_b:
-            for r in range(R):
-                for t in range(Lw):
-                    w = wb[j, r, t]
-                    if not (abs(w) <= wmax):
-                        diverged = True
-                    yb += w * xt[r, t]
-        if use_n:
-            for o in range(No):
-                if not (abs(wn[j, o, 0]) <= wmax and abs(wn[j, o, 1]) <= wmax):
+                        big = max(big, abs(w))
+                        yb += w * xbuf[r, px + t]
+                if not (big <= wmax):
                     diverged = True
-                yn += wn[j, o, 0] * trig[o, 0] + wn[j, o, 1] * trig[o, 1]
-        if not (abs(yb + yn) <= 1e3 * umax):
-            diverged = True
-        out[j] = yb
-        ub_tot += yb * yb
-        un_tot += yn * yn
-        vel[j + J] = yn  # vel[J:] holds the notch output of each channel
-    if diverged:
-        st[S_DIV] = 1.0
+            if use_n:
+                big = 0.0
+                for o in range(No):
+                    big = max(big, abs(wn[j, o, 0]), abs(wn[j, o, 1]))
+                    yn += wn[j, o, 0] * trig[o, 0] + wn[j, o, 1] * trig[o, 1]
+                if not (big <= wmax):
+                    diverged = True
+            if not (abs(yb + yn) <= 1e3 * umax):
+                diverged = True
+            out[j] = yb
+            ub_tot += yb * yb
+            un_tot += yn * yn
+            vel[j + J] = yn  # vel[J:] holds the notch output of each channel
+        if diverged:
+            st[S_DIV] = 1.0
+            for j in range(J):
+                out[j] = 0.0
+                vel[j + J] = 0.0
+            wb[:] = 0.0
+            wb_prev[:] = 0.0
+            wn[:] = 0.0
+            wn_prev[:] = 0.0
+        st[S_UB] = ub_tot
+        st[S_UN] = un_tot
+
+        # collocated feedback
+        if use_b:
+            pu = (pu - 1) % Ls
         for j in range(J):
-            out[j] = 0.0
-            vel[j + J] = 0.0
-        wb[:] = 0.0
-        wb_prev[:] = 0.0
-        wn[:] = 0.0
-        wn_prev[:] = 0.0
-    st[S_UB] = ub_tot
-    st[S_UN] = un_tot
-
-    # collocated feedback
-    for j in range(J):
-        ufb = 0.0
-        if use_fb:
-            k = fb_sensor[j]
-            if k >= 0:
-                ek = float(obs[err_idx[k]])
-                if not math.isfinite(ek):
-                    ek = 0.0
-                raw = ek - e_prev[k] if n > 0 else 0.0
-                a = fcfg[F_FB_A]
-                vel[j] = a * vel[j] + (1.0 - a) * raw
-                ufb = -(fb_gain[j] * vel[j] + fb_pgain[j] * ek)
-        total = out[j] + vel[j + J] + ufb
-        if total > umax:
-            total = umax
-        elif total < -umax:
-            total = -umax
-        # what the broadband/internal model sees as "its" output: the clipped total minus the
-        # notch part (modelled harmonically) minus the feedback (part of the identified plant)
-        ueff = total - vel[j + J] - ufb
-        for i in range(Ls - 1, 0, -1):
-            buf_u[j, i] = buf_u[j, i - 1]
-        buf_u[j, 0] = ueff
-        out[j] = total / umax
-    for k in range(K):
-        v = float(obs[err_idx[k]])
-        e_prev[k] = v if math.isfinite(v) else 0.0
-    if use_b:
-        for r in range(R):
-            for i in range(Ls - 1, 0, -1):
-                buf_x[r, i] = buf_x[r, i - 1]
-            buf_x[r, 0] = xt[r, 0]
-    st[S_N] = n + 1.0
-
-
-@nb.njit(cache=True)
-def closed_loop(x, step, substeps, act_idx, force_limit, p, grid, codes, zero, scale, noise, n_harm,
-                work, sensors, u4, obs, delay_buf, n_samples,
-                err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain, fb_pgain, buf_x,
-                buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig,
-                rec_states, rec_phase, rec_obs, rec_forces, te_last):
-    """Plant and controller in one compiled loop; returns ``(n_done, step, diverged)``.
-
-    Reproduces ``run_episode``'s Python loop exactly: the action is rounded to float32 and
-    clipped as ``Controller.predict`` does, delayed as ``GearVibrationEnv.step`` does, and
-    the sensor noise row ``noise[i]`` (pre-drawn) is added. ``te_last[0]`` receives the last
-    value the env step returned last (the transmission error the env keeps for its info).
-    """
-    J = act_idx.shape[0]
-    K = codes.shape[0]
-    d = delay_buf.shape[0] - 1
-    out = np.empty(J)
-    a = np.empty(J)
-    nz = np.zeros(K)
-    n_grid = grid.shape[0] - 1
-    for i in range(n_samples):
-        controller_update(obs, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
-                          fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
-                          rn, trig, out)
+            ufb = 0.0
+            if use_fb:
+                k = fb_sensor[j]
+                if k >= 0:
+                    ek = float(ob[err_idx[k]])
+                    if not math.isfinite(ek):
+                        ek = 0.0
+                    raw = ek - e_prev[k] if n > 0 else 0.0
+                    a = fcfg[F_FB_A]
+                    vel[j] = a * vel[j] + (1.0 - a) * raw
+                    ufb = -(fb_gain[j] * vel[j] + fb_pgain[j] * ek)
+            total = out[j] + vel[j + J] + ufb
+            if total > umax:
+                total = umax
+            elif total < -umax:
+                total = -umax
+            # what the broadband/internal model sees as "its" output: the clipped total minus the
+            # notch part (modelled harmonically) minus the feedback (part of the identified plant)
+            if use_b:
+                ueff = total - vel[j + J] - ufb
+                ubuf[j, pu] = ueff
+                ubuf[j, pu + Ls] = ueff
+            out[j] = total / umax
+        for k in range(K):
+            v = float(ob[err_idx[k]])
+            e_prev[k] = v if math.isfinite(v) else 0.0
+        st[S_PX] = px
+        st[S_PU] = pu
+        st[S_PF] = pf
+        st[S_N] = n + 1.0
+        if not plant:
+            for j in range(J):
+                actions[it, j] = out[j]
+            continue
         for j in range(J):
             v = float(np.float32(out[j]))
             if v > 1.0:
                 v = 1.0
             elif v < -1.0:
                 v = -1.0
-            a[j] = v
-        if d > 0:
-            for m in range(d, 0, -1):
+            if has_inj:
+                v += inject[it, j]
+            act[j] = v
+        if dl > 0:
+            for m in range(dl, 0, -1):
                 for j in range(J):
                     delay_buf[m, j] = delay_buf[m - 1, j]
             for j in range(J):
-                delay_buf[0, j] = a[j]
-                a[j] = delay_buf[d, j]
+                delay_buf[0, j] = act[j]
+                act[j] = delay_buf[dl, j]
         if noise.shape[0] > 0:
-            for k in range(K):
-                nz[k] = noise[i, k]
-        res = _env_step(x, step, substeps, a, act_idx, force_limit, p, grid, codes, zero,
+            for k in range(Kobs):
+                nz[k] = noise[it, k]
+        res = _env_step(x, step, substeps, act, act_idx, force_limit, p, grid, codes, zero,
                         scale, nz, n_harm, work, sensors, u4, obs)
         step = res[0]
-        div = res[1]
-        te_last[0] = res[-1]
-        for c in range(x.shape[0]):
-            rec_states[i, c] = x[c]
-        rec_phase[i] = grid[step % n_grid]
-        for k in range(K):
-            rec_obs[i, k] = obs[k]
+        te_last[0] = res[3]
+        if rec_x:
+            for c in range(x.shape[0]):
+                rec_states[it, c] = x[c]
+        rec_phase[it] = grid[step % n_grid]
+        for k in range(Kobs):
+            rec_obs[it, k] = obs[k]
         for j in range(J):
-            rec_forces[i, j] = u4[act_idx[j]]
-        if div:
-            return i + 1, step, True
+            rec_forces[it, j] = u4[act_idx[j]]
+        if res[1]:
+            return it + 1, step, True
     return n_samples, step, False
 
 
-@nb.njit(cache=True)
-def run_updates(obs_seq, err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain, fb_pgain,
-                buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, actions):
-    """Run :func:`controller_update` over recorded observations ``obs_seq`` (n, obs) -> ``actions`` (n, J).
+def _dummy_plant():
+    """Placeholder plant arguments of a replay call (never read)."""
+    z1 = np.zeros(1)
+    return (z1, 0, 1, np.zeros(1, dtype=np.int64), 1.0, z1, np.zeros(2), np.zeros(1, dtype=np.int64), z1, z1,
+            np.zeros((0, 1)), 0, np.zeros((1, 1)), z1, z1, np.zeros(1, dtype=np.float32), np.zeros((1, 1)),
+            np.zeros((0, 1)), np.zeros((0, 16)), z1, np.zeros((1, 1)), np.zeros((1, 1)), z1)
 
-    Offline filtering of recorded data, and the update-alone benchmark without Python per sample.
+
+_DUMMY = _dummy_plant()
+
+
+def run_updates(obs_seq, *controller_arrays, actions=None):
+    """Run the controller over recorded observations ``obs_seq`` (n, obs) -> actions (n, J) in one call.
+
+    Offline filtering of recorded data, and the update-alone benchmark (no Python per sample).
+    ``controller_arrays``: ``KernelController._kernel_args()``.
     """
-    out = np.empty(actions.shape[1])
-    for i in range(obs_seq.shape[0]):
-        controller_update(obs_seq[i], err_idx, ref_idx, icfg, fcfg, orders, sh, harm, fb_sensor, fb_gain,
-                          fb_pgain, buf_x, buf_u, fr, xt, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev,
-                          rn, trig, out)
-        for j in range(out.shape[0]):
-            actions[i, j] = out[j]
+    obs_seq = np.ascontiguousarray(obs_seq, dtype=np.float32)
+    J = int(controller_arrays[2][I_J])
+    if actions is None:
+        actions = np.empty((obs_seq.shape[0], J))
+    (x, step, substeps, act_idx, fl, p, grid, codes, zero, scale, noise, n_harm, work, sensors, u4, obs,
+     delay_buf, inject, rec_states, rec_phase, rec_obs, rec_forces, te_last) = _DUMMY
+    controller_loop(obs_seq.shape[0], False, obs_seq, x, step, substeps, act_idx, fl, p, grid, codes, zero, scale,
+                    noise, n_harm, work, sensors, u4, obs, delay_buf, inject, rec_states, rec_phase, rec_obs,
+                    rec_forces, te_last, actions, *controller_arrays)
+    return actions

@@ -23,11 +23,22 @@ def available() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def make(name: str, **kwargs: Any) -> Any:
-    """Build the controller registered as ``name`` with keyword arguments ``kwargs``."""
+def make(name: str, *, preset: str | None = None, **kwargs: Any) -> Any:
+    """Build the controller registered as ``name`` with keyword arguments ``kwargs``.
+
+    ``preset`` (e.g. ``"standard"``, see :mod:`controllers.presets`): start from the settings
+    tuned for the excitation frequency of ``kwargs["env"]``; explicit ``kwargs`` override them.
+    """
     _load_optional()
     if name not in _REGISTRY:
         raise ValueError(f"unknown controller {name!r}; registered: {sorted(_REGISTRY)}")
+    if preset is not None:
+        from .presets import preset_kwargs
+
+        env = kwargs.get("env")
+        if env is None or not hasattr(env, "unwrapped"):
+            raise ValueError("a preset is chosen by the env's excitation frequency: pass env=")
+        kwargs = {**preset_kwargs(name, env.unwrapped.excitation_frequency, preset), **kwargs}
     return _REGISTRY[name](**kwargs)
 
 

@@ -27,18 +27,22 @@ Results are cached in-process by configuration. Files: ``.npz`` (arrays plus a J
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["SecondaryPath", "identify_secondary_path", "env_kwargs", "clear_cache"]
+__all__ = ["SecondaryPath", "identify_secondary_path", "env_kwargs", "clear_cache", "resolve_cache_dir"]
 
 _CACHE: dict[str, SecondaryPath] = {}
+_FIR_CACHE: dict[str, tuple] = {}
+_VERSION = 2  # identification procedure version (part of the cache keys)
 
 
 def env_kwargs(env) -> dict[str, Any]:
@@ -67,8 +71,9 @@ def _kwargs_key(kw: dict[str, Any]) -> dict[str, Any]:
 
 
 def clear_cache() -> None:
-    """Forget the identifications cached in this process."""
+    """Forget the identifications cached in this process (the disk cache is left alone)."""
     _CACHE.clear()
+    _FIR_CACHE.clear()
 
 
 @dataclass
@@ -227,17 +232,31 @@ def _choose_length(h: np.ndarray, tail_tolerance: float, max_length: int) -> tup
     return length, decay, truncated
 
 
+def resolve_cache_dir(cache_dir: str | os.PathLike | None = None) -> str | None:
+    """The on-disk identification cache: ``cache_dir``, else ``$GEAR_AVC_CACHE``, else none."""
+    if cache_dir is not None:
+        return str(cache_dir)
+    return os.environ.get("GEAR_AVC_CACHE") or None
+
+
 def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float | None = None,
                             seed: int = 12345, max_taps: int = 1024, max_length: int = 256,
                             tail_tolerance: float = 1e-3, force_unit: float | None = None,
                             operating_controller=None, harmonic_orders: np.ndarray | None = None,
-                            harmonic_samples: int = 3200, harmonic_settle: int = 1600,
-                            use_cache: bool = True) -> SecondaryPath:
+                            harmonic_samples: int = 1600, harmonic_settle: int | None = None,
+                            harmonic_design: str = "multisine", harmonic_rms: float | None = None,
+                            use_cache: bool = True, cache_dir: str | os.PathLike | None = None) -> SecondaryPath:
     """Identify ``S`` on a separate copy of ``env`` (see the module docstring).
 
-    ``injection_rms`` defaults to 10% of the force limit (N). ``operating_controller``: the
-    fixed part of the loop present during control (e.g. collocated feedback of a hybrid),
-    a policy with ``reset``/``predict``; its actions are added to the injection.
+    ``injection_rms`` defaults to 10% of the force limit (N); ``harmonic_rms`` (RMS of each
+    sine / multi-sine injection, N) defaults to ``injection_rms``. ``operating_controller``:
+    the fixed part of the loop present during control (e.g. collocated feedback of a
+    hybrid), a policy with ``reset``/``predict``; its actions are added to the injection.
+    ``harmonic_settle`` (samples before the analysis window) defaults to the measured decay
+    of the FIR, clipped to [200, 1600]; ``harmonic_samples`` is rounded up to whole common
+    periods of the orders. ``cache_dir`` (or ``$GEAR_AVC_CACHE``): also cache on disk.
+    The result's ``cost`` holds samples and injected force RMS of every part;
+    ``meta['reused']`` is True when it came from a cache.
     """
     from gear_env.env import GearVibrationEnv
 
@@ -245,120 +264,245 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     base = env.unwrapped
     if injection_rms is None:
         injection_rms = 0.1 * base.force_limit
-    for name, v, lo in (("n_samples", n_samples, 256), ("max_taps", max_taps, 4), ("max_length", max_length, 1)):
+    for name, v, lo in (("n_samples", n_samples, 256), ("max_taps", max_taps, 4), ("max_length", max_length, 1),
+                        ("harmonic_samples", harmonic_samples, 20)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise ValueError(f"{name} = {v!r} is invalid: it must be an integer >= {lo}")
+    if harmonic_settle is not None and (isinstance(harmonic_settle, bool) or not isinstance(
+            harmonic_settle, (int, np.integer)) or harmonic_settle < 0):
+        raise ValueError(f"harmonic_settle = {harmonic_settle!r} is invalid: it must be an integer >= 0 or None")
     if max_taps >= n_samples // 2:
         raise ValueError(f"max_taps = {max_taps} is too long for n_samples = {n_samples}: use < n_samples / 2")
     if not (isinstance(injection_rms, (int, float)) and 0 < injection_rms <= base.force_limit):
         raise ValueError(f"injection_rms = {injection_rms!r} N is invalid: it must be in (0, force_limit]")
+    if harmonic_rms is None:
+        harmonic_rms = injection_rms
+    if not (isinstance(harmonic_rms, (int, float)) and 0 < harmonic_rms <= base.force_limit):
+        raise ValueError(f"harmonic_rms = {harmonic_rms!r} N is invalid: it must be in (0, force_limit]")
+    if harmonic_design not in ("multisine", "single"):
+        raise ValueError(f"harmonic_design = {harmonic_design!r} is invalid: choose 'multisine' or 'single'")
     if not (0.0 < tail_tolerance < 1.0):
         raise ValueError(f"tail_tolerance = {tail_tolerance!r} is invalid: it must be in (0, 1)")
-    if force_unit is None:
-        force_unit = default_force_unit(base)
-    op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()
-    key = json.dumps({"env": _kwargs_key(kw), "n": n_samples, "rms": injection_rms, "seed": seed,
-                      "taps": max_taps, "len": max_length, "tol": tail_tolerance, "fu": force_unit,
-                      "op": op_key, "ho": None if harmonic_orders is None else list(map(float, harmonic_orders)),
-                      "hs": harmonic_samples, "hset": harmonic_settle}, sort_keys=True, default=_json_default)
-    if use_cache and key in _CACHE:
-        return _CACHE[key]
-
-    t0 = time.perf_counter()
-    copy = GearVibrationEnv(**kw)
-    K, J = len(copy.sensors), len(copy.actuators)
-    fl = copy.force_limit
-    rng = np.random.default_rng(seed)
-
-    def run(inject: np.ndarray | None, n_run: int = n_samples) -> np.ndarray:
-        obs, _ = copy.reset(seed=seed)
-        if operating_controller is not None:
-            operating_controller.reset()
-        out = np.empty((n_run, K))
-        for i in range(n_run):
-            a = np.zeros(J)
-            if operating_controller is not None:
-                a = np.asarray(operating_controller.predict(obs)[0], dtype=np.float64)
-            if inject is not None:
-                a = a + inject[i] / fl
-            obs, _, term, _, _ = copy.step(np.clip(a, -1.0, 1.0))
-            if term:
-                raise RuntimeError(
-                    f"the plant diverged during identification at Omega={copy.excitation_frequency}: "
-                    "lower injection_rms")
-            out[i] = obs[:K]
-        return out
-
-    e0 = run(None)
-    h = np.empty((K, J, max_taps))
-    applied_rms = []
-    for j in range(J):
-        v = np.clip(rng.normal(0.0, injection_rms, size=n_samples), -fl, fl)
-        inj = np.zeros((n_samples, J))
-        inj[:, j] = v
-        ej = run(inj)
-        applied_rms.append(float(np.sqrt(np.mean(v * v))))
-        h[:, j, :] = _ls_fir(v / force_unit, ej - e0, max_taps)
-    length, decay, truncated = _choose_length(h, tail_tolerance, max_length)
-    total_samples = n_samples * (J + 1)
-    hm = None
     ho = None
     if harmonic_orders is not None:
         ho = np.asarray(harmonic_orders, dtype=np.float64).reshape(-1)
         if ho.size == 0 or np.any(ho <= 0) or not np.all(np.isfinite(ho)):
             raise ValueError(f"harmonic_orders = {harmonic_orders!r} is invalid: give positive mesh orders")
-        hm, n_h = _harmonic_matrix(run, copy, ho, injection_rms / force_unit, force_unit, harmonic_settle,
-                                   harmonic_samples)
-        total_samples += n_h
-    cost = {"samples": int(total_samples), "injected_samples": int(n_samples * J),
-            "injection_rms_N": float(np.mean(applied_rms)),
-            "plant_time_s": float(total_samples * copy.sample_time),
-            "wall_s": float(time.perf_counter() - t0)}
-    meta = {"excitation_frequency": copy.excitation_frequency, "sensors": list(copy.sensors),
+    if force_unit is None:
+        force_unit = default_force_unit(base)
+    op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()
+    fir_key = json.dumps({"env": _kwargs_key(kw), "n": n_samples, "rms": injection_rms, "seed": seed,
+                          "taps": max_taps, "len": max_length, "tol": tail_tolerance, "fu": force_unit,
+                          "op": op_key, "version": _VERSION}, sort_keys=True, default=_json_default)
+    key = json.dumps({"fir": fir_key, "ho": None if ho is None else ho.tolist(), "hs": harmonic_samples,
+                      "hset": harmonic_settle, "hd": harmonic_design, "hrms": harmonic_rms},
+                     sort_keys=True, default=_json_default)
+    disk = None
+    if use_cache:
+        if key in _CACHE:
+            return _reused(_CACHE[key], "memory")
+        cache_dir = resolve_cache_dir(cache_dir)
+        if cache_dir is not None:
+            disk = Path(cache_dir) / f"secondary_path_{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+            if disk.is_file():
+                try:
+                    sp = SecondaryPath.load(disk)
+                except (ValueError, OSError, KeyError):
+                    sp = None
+                if sp is not None and sp.meta.get("key") == key:
+                    _CACHE[key] = sp
+                    return _reused(sp, "disk")
+
+    t0 = time.perf_counter()
+    copy = GearVibrationEnv(**kw)
+    err = [i for i, name in enumerate(copy.sensors) if name != "te"]
+    J = len(copy.actuators)
+    fl = copy.force_limit
+    run = _runner(copy, operating_controller, seed, err)
+
+    fir_part = _FIR_CACHE.get(fir_key) if use_cache else None
+    e0 = None
+    if fir_part is None:
+        rng = np.random.default_rng(seed)
+        e0 = run(None, n_samples)
+        h = np.empty((len(err), J, max_taps))
+        applied = []
+        for j in range(J):
+            v = np.clip(rng.normal(0.0, injection_rms, size=n_samples), -fl, fl)
+            inj = np.zeros((n_samples, J))
+            inj[:, j] = v
+            ej = run(inj, n_samples)
+            applied.append(float(np.sqrt(np.mean(v * v))))
+            h[:, j, :] = _ls_fir(v / force_unit, ej - e0, max_taps)
+        length, decay, truncated = _choose_length(h, tail_tolerance, max_length)
+        fir_cost = {"fir_samples": int(n_samples * (J + 1)), "fir_injected_samples": int(n_samples * J),
+                    "fir_injection_rms_N": float(np.mean(applied))}
+        fir_part = (h, length, decay, truncated, fir_cost)
+        if use_cache:
+            _FIR_CACHE[fir_key] = fir_part
+        fir_reused = False
+    else:
+        h, length, decay, truncated, fir_cost = fir_part
+        fir_reused = True
+    cost: dict[str, Any] = {"samples": 0 if fir_reused else fir_cost["fir_samples"], **fir_cost,
+                            "fir_reused": fir_reused}
+    inj_energy = 0.0 if fir_reused else fir_cost["fir_injection_rms_N"] ** 2 * fir_cost["fir_injected_samples"]
+    inj_count = 0 if fir_reused else fir_cost["fir_injected_samples"]
+    hm = None
+    if ho is not None:
+        settle = harmonic_settle if harmonic_settle is not None else int(np.clip(decay, 200, 1600))
+        hm, hcost = _harmonic_matrix(run, copy, ho, harmonic_rms, force_unit, settle, harmonic_samples,
+                                     harmonic_design, e0)
+        cost.update(hcost)
+        cost["samples"] += hcost["harmonic_samples"]
+        inj_energy += hcost["harmonic_injection_rms_N"] ** 2 * hcost["harmonic_injected_samples"]
+        inj_count += hcost["harmonic_injected_samples"]
+    cost["injected_samples"] = int(inj_count)
+    cost["injection_rms_N"] = float(math.sqrt(inj_energy / inj_count)) if inj_count else 0.0
+    cost["plant_time_s"] = float(cost["samples"] * copy.sample_time)
+    cost["wall_s"] = float(time.perf_counter() - t0)
+    meta = {"excitation_frequency": copy.excitation_frequency, "sensors": [copy.sensors[i] for i in err],
             "actuators": list(copy.actuators), "seed": seed, "max_taps": max_taps,
             "chosen_length": length, "tail_tolerance": tail_tolerance,
-            "operating_controller": op_key}
+            "operating_controller": op_key, "harmonic_design": harmonic_design, "key": key, "reused": False}
     sp = SecondaryPath(h[:, :, :length].copy(), h, copy.system.samples_per_mesh, copy.sample_time,
                        float(force_unit), decay, truncated, cost, meta, ho, hm)
     copy.close()
     if use_cache:
         _CACHE[key] = sp
+        if disk is not None:
+            disk.parent.mkdir(parents=True, exist_ok=True)
+            tmp = disk.with_name(f".{disk.stem}.{os.getpid()}.tmp.npz")
+            sp.save(tmp)
+            os.replace(tmp, disk)
     return sp
 
 
-def _harmonic_matrix(run, env, orders, amp, force_unit, settle, n_an):
-    """Sine-injection estimate of ``C[m, k, j, o, c, ab]``; returns ``(C, samples used)``."""
+def _reused(sp: SecondaryPath, where: str) -> SecondaryPath:
+    """The cached result, marked as reused (arrays shared, metadata copied)."""
+    return replace(sp, meta={**sp.meta, "reused": True, "reused_from": where}, cost=dict(sp.cost))
+
+
+def _runner(copy, operating_controller, seed: int, err: list[int]):
+    """``run(inject_N (n, J) | None, n) -> (n, K)`` error signals on ``copy`` from ``reset(seed)``.
+
+    Compiled closed loop (the operating controller, or zero force, plus the injection) when
+    the operating controller is a kernel controller; the Python step loop otherwise.
+    """
+    from .adaptive import KernelController, NoControl
+
+    fl = copy.force_limit
+    ctrl = operating_controller
+    if ctrl is None:
+        ctrl = NoControl(copy)
+    compiled = isinstance(ctrl, KernelController)
+
+    def run(inject: np.ndarray | None, n_run: int) -> np.ndarray:
+        obs, _ = copy.reset(seed=seed)
+        ctrl.reset()
+        if compiled:
+            rec = ctrl.rollout_compiled(copy, n_run, obs, inject=None if inject is None else inject / fl,
+                                        record_states=False)
+            out = rec.observations
+            diverged = rec.diverged
+        else:
+            out = np.empty((n_run, len(copy.sensors)))
+            diverged = False
+            for i in range(n_run):
+                a = np.asarray(ctrl.predict(obs)[0], dtype=np.float64)
+                if inject is not None:
+                    a = a + inject[i] / fl
+                obs, _, diverged, _, _ = copy.step(np.clip(a, -1.0, 1.0))
+                if diverged:
+                    break
+                out[i] = obs[:len(copy.sensors)]
+        if diverged:
+            raise RuntimeError(f"the plant diverged during identification at Omega={copy.excitation_frequency}: "
+                               "lower injection_rms")
+        return np.ascontiguousarray(out[:, err], dtype=np.float64)
+
+    return run
+
+
+def _residue_classes(orders: np.ndarray) -> list[list[int]]:
+    """Indices of ``orders`` grouped by their fractional part (orders an integer apart)."""
+    groups: dict[int, list[int]] = {}
+    for i, o in enumerate(orders):
+        r = int(round((o - math.floor(o + 1e-9)) * 1e6)) % 1000000
+        groups.setdefault(r, []).append(i)
+    return list(groups.values())
+
+
+def _harmonic_matrix(run, env, orders, rms, force_unit, settle, n_an, design, e0_long):
+    """Sine-injection estimate of ``C[m, k, j, o, c, ab]``; returns ``(C, cost)``.
+
+    ``single``: one run per (actuator, order, sin/cos) measures every output order.
+    ``multisine``: the plant is linear periodically time-varying with the mesh period, so a
+    force at order ``o`` answers only at orders ``o + integer``. Orders with different
+    fractional parts (``0.25, 0.5, 0.75, 1`` for ``M = 4``) never share an output order, so
+    one order of each residue class is injected at once and the responses are separated by
+    correlation over whole common periods: ``2 H`` runs per actuator instead of ``2 H M``.
+    Entries between classes are not measured (zero). Every sine of a run has the same
+    amplitude; the run's RMS is ``rms`` N.
+    """
     N = env.system.samples_per_mesh
     J = len(env.actuators)
+    O = orders.shape[0]
+    # common period of all orders (samples): orders m / M -> M N
+    period = N
+    for M in range(1, 65):
+        if np.all(np.abs(orders * M - np.round(orders * M)) < 1e-9):
+            period = M * N
+            break
+    n_an = int(math.ceil(n_an / period) * period)
     n_run = settle + n_an
-    e0 = run(None, n_run)
+    if e0_long is not None and e0_long.shape[0] >= n_run:
+        e0 = e0_long[:n_run]
+        used = 0
+    else:
+        e0 = run(None, n_run)
+        used = n_run
     K = e0.shape[1]
-    # phase of the controller's unwrapped mesh phase: Phi_n = phi_0 + 2 pi n / N, n = observation index
     i_in = np.arange(n_run)  # force of sample i acts during i -> i + 1, applied at controller phase Phi_i
     phi0 = 2.0 * math.pi * env.system.phase_of_step(int(_START_STEP(env)))
     Phi_in = phi0 + 2.0 * math.pi * i_in / N
     Phi_out = Phi_in + 2.0 * math.pi / N  # observation i (after step i) is controller sample i + 1
     sl = slice(settle, n_run)
-    O = orders.shape[0]
+    if design == "single":
+        groups = [[i] for i in range(O)]
+        rounds = [[(g[0], list(range(O)))] for g in groups]  # (input order, output orders) per run
+    else:
+        classes = _residue_classes(orders)
+        H = max(len(c) for c in classes)
+        rounds = [[(c[h], c) for c in classes if h < len(c)] for h in range(H)]
+    basis = {m: np.stack([np.sin(orders[m] * Phi_out[sl]), np.cos(orders[m] * Phi_out[sl])], axis=1)
+             for m in range(O)}
     C = np.zeros((O, K, J, O, 2, 2))
-    used = n_run
+    inj_samples = 0
+    runs = 0
     for j in range(J):
-        for o in range(O):
+        for rnd in rounds:
+            amp = rms * math.sqrt(2.0 / len(rnd))  # per-sine amplitude (N)
             for c in range(2):
                 f = np.sin if c == 0 else np.cos
                 inj = np.zeros((n_run, J))
-                inj[:, j] = amp * force_unit * f(orders[o] * Phi_in)
+                for o, _ in rnd:
+                    inj[:, j] += amp * f(orders[o] * Phi_in)
                 d = run(inj, n_run) - e0
                 used += n_run
-                for m in range(O):
-                    s_m = np.sin(orders[m] * Phi_out[sl])
-                    c_m = np.cos(orders[m] * Phi_out[sl])
-                    # least squares on [sin, cos] (exact projection when the window holds whole periods)
-                    A = np.stack([s_m, c_m], axis=1)
-                    coef, *_ = np.linalg.lstsq(A, d[sl], rcond=None)  # (2, K)
-                    C[m, :, j, o, c, 0] = coef[0] / amp
-                    C[m, :, j, o, c, 1] = coef[1] / amp
-    return C, used
+                inj_samples += n_run
+                runs += 1
+                a_u = amp / force_unit
+                for o, outs in rnd:
+                    for m in outs:
+                        # least squares on [sin, cos] (exact projection: the window holds whole periods)
+                        coef, *_ = np.linalg.lstsq(basis[m], d[sl], rcond=None)  # (2, K)
+                        C[m, :, j, o, c, 0] = coef[0] / a_u
+                        C[m, :, j, o, c, 1] = coef[1] / a_u
+    cost = {"harmonic_samples": int(used), "harmonic_injected_samples": int(inj_samples),
+            "harmonic_injection_rms_N": float(rms), "harmonic_runs": int(runs), "harmonic_settle": int(settle),
+            "harmonic_window": int(n_an)}
+    return C, cost
 
 
 def _START_STEP(env) -> int:

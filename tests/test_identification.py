@@ -40,7 +40,12 @@ def test_identified_fir_predicts_a_sine_response(env, path):
     for k in range(2):
         assert np.corrcoef(d[q, k], pred[q, k])[0, 1] > 0.95
         assert 0.7 < pred[q, k].std() / d[q, k].std() < 1.3
-    assert path.cost["samples"] > 4096 * 3 and path.cost["injection_rms_N"] == pytest.approx(200, rel=0.1)
+    # cost: 3 white-noise runs (reference + one per actuator) plus the sine injections
+    c = path.cost
+    assert c["fir_samples"] == 4096 * 3 and c["fir_injection_rms_N"] == pytest.approx(0.1 * env.force_limit, rel=0.05)
+    assert c["harmonic_samples"] > 0 and c["harmonic_injection_rms_N"] == pytest.approx(0.1 * env.force_limit)
+    assert c["samples"] == c["fir_samples"] + c["harmonic_samples"]
+    assert c["injected_samples"] == c["fir_injected_samples"] + c["harmonic_injected_samples"]
 
 
 def test_identification_does_not_touch_the_episode_env(env):
@@ -64,7 +69,8 @@ def test_cache_returns_the_same_result(env):
     clear_cache()
     a = identify_secondary_path(env, n_samples=1024, max_taps=128, max_length=32)
     b = identify_secondary_path(env, n_samples=1024, max_taps=128, max_length=32)
-    assert a is b
+    assert b.fir is a.fir and b.cost == a.cost  # the same arrays, cost of the one identification
+    assert not a.meta["reused"] and b.meta["reused"] and b.meta["reused_from"] == "memory"
 
 
 @pytest.mark.parametrize("name,kw", [
