@@ -157,12 +157,12 @@ class MeshParams:
     """Tooth-pair stiffness, mesh damping and backlash."""
 
     pair_stiffness: float = 2.7e8  # N/m, ISO 6336 single-pair stiffness ~13.5 N/(mm um) x 20 mm face
-    damping_ratio: float = 0.0198  # -, "reduced" as in the paper; calibrated (set C)
+    damping_ratio: float = 0.00957  # -, "reduced" on purpose as in the paper (guide 0.01-0.02); calibrated
     half_backlash: float = 1.0e-4  # m, backlash ~0.04 x module (2 b_h = 0.2 mm... loose on purpose)
     stiffness_profile: str = "rectangular"  # "rectangular" (kp / 2kp), "smooth" (parabolic per pair),
     # or "constant" (k_mean at all phases: the linear time-invariant limit, for checks)
     smooth_tip_ratio: float = 0.5  # -, smooth profile: pair stiffness at the tooth tip / at mid path
-    damping_when_separated: bool = False  # False: no mesh force at all inside the backlash (set C)
+    damping_when_separated: bool = True  # Kahraman-Singh form (set A): its tori have lambda = 0 (calibration)
 
     def __post_init__(self) -> None:
         _check("mesh.pair_stiffness", self.pair_stiffness, 1e6, 1e11)
@@ -180,8 +180,8 @@ class MeshParams:
 class BearingParams:
     """Shaft bearings (supports), same in x and y, both gears."""
 
-    stiffness: float = 5.16e8  # N/m, rolling-element bearing + housing; explored 2e8-2e9 (set C)
-    damping_ratio: float = 0.0199  # -, c = 2 zeta sqrt(k m_i); reduced damping (set C)
+    stiffness: float = 5.06e8  # N/m, rolling-element bearing + housing; explored 2e8-2e9; calibrated
+    damping_ratio: float = 0.0153  # -, c = 2 zeta sqrt(k m_i); reduced damping; calibrated
     clearance: float = 0.0  # m, radial clearance b_m of Eq. 6; 0 = linear bearings
 
     def __post_init__(self) -> None:
@@ -194,10 +194,10 @@ class BearingParams:
 class ShaftParams:
     """Torsional shafts: motor-pinion and gear-load, and the motor and load inertias."""
 
-    stiffness: float = 4.52e4  # N m/rad, both shafts; a 25 mm x 100 mm steel shaft gives 3e4 (set C)
+    stiffness: float = 5.95e4  # N m/rad, both shafts; a 30 mm x 100 mm steel shaft gives 6.4e4; calibrated
     damping_ratio: float = 0.1  # -, c = 2 zeta sqrt(k I_eq), I_eq of the two inertias on the shaft
-    inertia_motor: float = 1.15e-2  # kg m^2, assumed; set C's 1.02e-2 raised with e0: 2.48-2.50 chaotic
-    inertia_load: float = 2.16e-2  # kg m^2, assumed (set C)
+    inertia_motor: float = 7.56e-3  # kg m^2, assumed (small servo motor + coupling); calibrated
+    inertia_load: float = 1.99e-2  # kg m^2, assumed (brake/flywheel); calibrated
 
     def __post_init__(self) -> None:
         _check("shaft.stiffness", self.stiffness, 1.0, 1e9)
@@ -220,7 +220,7 @@ class LoadParams:
 class FrictionParams:
     """Coulomb tooth friction with the direction reversing at the pitch point (Eqs. 4-5)."""
 
-    coefficient: float = 0.095  # -, mu; 0-0.09 in the literature, 0.095 from set C (boundary lubrication)
+    coefficient: float = 0.087  # -, mu; 0-0.09 in the literature (mixed/boundary lubrication); calibrated
 
     def __post_init__(self) -> None:
         _check("friction.coefficient", self.coefficient, 0.0, 0.5)
@@ -230,7 +230,7 @@ class FrictionParams:
 class ExcitationParams:
     """Static transmission error ``e(t) = e0 sin(phi_mesh)``, amplitude relative to static deflection."""
 
-    amplitude_ratio: float = 1.42  # -, e0/(F0/k_mean), 1.0-1.5 plausible; set C 1.40, 1.42: 2.48 chaotic too
+    amplitude_ratio: float = 1.41  # -, e0 / (F0 / k_mean); 1.0-1.5 plausible for ground gears; calibrated
 
     def __post_init__(self) -> None:
         _check("excitation.amplitude_ratio", self.amplitude_ratio, 0.0, 10.0)
