@@ -142,7 +142,8 @@ class KernelController(Controller):
                  step_rule: str = "fixed", alpha: float = 1.0, beta: float = 0.0,
                  notch_beta: float | None = None, block_length: int = 20,
                  momentum: float = 0.0, notch_momentum: float | None = None,
-                 normalised: bool = False, leakage: float = 0.0, regularisation: float = 1e-6,
+                 normalised: bool = False, notch_normalised: bool | None = None, leakage: float = 0.0,
+                 regularisation: float = 1e-6,
                  max_weight: float = 1e9,
                  velocity_gain: float | Sequence[float] = 0.0, displacement_gain: float | Sequence[float] = 0.0,
                  velocity_filter: float = 0.0,
@@ -207,6 +208,7 @@ class KernelController(Controller):
         self.notch_momentum = self.momentum if notch_momentum is None else _num(
             "notch_momentum", notch_momentum, 0.0, 1.0, hi_open=True)
         self.normalised = bool(normalised)
+        self.notch_normalised = self.normalised if notch_normalised is None else bool(notch_normalised)
         self.leakage = _num("leakage", leakage, 0.0, 1.0, hi_open=True)
         self.regularisation = _num("regularisation", regularisation, 0.0, 1e12, lo_open=True)
         self.max_weight = _num("max_weight", max_weight, 0.0, 1e300, lo_open=True)
@@ -337,7 +339,7 @@ class KernelController(Controller):
         icfg[I_TRIG_REC] = int(rec)
         versiera = RULE_VERSIERA if self.step_rule == "versiera" else RULE_FIXED
         icfg[I_RULE_B] = icfg[I_RULE_N] = versiera
-        icfg[I_NORM_B] = icfg[I_NORM_N] = int(self.normalised)
+        icfg[I_NORM_B], icfg[I_NORM_N] = int(self.normalised), int(self.notch_normalised)
         icfg[I_REF] = {"imc": REF_IMC, "sensor": REF_SENSOR, "te": REF_CHANNELS}[self.reference]
         icfg[I_USE_B], icfg[I_USE_N], icfg[I_USE_FB] = int(self.broadband), int(self.notch), int(self._use_fb)
         icfg[I_PHASE_AT] = len(base.sensors)

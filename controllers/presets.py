@@ -23,21 +23,111 @@ from typing import Any
 
 __all__ = ["PRESETS", "preset_kwargs", "preset_frequencies"]
 
-_NOTCH = {
-    0.52: {"harmonics": 4, "subharmonic_denominator": 1},
-    1.05: {"harmonics": 3, "subharmonic_denominator": 2},
-    2.49: {"harmonics": 2, "subharmonic_denominator": 4},
-}
-
 # preset name -> controller name -> Omega -> kwargs
 PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
     "standard": {
-        "velocity-feedback": {0.52: {"gain": 1e5}, 1.05: {"gain": 1e5}, 2.49: {"gain": 3e5}},
-        "fxlms": {f: {"step_size": 1e-6} for f in (0.52, 1.05, 2.49)},
-        "notch-fxlms": {f: dict(_NOTCH[f], step_size=3e-3, normalised=True) for f in _NOTCH},
-        "fxlms+notch": {f: dict(_NOTCH[f], step_size=3e-4) for f in _NOTCH},
-        "vsmfxlms": {f: dict(_NOTCH[f], beta=3e-3, normalised=True, momentum=0.5) for f in _NOTCH},
-        "vsmfxlms+vfb": {f: dict(_NOTCH[f], beta=3e-3, normalised=True, momentum=0.5) for f in _NOTCH},
+        "velocity-feedback": {
+            0.52: {"gain": 30000.0},
+            1.05: {"gain": 200000.0},
+            2.49: {"gain": 300000.0},
+        },
+        "fxlms": {
+            0.52: {"reference": "imc", "step_size": 0.03, "normalised": True},
+            1.05: {"reference": "sensor", "step_size": 1e-05},
+            2.49: {"reference": "sensor", "step_size": 1e-06},
+        },
+        "notch-fxlms": {
+            0.52: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "step_size": 0.003,
+                "normalised": True,
+            },  # no setting kept the DTE RMS: least DTE increase
+            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "step_size": 0.001, "normalised": True},
+            2.49: {"harmonics": 2, "subharmonic_denominator": 4, "step_size": 0.001, "normalised": True},
+        },
+        "fxlms+notch": {
+            0.52: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "imc",
+                "step_size": 0.003,
+                "normalised": True,
+            },
+            1.05: {
+                "harmonics": 3,
+                "subharmonic_denominator": 2,
+                "reference": "imc",
+                "step_size": 0.01,
+                "normalised": True,
+            },
+            2.49: {
+                "harmonics": 2,
+                "subharmonic_denominator": 4,
+                "reference": "sensor",
+                "step_size": 0.01,
+                "normalised": True,
+            },
+        },
+        "vsmfxlms": {
+            0.52: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "imc",
+                "beta": 0.003,
+                "momentum": 0.3,
+                "normalised": True,
+            },
+            1.05: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "sensor",
+                "beta": 1e-05,
+                "notch_beta": 0.003,
+                "momentum": 0.5,
+                "notch_normalised": True,
+                "filter_length": 16,
+            },
+            2.49: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "sensor",
+                "beta": 1e-06,
+                "notch_beta": 0.001,
+                "momentum": 0.3,
+                "notch_normalised": True,
+                "filter_length": 16,
+            },
+        },
+        "vsmfxlms+vfb": {
+            0.52: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "imc",
+                "beta": 0.003,
+                "momentum": 0.5,
+                "normalised": True,
+                "velocity_gain": 10000.0,
+            },
+            1.05: {
+                "harmonics": 3,
+                "subharmonic_denominator": 2,
+                "reference": "imc",
+                "beta": 0.003,
+                "momentum": 0.5,
+                "normalised": True,
+                "velocity_gain": 66666.66666666667,
+            },
+            2.49: {
+                "harmonics": 2,
+                "subharmonic_denominator": 4,
+                "reference": "imc",
+                "beta": 0.003,
+                "momentum": 0.5,
+                "normalised": True,
+                "velocity_gain": 100000.0,
+            },
+        },
     },
 }
 
@@ -57,9 +147,13 @@ def preset_kwargs(name: str, frequency: float, preset: str = "standard") -> dict
         raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
     table = PRESETS[preset]
     if name not in table:
-        raise ValueError(f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}")
+        raise ValueError(
+            f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}"
+        )
     for f, kw in table[name].items():
         if math.isclose(f, float(frequency), rel_tol=0.0, abs_tol=1e-6):
             return {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in kw.items()}
-    raise ValueError(f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; "
-                     f"tuned at {sorted(table[name])}")
+    raise ValueError(
+        f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; "
+        f"tuned at {sorted(table[name])}"
+    )

@@ -63,7 +63,7 @@ class Task:
         from gear_env.params import GearParams
 
         params = GearParams.from_dict(self.spec.params) if self.spec.params else GearParams()
-        return {
+        cfg = {
             "format": FORMAT_VERSION,
             "controller": self.controller,
             "kwargs": _jsonable(self.kwargs),
@@ -72,6 +72,12 @@ class Task:
             "seed": int(self.seed),
             "plugins": [str(Path(p).resolve()) if p.endswith(".py") else p for p in self.plugins],
         }
+        # a controller run without options runs its tuned settings (controllers.presets "standard") at
+        # this frequency; the settings are part of the key, so re-tuning invalidates the cached result
+        preset = _standard_preset(self.controller, self.spec.frequency) if not self.kwargs else None
+        if preset is not None:
+            cfg["preset"] = {"name": "standard", "kwargs": _jsonable(preset)}
+        return cfg
 
     @property
     def key(self) -> str:
@@ -80,6 +86,15 @@ class Task:
     @property
     def display(self) -> str:
         return self.label or label_of(self.controller, self.kwargs)
+
+
+def _standard_preset(controller: str, frequency: float) -> dict[str, Any] | None:
+    try:
+        from controllers.presets import preset_kwargs
+
+        return preset_kwargs(controller, frequency, "standard")
+    except (ImportError, ValueError):
+        return None
 
 
 def label_of(controller: str, kwargs: dict[str, Any]) -> str:
@@ -174,7 +189,8 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         env = make_env(spec)
         t0 = time.perf_counter()
         try:
-            policy = _make(controllers, config["controller"], env, config["kwargs"], seed)
+            kwargs = {**config.get("preset", {}).get("kwargs", {}), **config["kwargs"]}
+            policy = _make(controllers, config["controller"], env, kwargs, seed)
         except ImportError as exc:
             result.update(status="skipped", message=short_message(exc))
             return result, None
@@ -183,7 +199,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         t0 = time.perf_counter()
         if hasattr(policy, "prepare"):
             cost = dict(policy.prepare(env, seed) or {})
-        result["prepare_wall_s"] = result["make_wall_s"] + time.perf_counter() - t0  # identification may run in either
+        result["prepare_wall_s"] = result["make_wall_s"] + time.perf_counter() - t0
         result["prepare"] = _jsonable(cost)
         rec = controllers.run_episode(policy, env, spec.n_samples, seed)
         result["wall_s"] = float(rec.wall_s)
@@ -211,18 +227,12 @@ def short_message(exc: BaseException, limit: int = 300) -> str:
 
 
 def _make(controllers, name: str, env, kwargs: dict[str, Any], seed: int):
-    """``controllers.make(name, env=env, **kwargs)``, offering the episode's ``seed`` first.
+    """``controllers.make(name, env=env, **kwargs)``.
 
-    Controllers that identify their secondary path while being built (the adaptive filters)
-    then use the episode's seed there, and the ``prepare(env, seed)`` call that follows finds
-    the identification in their cache instead of repeating it. Controllers that take no
-    ``seed`` (they raise TypeError/ValueError for it) are built without.
+    The episode ``seed`` is not passed: controllers that identify their secondary path do it
+    once per operating point in ``prepare(env, seed)`` with their own identification seed
+    (cached in-process, so the tasks of a bundle share it).
     """
-    if "seed" not in kwargs:
-        try:
-            return controllers.make(name, env=env, seed=seed, **kwargs)
-        except (TypeError, ValueError):
-            pass
     return controllers.make(name, env=env, **kwargs)
 
 

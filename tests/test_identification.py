@@ -103,3 +103,91 @@ def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, dela
     # the env goes on consistently after the compiled rollout
     obs, *_ = e.step(np.zeros(2))
     assert np.all(np.isfinite(obs))
+
+
+def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, monkeypatch):
+    import controllers.secondary_path as spm
+
+    calls = []
+    real = spm._runner
+
+    def counting(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(spm, "_runner", counting)
+    clear_cache()
+    ident = {"n_samples": 1024, "max_taps": 128, "max_length": 32, "harmonic_samples": 200, "harmonic_settle": 200}
+    c = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
+                         identification_cache=str(tmp_path))
+    assert calls == []  # building does not identify
+    cost = c.prepare(env, 7)
+    assert len(calls) == 1 and not cost["reused"]
+    assert cost["samples"] == cost["fir_samples"] + cost["harmonic_samples"] > 0
+    assert cost["harmonic_runs"] == 2 * 2  # multi-sine: orders 0.5 and 1 in one run per (actuator, sin/cos)
+    assert cost["injection_rms_N"] > 0 and cost["harmonic_injection_rms_N"] > 0
+    # another episode seed, another controller of the same operating point: no new identification
+    c2 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
+                          identification_cache=str(tmp_path), beta=1e-3)
+    cost2 = c2.prepare(env, 8)
+    assert len(calls) == 1 and cost2["reused"] and cost2["samples"] == cost["samples"]
+    controllers.run_episode(c2, env, 50, seed=8)
+    assert len(calls) == 1
+    # a fresh process (in-process cache cleared) reads the disk cache
+    clear_cache()
+    c3 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
+                          identification_cache=str(tmp_path))
+    cost3 = c3.prepare(env, 0)
+    assert len(calls) == 1 and cost3["reused"]
+    np.testing.assert_array_equal(c3._sh, c._sh)
+    np.testing.assert_array_equal(c3._harm, c._harm)
+    # another identification seed is another identification
+    c4 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
+                          identification_seed=99)
+    c4.prepare(env, 0)
+    assert len(calls) == 2
+
+
+def test_lazy_identification_when_prepare_is_skipped(env):
+    clear_cache()
+    c = controllers.make("fxlms", env=env, identification={"n_samples": 1024, "max_taps": 128, "max_length": 32})
+    assert c.secondary_path is None
+    controllers.run_episode(c, env, 20, seed=0)
+    assert c.secondary_path is not None and c.prepared_cost["fir_samples"] == 3 * 1024
+
+
+def test_multisine_matches_single_sine_harmonic_matrix(env):
+    # period-1 orbit at 0.52: the linearisation is periodic with the mesh period, so orders with
+    # different fractional parts do not couple and the multi-sine design measures the same entries
+    kw = dict(n_samples=1024, max_taps=128, max_length=32, harmonic_orders=[0.5, 1.0, 1.5, 2.0],
+              harmonic_samples=400, harmonic_settle=400, use_cache=False)
+    single = identify_secondary_path(env, harmonic_design="single", **kw)
+    multi = identify_secondary_path(env, harmonic_design="multisine", **kw)
+    assert multi.cost["harmonic_runs"] * 2 == single.cost["harmonic_runs"]
+    Cs, Cm = single.harmonic_matrix, multi.harmonic_matrix
+    same = np.zeros(Cs.shape, dtype=bool)
+    for m, o in np.ndindex(4, 4):
+        same[m, :, :, o] = (m - o) % 2 == 0  # orders an integer apart
+    scale = np.abs(Cs[same]).max()
+    assert np.abs(Cm[same] - Cs[same]).max() < 0.05 * scale
+    assert np.all(Cm[~same] == 0.0) and np.abs(Cs[~same]).max() < 0.05 * scale
+
+
+def test_preset_lookup(env):
+    from controllers.presets import preset_kwargs
+
+    kw = preset_kwargs("vsmfxlms", 0.52)
+    c = controllers.make("vsmfxlms", env=env, preset="standard", secondary_path=None)
+    for k, v in kw.items():
+        if k == "harmonics":
+            assert len(c.orders) == v * kw.get("subharmonic_denominator", 1)
+        elif hasattr(c, k):
+            assert getattr(c, k) == v, k
+    # explicit keywords override the preset
+    c = controllers.make("velocity-feedback", env=env, preset="standard", gain=123.0)
+    assert c.velocity_gain[0] == 123.0
+    with pytest.raises(ValueError, match="no settings"):
+        controllers.make("vsmfxlms", env=GearVibrationEnv(excitation_frequency=0.8, burn_in_periods=10),
+                         preset="standard")
+    with pytest.raises(ValueError, match="unknown preset"):
+        controllers.make("vsmfxlms", env=env, preset="fancy")

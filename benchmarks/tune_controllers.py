@@ -1,0 +1,133 @@
+"""Systematic tuning of the classical controllers on the standard episode (rerunnable).
+
+For every frequency of the standard benchmark (gear_bench's standard episode: env defaults,
+5 kN per actuator, 8000 samples, seed 0) each controller is run over a small grid; the
+setting kept is the one with the largest error-RMS reduction (sensor ``y1``, mean removed,
+final 25 %) among those whose filter and plant did not diverge, that are not unstable
+(late growth) and that do not raise the dynamic transmission-error RMS by more than
+``--te-tolerance`` dB. The result is printed as the ``PRESETS["standard"]`` table of
+``controllers/presets.py`` (paste it there) and written as JSON with every row.
+
+    python benchmarks/tune_controllers.py [--frequencies 0.52 1.05 2.49] [--jobs 2] [--json tune.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import time
+
+NOTCH = {0.52: {"harmonics": 4, "subharmonic_denominator": 1},
+         1.05: {"harmonics": 3, "subharmonic_denominator": 2},
+         2.49: {"harmonics": 2, "subharmonic_denominator": 4}}
+VFB_GAINS = (1e4, 3e4, 1e5, 2e5, 3e5, 6e5, 1e6)
+
+
+def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
+    notch = NOTCH[omega]
+    g: dict[str, list[dict]] = {"velocity-feedback": [{"gain": v} for v in VFB_GAINS]}
+    g["fxlms"] = ([{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (1e-6, 1e-5, 1e-4)]
+                  + [{"reference": r, "step_size": m, "normalised": True} for r in ("imc", "sensor")
+                     for m in (3e-3, 1e-2, 3e-2)])
+    g["notch-fxlms"] = [dict(n, step_size=m, normalised=True)
+                        for n in (notch, {"harmonics": 4, "subharmonic_denominator": 1})
+                        for m in (1e-3, 3e-3, 1e-2, 3e-2)]
+    g["fxlms+notch"] = [dict(notch, reference=r, step_size=m, normalised=True)
+                        for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)]
+    g["vsmfxlms"] = [dict(notch, reference=r, beta=b, momentum=eta, normalised=True)
+                     for r, b, eta in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), (0.3, 0.5, 0.7))]
+    # broadband on the measured vibration with a small raw step (an adaptive damper), notch NLMS
+    harm_only = {"harmonics": 4, "subharmonic_denominator": 1}
+    g["vsmfxlms"] += [dict(n, reference="sensor", beta=b, notch_beta=nb_, momentum=eta, notch_normalised=True,
+                           filter_length=fl)
+                      for n, b, nb_, eta, fl in itertools.product((notch, harm_only), (1e-6, 1e-5, 1e-4),
+                                                                  (1e-3, 3e-3), (0.3, 0.5), (16,))]
+    gains = sorted({vfb_gain, vfb_gain / 3}) if vfb_gain else [3e4]
+    g["vsmfxlms+vfb"] = [dict(notch, reference=r, beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
+                         for r, b, vg in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), gains)]
+    return g
+
+
+def score(name: str, kw: dict, env, spec, ref_stats) -> dict:
+    import controllers
+    from gear_bench import metrics
+
+    c = controllers.make(name, env=env, **kw)
+    cost = c.prepare(env, 0) if hasattr(c, "prepare") else {}
+    rec = controllers.run_episode(c, env, spec.n_samples, 0)
+    st = metrics.episode_stats(rec, env, spec)
+    cmp = metrics.compare(st, ref_stats)
+    fdiv = bool(getattr(c, "diverged", False))
+    return {"controller": name, "kwargs": kw, "error_db": cmp["rms_reduction_db"], "te_db": cmp["dte_rms_change_db"],
+            "control_rms_N": st["control_rms"], "saturation": st["saturation_fraction"],
+            "convergence_periods": st["convergence_periods"], "unstable": bool(st["unstable"] or fdiv),
+            "filter_diverged": fdiv, "plant_diverged": bool(rec.diverged), "identification": cost}
+
+
+def tune_frequency(omega: float, te_tol: float) -> list[dict]:
+    import controllers
+    from gear_bench import metrics
+    from gear_bench.episodes import EpisodeSpec, make_env
+
+    spec = EpisodeSpec(frequency=omega)
+    env = make_env(spec)
+    rec0 = controllers.run_episode(controllers.make("none", env=env), env, spec.n_samples, 0)
+    ref = metrics.episode_stats(rec0, env, spec)
+    rows = []
+    t0 = time.perf_counter()
+    vfb_rows = [score("velocity-feedback", kw, env, spec, ref) for kw in grids(omega, None)["velocity-feedback"]]
+    rows += vfb_rows
+    best_vfb = pick(vfb_rows, te_tol)
+    for name, grid in grids(omega, best_vfb["kwargs"]["gain"] if best_vfb else None).items():
+        if name == "velocity-feedback":
+            continue
+        for kw in grid:
+            rows.append(score(name, kw, env, spec, ref))
+    for r in rows:
+        r["omega"] = omega
+    print(f"Omega={omega}: {len(rows)} runs in {time.perf_counter() - t0:.0f} s", flush=True)
+    return rows
+
+
+def pick(rows: list[dict], te_tol: float) -> dict | None:
+    ok = [r for r in rows if not r["unstable"] and math.isfinite(r["error_db"]) and r["te_db"] <= te_tol]
+    return min(ok, key=lambda r: r["error_db"]) if ok else None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frequencies", type=float, nargs="+", default=[0.52, 1.05, 2.49])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--te-tolerance", type=float, default=0.5, help="dB of allowed DTE-RMS increase")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    if args.jobs > 1 and len(args.frequencies) > 1:
+        from joblib import Parallel, delayed
+
+        out = Parallel(n_jobs=min(args.jobs, 2))(delayed(tune_frequency)(o, args.te_tolerance)
+                                                 for o in args.frequencies)
+    else:
+        out = [tune_frequency(o, args.te_tolerance) for o in args.frequencies]
+    rows = [r for rr in out for r in rr]
+    table: dict[str, dict[float, dict]] = {}
+    for omega in args.frequencies:
+        for name in dict.fromkeys(r["controller"] for r in rows):
+            best = pick([r for r in rows if r["omega"] == omega and r["controller"] == name], args.te_tolerance)
+            if best is None:
+                print(f"{omega:5.2f} {name:18s} no admissible setting")
+                continue
+            table.setdefault(name, {})[omega] = best["kwargs"]
+            print(f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
+                  f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
+                  f"conv {best['convergence_periods']:5.0f}  {best['kwargs']}")
+    print("PRESETS['standard'] =", json.dumps({n: {str(f): kw for f, kw in t.items()} for n, t in table.items()},
+                                               indent=1))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1, default=str)
+
+
+if __name__ == "__main__":
+    main()
