@@ -19,7 +19,8 @@ boundary lubrication). ``--baseline`` evaluates only the current defaults.
 Usage::
 
     python benchmarks/calibration_search.py --n 120 --jobs 2 --seed 1 --out bench_out/calibration.csv
-    python benchmarks/calibration_search.py --baseline
+    python benchmarks/calibration_search.py --baseline --all      # the 18 checks of the defaults
+    python benchmarks/calibration_search.py --baseline --long     # long transients and records
     python benchmarks/calibration_search.py --n 150 --around 0.04 --base excitation.amplitude_ratio=1.42
 
 Prints one line per candidate (stages passed and the numbers) and writes a CSV.
@@ -62,6 +63,17 @@ WIDE_RANGES = [
     ("shaft.inertia_load", 1.0e-2, 3.0e-2, True),
     ("friction.coefficient", 0.03, 0.09, False),
 ]
+# --space seta2: set A damping, lower damping ratios (wider chaos), around the best seta candidate
+SETA2_RANGES = [
+    ("bearing.stiffness", 4.9e8, 5.2e8, True),
+    ("bearing.damping_ratio", 0.010, 0.018, False),
+    ("mesh.damping_ratio", 0.008, 0.012, False),
+    ("excitation.amplitude_ratio", 1.40, 1.50, False),
+    ("shaft.stiffness", 5.4e4, 6.2e4, True),
+    ("shaft.inertia_motor", 6.0e-3, 1.0e-2, True),
+    ("shaft.inertia_load", 1.6e-2, 2.2e-2, True),
+    ("friction.coefficient", 0.05, 0.09, False),
+]
 # --space seta: around set A of PHYSICS.md (mesh damping acting also when the teeth separate),
 # whose tori have a Lyapunov exponent of 0 to +-0.003 and whose quasi-periodic window is wide
 SETA_RANGES = [
@@ -74,6 +86,7 @@ SETA_RANGES = [
     ("shaft.inertia_load", 1.5e-2, 2.5e-2, True),
     ("friction.coefficient", 0.03, 0.09, False),
 ]
+SPACES = {"wide": WIDE_RANGES, "seta": SETA_RANGES, "seta2": SETA2_RANGES}
 EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
             1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
             2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
@@ -155,12 +168,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", action="append", default=[],
                     help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
                          "random sample (repeatable)")
-    ap.add_argument("--space", choices=("setc", "wide", "seta"), default="setc",
+    ap.add_argument("--space", choices=("setc", "wide", "seta", "seta2"), default="setc",
                     help="sampling ranges: around set C (default) or PHYSICS.md's whole plausible ranges")
     ap.add_argument("--around", type=float, default=None,
                     help="sample within +-AROUND (relative) of the --base values / defaults, "
                          "clipped to the ranges")
+    ap.add_argument("--long", action="store_true",
+                    help="with --baseline: classify 1.04-1.06 and 2.48-2.50 after 10000 transient periods "
+                         "with 4096 points (both step sizes)")
     ap.add_argument("--all", action="store_true", help="classify every stage frequency (no early stop)")
+    ap.add_argument("--first", type=float, action="append", default=[],
+                    help="check this frequency (200 steps) first (repeatable)")
     ap.add_argument("--stages", type=int, default=len(STAGES), help="number of stages to run (1-3)")
     args = ap.parse_args(argv)
     base = {kv.split("=")[0]: _value(kv.split("=")[1]) for kv in args.base}
@@ -173,8 +191,13 @@ def main(argv: list[str] | None = None) -> int:
             cands = [dict(c, **{name: float(v)}) for c in cands for v in vals.split(",")]
     else:
         cands = sample(np.random.default_rng(args.seed), args.n, args.around, base,
-                       {"wide": WIDE_RANGES, "seta": SETA_RANGES}.get(args.space, RANGES))
-    stages = STAGES[: args.stages]
+                       SPACES.get(args.space, RANGES))
+    stages = [list(st) for st in STAGES[: args.stages]]
+    for om in reversed(args.first):  # move these frequencies to the front of stage 1
+        for st in stages:
+            for pt in [pt for pt in st if abs(pt[0] - om) < 1e-9 and pt[1] == 10]:
+                st.remove(pt)
+        stages[0].insert(0, (om, 10))
     total = sum(len(s) for s in stages)
     t0 = time.perf_counter()
     rows = []
@@ -196,6 +219,16 @@ def main(argv: list[str] | None = None) -> int:
                 key = next(k for k in p if k.startswith("state "))[6:]
                 st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
                 print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
+    if args.long:  # long-transient / long-record check of the non-periodic states
+        pts = [(om, sub) for om in (1.04, 1.05, 1.06, 2.48, 2.49, 2.50) for sub in (10, 20)]
+        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[0], 10000, 4096, [[pt]], False)
+                                           for pt in pts)
+        print(f"long check (10000 transient + 4096 recorded mesh periods) of {cands[0]}:")
+        for p in parts:
+            key = next(k for k in p if k.startswith("state "))[6:]
+            st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
+            print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
+        return 0
     gen = [] if args.all else Parallel(n_jobs=args.jobs, return_as="generator")(
         delayed(evaluate)(c, stages=stages) for c in cands)
     for row in gen:

@@ -31,12 +31,14 @@ the environment's burn-in), together with a twin trajectory for the largest Lyap
 * **Lyapunov exponent** ``lambda`` per mesh period: two trajectories ``LYAP_D0 = 1e-7`` apart
   in the scaled elastic norm, renormalised every mesh period; mean log growth, also per half
   of the record. ``LYAP_TOL = 0.02``: chaos needs ``lambda > 0.02`` in *both* halves. Measured
-  on this model: chaotic attractors 0.03-0.09; periodic orbits -0.005 to -0.022 (checked
-  against the Floquet multipliers at 0.52: -0.020); tori within +-0.01 (mostly +-0.003) with
-  the Kahraman-Singh mesh damping (``mesh.damping_when_separated = True``), but -0.004 to -0.012
-  with the default contact-only damping, whose mesh force jumps when the teeth separate (the
-  flow map is then only piecewise smooth). So ``lambda`` separates chaos from regular motion;
-  torus and long periodic orbit are separated by the points and the spectrum.
+  on this model: chaotic attractors 0.04-0.10; periodic orbits -0.005 to -0.028 (checked
+  against the Floquet multipliers at 0.52 of set C: -0.020 vs -0.022); tori of the default
+  (Kahraman-Singh) mesh damping 0.0000 +- 0.002. With contact-only mesh damping
+  (``mesh.damping_when_separated = False``, set C) the mesh force jumps when the teeth
+  separate and the torus-like states give -0.004 to -0.012: those turned out to be slow
+  approaches to long phase-locked orbits (period 580 at 1.05 after 10000 periods). So
+  ``|lambda| <= 0.02`` means "not chaotic"; torus and periodic orbit are told apart by the
+  points and the spectrum, and the calibration also checks long transients.
 * **Poincare-sequence spectrum** of the scaled TE at the section (Hann window). A torus has
   discrete lines; among the 10 strongest lines with at least ``LINE_SIGNIFICANT = 1e-6`` of the
   top line's power (a torus around a period-2 orbit has its top line at 1/2 and the torus
