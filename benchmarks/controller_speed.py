@@ -7,8 +7,11 @@
 2. the filter update alone, timed over a recorded observation sequence by the compiled
    ``run_updates`` loop (no Python per sample), vs a plain Python/NumPy LMS loop and
    padasip's per-sample ``FilterLMS.adapt`` of the same length: target >= 10x. Single channel
-   (one sensor, one actuator, 1-tap path: the same work as LMS plus the filtered reference)
-   and the 2 x 2 multichannel form.
+   (one sensor, one actuator, 1-tap path: the same work as LMS plus the filtered reference).
+   For the 2 x 2 multichannel form the fair comparator is the *same* multichannel FxLMS update
+   (2 references, 2 x 2 x 2 filtered references through the 1-tap paths, 2 x 2 filters,
+   gradient over both errors) written in plain NumPy, one vectorised statement per step of
+   the update; the single-channel NumPy LMS and padasip ratios are printed beside it.
 
 Rates are medians over ``--repeats`` interleaved repetitions.
 
@@ -45,7 +48,7 @@ def closed_loop_ratios(repeats: int) -> None:
 
     n = 8000
     rows = []
-    for omega in (0.52, 2.49):
+    for omega in (0.52, 1.05, 2.49):
         env = GearVibrationEnv(excitation_frequency=omega)
         ctrls = {"none": controllers.make("none", env=env),
                  "vsmfxlms (standard preset)": controllers.make("vsmfxlms", env=env, preset="standard"),
@@ -117,7 +120,28 @@ def update_ratios(repeats: int) -> None:
                     e = d_in[i] - y
                     w += 1e-4 * e * xb
 
+            X2 = obs[:, :chans].astype(np.float64)
+
+            def numpy_mc_fxlms():
+                # e_k = obs (the errors), x_r = e_r (sensor reference), S = identity 1-tap paths
+                sh = s[:, :, 0]
+                w = np.zeros((chans, chans, L))  # (j, r, t)
+                xb = np.zeros((chans, L))  # reference tap lines (r, t)
+                fr = np.zeros((chans, chans, chans, L))  # filtered references (k, j, r, t)
+                xprev = np.zeros(chans)
+                for i in range(m):
+                    e = X2[i]
+                    fr[..., 1:] = fr[..., :-1]
+                    fr[..., 0] = sh[:, :, None] * xprev[None, None, :]
+                    w -= 2e-4 * np.einsum("k,kjrt->jrt", e, fr)
+                    xb[:, 1:] = xb[:, :-1]
+                    xb[:, 0] = e
+                    xprev = e
+                    np.einsum("jrt,rt->j", w, xb)
+
             fns = {"kernel": kern, "numpy": numpy_lms}
+            if chans > 1:
+                fns["numpy_mc"] = numpy_mc_fxlms
             try:
                 import padasip as pa
 
@@ -136,12 +160,15 @@ def update_ratios(repeats: int) -> None:
             r = medians(fns, m, repeats)
             line = (f"{chans}x{chans} FxLMS L={L}: compiled update (run_updates) {r['kernel']:,.0f}/s; "
                     f"NumPy LMS {r['numpy']:,.0f}/s -> {r['kernel'] / r['numpy']:.1f}x")
+            if "numpy_mc" in r:
+                line += (f"; NumPy {chans}x{chans} FxLMS (same update) {r['numpy_mc']:,.0f}/s -> "
+                         f"{r['kernel'] / r['numpy_mc']:.1f}x")
             if "padasip" in r:
                 line += f"; padasip adapt {r['padasip']:,.0f}/s -> {r['kernel'] / r['padasip']:.1f}x"
             else:
                 line += "; padasip not installed (pip install gear-avc[bench])"
             print(line)
-    print("target: update alone >= 10x the NumPy LMS loop")
+    print("target: update alone >= 10x the NumPy loop of the same update (1x1: LMS; 2x2: multichannel FxLMS)")
 
 
 def main() -> None:

@@ -44,6 +44,12 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
                            filter_length=fl)
                       for n, b, nb_, eta, fl in itertools.product((notch, harm_only), (1e-6, 1e-5, 1e-4),
                                                                   (1e-3, 3e-3), (0.3, 0.5), (16,))]
+    # matrix-normalised (Newton) notch with effort weight rho: the steady state is the Tikhonov point
+    # min mean(e^2) + rho |w|^2; rho trades error against force and transmission error
+    g["vsmfxlms"] += [dict(harm_only, reference=r, beta=3e-3, notch_beta=nb_, momentum=0.3, normalised=True,
+                           notch_normalised="matrix", notch_effort=rho, identification={"max_length": 128})
+                      for r, nb_, rho in itertools.product(("imc", "sensor"), (3e-4, 1e-3),
+                                                           (0.0035, 0.01, 0.014, 0.02, 0.035))]
     gains = sorted({vfb_gain, vfb_gain / 3}) if vfb_gain else [3e4]
     g["vsmfxlms+vfb"] = [dict(notch, reference=r, beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
                          for r, b, vg in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), gains)]

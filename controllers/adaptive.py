@@ -53,6 +53,7 @@ from .kernels import (
     F_MU_B,
     F_MU_N,
     F_OBASE,
+    F_RHO_N,
     F_UMAX,
     F_WMAX,
     I_J,
@@ -76,6 +77,9 @@ from .kernels import (
     N_FCFG,
     N_ICFG,
     N_ST,
+    NORM_MATRIX,
+    NORM_NONE,
+    NORM_ORDER,
     REF_CHANNELS,
     REF_IMC,
     REF_SENSOR,
@@ -142,7 +146,8 @@ class KernelController(Controller):
                  step_rule: str = "fixed", alpha: float = 1.0, beta: float = 0.0,
                  notch_beta: float | None = None, block_length: int = 20,
                  momentum: float = 0.0, notch_momentum: float | None = None,
-                 normalised: bool = False, notch_normalised: bool | None = None, leakage: float = 0.0,
+                 normalised: bool = False, notch_normalised: bool | str | None = None, leakage: float = 0.0,
+                 notch_effort: float = 0.0,
                  regularisation: float = 1e-6,
                  max_weight: float = 1e9,
                  velocity_gain: float | Sequence[float] = 0.0, displacement_gain: float | Sequence[float] = 0.0,
@@ -208,7 +213,12 @@ class KernelController(Controller):
         self.notch_momentum = self.momentum if notch_momentum is None else _num(
             "notch_momentum", notch_momentum, 0.0, 1.0, hi_open=True)
         self.normalised = bool(normalised)
-        self.notch_normalised = self.normalised if notch_normalised is None else bool(notch_normalised)
+        nn = self.normalised if notch_normalised is None else notch_normalised
+        if nn not in (True, False, "order", "matrix"):
+            raise ValueError(f"notch_normalised = {notch_normalised!r} is invalid: choose False, True / 'order' "
+                             "(per-order NLMS) or 'matrix' (Newton-like, P = (C^T C / 2 + eps I)^-1)")
+        self.notch_normalised = nn
+        self.notch_effort = _num("notch_effort", notch_effort, 0.0, 1e12)
         self.leakage = _num("leakage", leakage, 0.0, 1.0, hi_open=True)
         self.regularisation = _num("regularisation", regularisation, 0.0, 1e12, lo_open=True)
         self.max_weight = _num("max_weight", max_weight, 0.0, 1e300, lo_open=True)
@@ -329,6 +339,14 @@ class KernelController(Controller):
         self._hsrc = (m_i * 2 + ab_i).astype(np.int64)
         self._hval = np.ascontiguousarray(harm[keep], dtype=np.float64)
         self._npow = 0.5 * (harm ** 2).sum(axis=(0, 1, 2, 4, 5))  # per order o (NLMS notch)
+        # matrix normalisation: C as a real matrix, rows (k, m, ab), columns (j, o, c) = the weight layout
+        nW = J * No * 2
+        if self.notch_normalised == "matrix":
+            Cm = harm.transpose(1, 0, 5, 2, 3, 4).reshape(K * No * 2, nW)
+            hess = 0.5 * Cm.T @ Cm + (self.notch_effort + self.regularisation) * np.eye(nW)
+            self._pmat = np.ascontiguousarray(np.linalg.inv(hess))
+        else:
+            self._pmat = np.zeros((1, 1))
         rec, obase, omult = _order_multiples(self.orders)
         self._omult = omult
         self._nnz = int(self._hval.shape[0])
@@ -339,7 +357,9 @@ class KernelController(Controller):
         icfg[I_TRIG_REC] = int(rec)
         versiera = RULE_VERSIERA if self.step_rule == "versiera" else RULE_FIXED
         icfg[I_RULE_B] = icfg[I_RULE_N] = versiera
-        icfg[I_NORM_B], icfg[I_NORM_N] = int(self.normalised), int(self.notch_normalised)
+        icfg[I_NORM_B] = int(self.normalised)
+        icfg[I_NORM_N] = (NORM_MATRIX if self.notch_normalised == "matrix" else
+                          NORM_ORDER if self.notch_normalised in (True, "order") else NORM_NONE)
         icfg[I_REF] = {"imc": REF_IMC, "sensor": REF_SENSOR, "te": REF_CHANNELS}[self.reference]
         icfg[I_USE_B], icfg[I_USE_N], icfg[I_USE_FB] = int(self.broadband), int(self.notch), int(self._use_fb)
         icfg[I_PHASE_AT] = len(base.sensors)
@@ -352,6 +372,7 @@ class KernelController(Controller):
         fcfg[F_UMAX] = base.force_limit / self.force_unit
         fcfg[F_FB_A] = self.velocity_filter
         fcfg[F_OBASE] = obase
+        fcfg[F_RHO_N] = self.notch_effort
         self._icfg, self._fcfg = icfg, fcfg
         self._alloc()
 
@@ -381,7 +402,8 @@ class KernelController(Controller):
     def _kernel_args(self) -> tuple:
         """The controller's arrays, in the order of ``controllers.kernels.controller_loop``."""
         return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._omult, self._sh,
-                self._hdst, self._hsrc, self._hval, self._npow, self._fb_sensor, self._fb_gain, self._fb_pgain,
+                self._hdst, self._hsrc, self._hval, self._npow, self._pmat, self._fb_sensor, self._fb_gain,
+                self._fb_pgain,
                 self._xbuf, self._ubuf, self._fr, self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh,
                 self._st, self._vel, self._e_prev, self._rn_flat, self._trig, self._tbl, self._dhat)
 

@@ -49,7 +49,18 @@ fixed ``mu``; versiera (Eq. 14) ``mu(n) = beta (1 - 1 / (1 + alpha e(n)^2))``; b
 versiera (Eq. 15) ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) sum_k e_k(n-L+l)^2))``
 (``L = 1`` is Eq. 14; ``0 <= mu < beta``). Optionally normalised: ``mu / (eps + P)`` with
 ``P`` the power of the set's filtered references (NLMS; for the notch set per order,
-``P_o = sum_mkj |C_mkjo|^2 / 2``, which equalises the convergence of all orders). Momentum (Eq. 22)::
+``P_o = sum_mkj |C_mkjo|^2 / 2``, which equalises the convergence of all orders). The notch
+set has two more options. *Matrix normalisation* (``notch_normalised="matrix"``): the
+notch gradient ``g`` (all actuators, orders, sin/cos) is premultiplied by
+``P = (C^T C / 2 + (rho + eps) I)^-1`` (``C`` the harmonic transfer matrix as a real matrix from the
+weights to the sensor harmonics), the Newton step of the (effort-weighted) quadratic cost: every direction of
+the weight space converges at the same rate ``2 mu``, also the weak directions of ill-conditioned
+orders (on the gear at ``Omega = 0.52`` the 2 x 2 order-2 transfer has singular values
+0.70 and 0.08 b_c/kN: with the plain or per-order normalised gradient the weak direction is
+~80 times slower). *Effort weighting* ``rho`` (``notch_effort``): the gradient is that of
+``mean(sum_k e_k^2) + rho |w|^2``, ``g = sum_k e_k r'_k + rho w``, so the steady state is the
+Tikhonov compromise ``(C^T C / 2 + rho I) w = -C^T E / 2`` whatever the (variable) step,
+unlike a leakage ``(1 - lambda) w`` whose compromise moves with ``mu(n)``. Momentum (Eq. 22)::
 
     w(n+1) = w(n) - 2 mu(n) e(n) x'(n) + eta (w(n) - w(n-1)),    0 <= eta < 1
 
@@ -92,8 +103,8 @@ I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB, I_TRIG_REC, I_LX = range(11, 18)
 N_ICFG = 18
 # -- float configuration (fcfg) ----------------------------------------------------------
 (F_MU_B, F_MU_N, F_ALPHA, F_BETA_B, F_BETA_N, F_ETA_B, F_ETA_N, F_LEAK_B, F_LEAK_N, F_EPS,
- F_WMAX, F_UMAX, F_FB_A, F_OBASE) = range(14)
-N_FCFG = 14
+ F_WMAX, F_UMAX, F_FB_A, F_OBASE, F_RHO_N) = range(15)
+N_FCFG = 15
 # -- scalar state (st) -------------------------------------------------------------------
 (S_PHI, S_PHI_PREV, S_N, S_DIV, S_MU_B, S_MU_N, S_EB, S_UB, S_UN, S_ADAPT, S_PX, S_PU,
  S_PF) = range(13)
@@ -101,6 +112,9 @@ N_ST = 13
 
 RULE_FIXED = 0
 RULE_VERSIERA = 1
+NORM_NONE = 0
+NORM_ORDER = 1
+NORM_MATRIX = 2
 REF_IMC = 0
 REF_SENSOR = 1
 REF_CHANNELS = 2
@@ -122,8 +136,9 @@ def versiera_step(beta, alpha, eh, head, L):
 def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force_limit, p, grid, codes, zero,
                     scale, noise, n_harm, work, sensors, u4, obs, delay_buf, inject, rec_states, rec_phase,
                     rec_obs, rec_forces, te_last, actions,
-                    err_idx, ref_idx, icfg, fcfg, orders, omult, sh, hdst, hsrc, hval, npow, fb_sensor, fb_gain,
-                    fb_pgain, xbuf, ubuf, fr, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, tbl, dhat):
+                    err_idx, ref_idx, icfg, fcfg, orders, omult, sh, hdst, hsrc, hval, npow, pmat, fb_sensor,
+                    fb_gain, fb_pgain, xbuf, ubuf, fr, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, tbl,
+                    dhat):
     """The one compiled kernel: ``n_samples`` control samples, with or without the plant.
 
     ``plant=True`` (closed loop): the controller reads the env observation ``obs``, its
@@ -150,6 +165,9 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
     rec_x = rec_states.shape[0] > 0
     ecur = np.zeros(icfg[I_K])  # scratch: the errors of the sample
     grad = np.zeros(icfg[I_LW])  # scratch: the broadband gradient of one (j, r)
+    nW = J * icfg[I_NO] * 2
+    gv = np.zeros(nW)  # scratch: the notch gradient
+    dv = np.zeros(nW)  # scratch: the notch update direction
     for it in range(n_samples):
         if plant:
             ob = obs
@@ -295,26 +313,41 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
                 mu_set = mu
                 eta = fcfg[F_ETA_N]
                 keep = 1.0 - fcfg[F_LEAK_N]
-                for o in range(No):
-                    mu = mu_set
-                    if icfg[I_NORM_N] != 0:  # per order: mu / (eps + sum_kj |G_kjo|^2)
-                        mu = mu_set / (fcfg[F_EPS] + npow[o])
-                    for j in range(J):
+                rho = fcfg[F_RHO_N]
+                nmode = icfg[I_NORM_N]
+                # gradient of mean(e^2) + rho |w|^2: g = sum_k e_k r'_kjoc + rho w_joc
+                for j in range(J):
+                    for o in range(No):
                         gs = 0.0
                         gc = 0.0
                         for k in range(K):
-                            ek = float(ob[err_idx[k]])
+                            ek = ecur[k]
                             base = ((k * J + j) * No + o) * 2
                             gs += ek * rn[base]
                             gc += ek * rn[base + 1]
-                        w = wn[j, o, 0]
-                        wnew = keep * w - 2.0 * mu * gs + eta * (w - wn_prev[j, o, 0])
-                        wn_prev[j, o, 0] = w
-                        wn[j, o, 0] = wnew
-                        w = wn[j, o, 1]
-                        wnew = keep * w - 2.0 * mu * gc + eta * (w - wn_prev[j, o, 1])
-                        wn_prev[j, o, 1] = w
-                        wn[j, o, 1] = wnew
+                        q = (j * No + o) * 2
+                        gv[q] = gs + rho * wn[j, o, 0]
+                        gv[q + 1] = gc + rho * wn[j, o, 1]
+                if nmode == NORM_MATRIX:  # d = P g, P = (C^T C / 2 + (rho + eps) I)^-1 (Newton)
+                    for q in range(nW):
+                        acc = 0.0
+                        for q2 in range(nW):
+                            acc += pmat[q, q2] * gv[q2]
+                        dv[q] = acc
+                else:
+                    for q in range(nW):
+                        dv[q] = gv[q]
+                for j in range(J):
+                    for o in range(No):
+                        mu = mu_set
+                        if nmode == NORM_ORDER:  # per order: mu / (eps + sum_kj |G_kjo|^2)
+                            mu = mu_set / (fcfg[F_EPS] + npow[o])
+                        for c in range(2):
+                            w = wn[j, o, c]
+                            dq = dv[(j * No + o) * 2 + c]
+                            wnew = keep * w - 2.0 * mu * dq + eta * (w - wn_prev[j, o, c])
+                            wn_prev[j, o, c] = w
+                            wn[j, o, c] = wnew
 
         # -- new reference x(n) and outputs ------------------------------------------------------
         if use_b:

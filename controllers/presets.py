@@ -70,13 +70,19 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
             },
         },
         "vsmfxlms": {
+            # matrix-normalised notch with effort weight: the Tikhonov point of the harmonic
+            # steady state (no setting keeps the DTE RMS and reaches 20 dB here, see the notes)
             0.52: {
                 "harmonics": 4,
                 "subharmonic_denominator": 1,
                 "reference": "imc",
                 "beta": 0.003,
+                "notch_beta": 0.001,
                 "momentum": 0.3,
                 "normalised": True,
+                "notch_normalised": "matrix",
+                "notch_effort": 0.014,
+                "identification": {"max_length": 128},
             },
             1.05: {
                 "harmonics": 4,
@@ -87,6 +93,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "notch_normalised": True,
                 "filter_length": 16,
+                "identification": {"max_length": 128},
             },
             2.49: {
                 "harmonics": 4,
@@ -97,6 +104,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.3,
                 "notch_normalised": True,
                 "filter_length": 16,
+                "identification": {"max_length": 128},
             },
         },
         "vsmfxlms+vfb": {

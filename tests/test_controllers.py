@@ -238,3 +238,37 @@ def test_registry_names_and_bad_input(env):
         controllers.make("fxlms")
     with pytest.raises(ValueError, match="harmonics >= 1"):
         controllers.make("none", env=GearVibrationEnv(harmonics=0, burn_in_periods=10))
+
+
+def test_matrix_normalised_notch_with_effort_weight_reaches_the_tikhonov_point(env):
+    # ill-conditioned 2x2 path (nearly collinear columns); the steady state must solve
+    # (C^T C / 2 + rho I) w = -C^T E / 2 (the minimum of mean(e^2) + rho |w|^2), reached fast
+    s = np.zeros((2, 2, 3))
+    s[0, 0] = [0.5, 0.2, 0.1]
+    s[0, 1] = [0.45, 0.22, 0.08]
+    s[1, 0] = [0.3, -0.1, 0.05]
+    s[1, 1] = [0.33, -0.12, 0.06]
+    rho = 0.01
+    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                      subharmonic_denominator=1, step_size=0.001, notch_normalised="matrix", notch_effort=rho)
+
+    def d(i, Phi):
+        return 0.1 * np.array([np.sin(Phi + 0.3) + 0.4 * np.cos(2 * Phi), 0.5 * np.sin(2 * Phi - 0.2)])
+
+    simulate(ctrl, s, d, 6000)
+    O = 2
+    Cm = ctrl._harm.transpose(1, 0, 5, 2, 3, 4).reshape(2 * O * 2, 2 * O * 2)
+    E = np.zeros((2, O, 2))  # disturbance on [sin, cos](m Phi), rows (k, m, ab)
+    E[0, 0] = 0.1 * np.array([np.cos(0.3), np.sin(0.3)])
+    E[0, 1] = [0.0, 0.04]
+    E[1, 1] = 0.05 * np.array([np.cos(0.2), -np.sin(0.2)])
+    w_opt = -np.linalg.solve(Cm.T @ Cm / 2 + rho * np.eye(8), Cm.T @ E.ravel() / 2)
+    np.testing.assert_allclose(ctrl.weights["notch"].ravel(), w_opt, rtol=0, atol=1e-2 * np.abs(w_opt).max())
+    # the per-order normalised gradient is far slower in the weak direction: not there yet
+    slow = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                      subharmonic_denominator=1, step_size=0.001, notch_normalised=True, notch_effort=rho)
+    simulate(slow, s, d, 6000)
+    err_fast = np.abs(ctrl.weights["notch"].ravel() - w_opt).max()
+    assert np.abs(slow.weights["notch"].ravel() - w_opt).max() > 10 * err_fast
+    with pytest.raises(ValueError, match="notch_normalised"):
+        NotchFxLMS(env, secondary_path=path_from_taps(env, s), notch_normalised="newton")
