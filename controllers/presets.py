@@ -93,7 +93,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "notch_normalised": True,
                 "filter_length": 16,
-                "identification": {"max_length": 128},
+                # (the FIR cap 128 costs 4 dB here: +2.2 dB instead of -2.2 dB)
             },
             2.49: {
                 "harmonics": 4,
