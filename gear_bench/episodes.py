@@ -41,6 +41,7 @@ __all__ = [
     "STANDARD_SEEDS",
     "CLASSICAL_CONTROLLERS",
     "STANDARD_CONTROLLERS",
+    "HYBRID_CONTROLLERS",
     "QUICK_CONTROLLERS",
     "REFERENCE_CONTROLLER",
     "STANDARD",
@@ -55,7 +56,9 @@ STANDARD_SEEDS: tuple[int, ...] = (0, 1, 2)
 REFERENCE_CONTROLLER = "none"
 # the controllers of the timing target (no RL training): the reference "none" is run as well
 CLASSICAL_CONTROLLERS: tuple[str, ...] = ("velocity-feedback", "fxlms", "notch-fxlms", "fxlms+notch", "vsmfxlms")
-STANDARD_CONTROLLERS: tuple[str, ...] = ("none",) + CLASSICAL_CONTROLLERS + ("rl",)
+# the paper's algorithm's hybrid with collocated feedback is scored beside it, never folded into it
+HYBRID_CONTROLLERS: tuple[str, ...] = ("vsmfxlms+vfb",)
+STANDARD_CONTROLLERS: tuple[str, ...] = ("none",) + CLASSICAL_CONTROLLERS + HYBRID_CONTROLLERS + ("rl",)
 QUICK_CONTROLLERS: tuple[str, ...] = ("none", "velocity-feedback", "fxlms", "vsmfxlms")
 
 
