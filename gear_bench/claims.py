@@ -129,7 +129,9 @@ def _c5(g: Getter):
 
 def _c6(g: Getter):
     m = g("fxlms_1e-6", F3)
-    ok = m["diverged_n"] == 0 and m["peak_reduction_db"] <= T["peak_db"]
+    # "does not diverge" is about the algorithm: a filter stopped by the divergence guard diverged,
+    # even though the guard kept the plant safe
+    ok = m["diverged_n"] == 0 and _stable(m) and m["peak_reduction_db"] <= T["peak_db"]
     return ok, f"{_div(m)}, peak {_f(m['peak_reduction_db'])}, RMS {_f(_r(m))}"
 
 
