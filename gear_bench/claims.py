@@ -190,7 +190,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("C5", "FxLMS mu = 1e-3 diverges in the chaotic state at 2.49", "Fig. 10",
           "diverged or unstable (late growth > 6 dB) in most seeds", (("fxlms_1e-3", F3),), _c5),
     Claim("C6", "FxLMS mu = 1e-6 at 2.49 does not diverge and reduces the peak", "Fig. 11",
-          f"no seed diverged, spectrum peak change <= {T['peak_db']:g} dB", (("fxlms_1e-6", F3),), _c6),
+          f"no seed diverged or unstable (filter not stopped), spectrum peak change <= {T['peak_db']:g} dB",
+          (("fxlms_1e-6", F3),), _c6),
     Claim("C7", "larger momentum gives more damping; eta = 0.8 at mu = 1e-3, 0.52 turns unstable", "Figs. 12, 13",
           f"at mu = 1e-6, eta = {MOMENTA[-1]:g} at least {T['better_db']:g} dB below eta = 0 at every "
           "frequency; at mu = 1e-3, 0.52, eta = 0.8 has a lower first-quarter RMS than eta = 0 and turns "
