@@ -295,3 +295,15 @@ def test_rl_controller_keeps_trained_forces_in_newtons_when_the_limit_differs():
     b, _ = pb.predict(obs)
     np.testing.assert_allclose(b * 10000.0, a * 5000.0, rtol=1e-5)
     assert pa.force_ratio == pytest.approx(pa.trained_force_limit / 5000.0)
+
+
+def test_across_frequency_model_loads_and_acts_at_every_standard_frequency():
+    pytest.importorskip("stable_baselines3")
+    from controllers.rl.policy import ACROSS_MODEL
+
+    for f in gear_env.STANDARD_FREQUENCIES:
+        env = _env(freq=f, n=200)
+        policy = controllers.make("rl", env=env, model_path=ACROSS_MODEL)
+        assert f in policy.trained_frequencies
+        rec = controllers.run_episode(policy, env, 200, seed=0)
+        assert rec.n_done == 200 and not rec.diverged

@@ -1,9 +1,12 @@
 """A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
 
 ``controllers.make("rl", env=env)`` loads the shipped model (SAC trained at ``Omega = 0.52``,
-``controllers/rl/models/sac_omega052``); ``model_path=`` selects another model directory
-written by ``gear-train`` (``model.zip``, ``metadata.json`` and, when the model was trained
-with ``VecNormalize``, ``vecnormalize.npz``).
+``controllers/rl/models/sac_omega052``, :data:`DEFAULT_MODEL`); ``model_path=`` selects another
+model directory written by ``gear-train`` (``model.zip``, ``metadata.json`` and, when the model
+was trained with ``VecNormalize``, ``vecnormalize.npz``). :data:`ACROSS_MODEL`
+(``models/sac_across``) is SAC trained across 0.52 / 1.05 / 2.49 (frequency drawn per episode).
+Each ``metadata.json`` holds the command, configuration, seed, steps, wall time and the
+measured error-RMS reductions.
 
 The controller is called with RAW env observations, like every other controller. It rebuilds
 the training observation pipeline (:class:`controllers.rl.wrappers.FeatureBuilder` with the
@@ -29,10 +32,11 @@ import numpy as np
 from ..base import Controller
 from .wrappers import FeatureBuilder, FeatureConfig
 
-__all__ = ["RLController", "DEFAULT_MODEL", "load_sb3_model", "ALGORITHMS"]
+__all__ = ["RLController", "DEFAULT_MODEL", "ACROSS_MODEL", "load_sb3_model", "ALGORITHMS"]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "sac_omega052"
+ACROSS_MODEL = MODELS_DIR / "sac_across"
 ALGORITHMS = ("sac", "td3", "ppo")
 
 
