@@ -53,6 +53,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "reference": "imc",
                 "step_size": 0.003,
                 "normalised": True,
+                "identification": {"max_length": 128},  # same result as 256 taps, faster loop
             },
             1.05: {
                 "harmonics": 3,
@@ -116,6 +117,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "normalised": True,
                 "velocity_gain": 10000.0,
+                "identification": {"max_length": 128},  # same result as 256 taps (-14.7 dB), faster loop
             },
             1.05: {
                 "harmonics": 3,
@@ -125,6 +127,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "normalised": True,
                 "velocity_gain": 66666.66666666667,
+                "identification": {"max_length": 128},  # -39.3 dB vs -38.9 dB with 256 taps
             },
             2.49: {
                 "harmonics": 2,
@@ -134,6 +137,7 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "normalised": True,
                 "velocity_gain": 100000.0,
+                # (the FIR cap 128 costs 3.6 dB here: -46.9 dB instead of -50.5 dB)
             },
         },
     },
