@@ -52,6 +52,7 @@ from .kernels import (
     F_LEAK_N,
     F_MU_B,
     F_MU_N,
+    F_MU_S,
     F_OBASE,
     F_RHO_N,
     F_UMAX,
@@ -65,6 +66,8 @@ from .kernels import (
     I_NO,
     I_NORM_B,
     I_NORM_N,
+    I_NORM_S,
+    I_OSM,
     I_PHASE_AT,
     I_R,
     I_REF,
@@ -87,6 +90,8 @@ from .kernels import (
     RULE_VERSIERA,
     S_ADAPT,
     S_DIV,
+    S_FE,
+    S_MDIV,
     S_MU_B,
     S_MU_N,
     S_N,
@@ -156,7 +161,10 @@ class KernelController(Controller):
                  identification: dict[str, Any] | None = None,
                  harmonic_model: str = "measured", harmonic_tolerance: float = 0.0,
                  identification_seed: int = 12345, identification_cache: str | None = None,
-                 force_unit: float | None = None) -> None:
+                 force_unit: float | None = None,
+                 online_modelling: bool = False, modelling_noise_rms: float | None = None,
+                 modelling_step_size: float = 0.01, modelling_normalised: bool = True,
+                 modelling_length: int | None = None, modelling_seed: int = 0) -> None:
         if env is None or not hasattr(env, "unwrapped"):
             raise ValueError("env is required: pass the GearVibrationEnv (or gym.make env) to control")
         base = env.unwrapped
@@ -223,6 +231,22 @@ class KernelController(Controller):
         self.regularisation = _num("regularisation", regularisation, 0.0, 1e12, lo_open=True)
         self.max_weight = _num("max_weight", max_weight, 0.0, 1e300, lo_open=True)
         self.velocity_filter = _num("velocity_filter", velocity_filter, 0.0, 1.0)
+
+        # online secondary-path modelling with auxiliary white noise (kernels module docstring)
+        if not isinstance(online_modelling, (bool, np.bool_)):
+            raise ValueError(f"online_modelling = {online_modelling!r} is invalid: it must be True or False")
+        self.online_modelling = bool(online_modelling)
+        if self.online_modelling and not (self.broadband or self.notch):
+            raise ValueError("online_modelling needs an adaptive filter (broadband and/or notch)")
+        fl = base.force_limit
+        self.modelling_noise_rms = 0.02 * fl if modelling_noise_rms is None else _num(
+            "modelling_noise_rms", modelling_noise_rms, 0.0, fl)
+        self.modelling_step_size = _num("modelling_step_size", modelling_step_size, 0.0,
+                                        2.0 if modelling_normalised else 1e6, hi_open=bool(modelling_normalised))
+        self.modelling_normalised = bool(modelling_normalised)
+        self.modelling_length = None if modelling_length is None else _int(
+            "modelling_length", modelling_length, 1, 4096)
+        self.modelling_seed = _int("modelling_seed", modelling_seed, 0, 2**63 - 1)
 
         # collocated feedback: actuator j <- displacement sensor of the same name
         vg = np.broadcast_to(np.asarray(velocity_gain, dtype=np.float64), (J,)).copy()
@@ -326,8 +350,12 @@ class KernelController(Controller):
         else:
             sh = np.zeros((K, J, 1))
             harm = np.zeros((len(self.orders), K, J, len(self.orders), 2, 2))
+        if self.online_modelling and self.modelling_length is not None:
+            Lm = self.modelling_length  # the online model's length: the offline FIR cut or zero-padded
+            sh = np.concatenate([sh, np.zeros((K, J, max(0, Lm - sh.shape[2])))], axis=2)[:, :, :Lm]
         self.secondary_path = sp
         self._sh = np.ascontiguousarray(sh)
+        self._sh0 = self._sh.copy()  # the initial model (online modelling adapts _sh in place)
         self._harm = np.ascontiguousarray(harm)
         Ls = self._sh.shape[2]
         No = len(self.orders)
@@ -363,6 +391,7 @@ class KernelController(Controller):
         icfg[I_REF] = {"imc": REF_IMC, "sensor": REF_SENSOR, "te": REF_CHANNELS}[self.reference]
         icfg[I_USE_B], icfg[I_USE_N], icfg[I_USE_FB] = int(self.broadband), int(self.notch), int(self._use_fb)
         icfg[I_PHASE_AT] = len(base.sensors)
+        icfg[I_OSM], icfg[I_NORM_S] = int(self.online_modelling), int(self.modelling_normalised)
         fcfg = np.zeros(N_FCFG)
         fcfg[F_MU_B], fcfg[F_MU_N] = self.step_size, self.notch_step_size
         fcfg[F_ALPHA], fcfg[F_BETA_B], fcfg[F_BETA_N] = self.alpha, self.beta, self.notch_beta
@@ -373,6 +402,7 @@ class KernelController(Controller):
         fcfg[F_FB_A] = self.velocity_filter
         fcfg[F_OBASE] = obase
         fcfg[F_RHO_N] = self.notch_effort
+        fcfg[F_MU_S] = self.modelling_step_size
         self._icfg, self._fcfg = icfg, fcfg
         self._alloc()
 
@@ -398,14 +428,42 @@ class KernelController(Controller):
         self._trig = np.zeros((No, 2))
         self._tbl = np.zeros((int(self._omult.max()) + 1 if No else 1, 2))
         self._dhat = np.zeros(K)
+        self._vbuf = np.zeros((J, 2 * Ls))
+        if self.online_modelling:
+            self._sh[:] = self._sh0
+        # auxiliary noise stream: fixed blocks from a seeded generator, so the sequence does not
+        # depend on how it is consumed (one row per predict, n rows per compiled rollout)
+        self._vrng = np.random.default_rng(self.modelling_seed)
+        self._vblock = np.zeros((0, J))
+        self._vpos = 0
 
-    def _kernel_args(self) -> tuple:
-        """The controller's arrays, in the order of ``controllers.kernels.controller_loop``."""
+    _NOISE_BLOCK = 4096
+
+    def _noise_rows(self, n: int) -> np.ndarray:
+        """The next ``n`` auxiliary-noise rows (force units), without consuming them."""
+        if not self.online_modelling:
+            return np.zeros((0, self._J))
+        while self._vblock.shape[0] - self._vpos < n:
+            sig = self.modelling_noise_rms / self.force_unit
+            new = sig * self._vrng.standard_normal((self._NOISE_BLOCK, self._J))
+            self._vblock = np.concatenate([self._vblock[self._vpos:], new])
+            self._vpos = 0
+        return self._vblock[self._vpos:self._vpos + n]
+
+    def _kernel_args(self, vnoise: np.ndarray | None = None) -> tuple:
+        """The controller's arrays, in the order of ``controllers.kernels.controller_loop``.
+
+        ``vnoise``: the auxiliary-noise rows of the samples to run (online modelling); none by
+        default (a replay by ``run_updates`` then injects nothing).
+        """
+        if vnoise is None:
+            vnoise = np.zeros((0, self._J))
         return (self._err_idx, self._ref_idx, self._icfg, self._fcfg, self.orders, self._omult, self._sh,
                 self._hdst, self._hsrc, self._hval, self._npow, self._pmat, self._fb_sensor, self._fb_gain,
                 self._fb_pgain,
                 self._xbuf, self._ubuf, self._fr, self._wb, self._wb_prev, self._wn, self._wn_prev, self._eh,
-                self._st, self._vel, self._e_prev, self._rn_flat, self._trig, self._tbl, self._dhat)
+                self._st, self._vel, self._e_prev, self._rn_flat, self._trig, self._tbl, self._dhat,
+                self._vbuf, np.ascontiguousarray(vnoise))
 
     # -- policy protocol ---------------------------------------------------------------------
     def _reset(self) -> None:
@@ -421,7 +479,8 @@ class KernelController(Controller):
         self._ensure_path()
         # the env's observations are float32: use the float32 specialisation, the one the compiled
         # closed loop runs, so both paths give bit-identical results
-        act = run_updates(observation.astype(np.float32)[None, :], *self._kernel_args())
+        act = run_updates(observation.astype(np.float32)[None, :], *self._kernel_args(self._noise_rows(1)))
+        self._vpos += int(self.online_modelling)
         self.diverged = bool(self._st[S_DIV])
         return act[0]
 
@@ -436,7 +495,16 @@ class KernelController(Controller):
                 "step_size_broadband": float(self._st[S_MU_B]), "step_size_notch": float(self._st[S_MU_N]),
                 "secondary_path_length": int(self._sh.shape[2]),
                 "notch_table_entries": self._nnz,
-                "identification_cost": dict(self.prepared_cost)}
+                "identification_cost": dict(self.prepared_cost),
+                "online_modelling": self.online_modelling,
+                "modelling_noise_rms_N": self.modelling_noise_rms if self.online_modelling else 0.0,
+                "modelling_error_energy": float(self._st[S_FE]),
+                "modelling_diverged": bool(self._st[S_MDIV])}
+
+    @property
+    def secondary_path_model(self) -> np.ndarray:
+        """The FIR model ``Sh`` (K, J, L) the filters use now (adapted online with ``online_modelling``)."""
+        return self._sh.copy()
 
     def set_adaptation(self, on: bool) -> None:
         """Freeze (False) or resume (True) the weight updates."""
@@ -482,7 +550,9 @@ class KernelController(Controller):
             n, True, _NO_OBS, base.state, base.step_count, sysm.substeps, base._act_idx, base.force_limit, sysm.p,
             sysm.grid, base._codes, base._zero, base._scale, noise, base.harmonics, base._work, base._sensors,
             base._u4, obs, base._delay_buf, inj, states, phases, observations, forces, te_last, _NO_ACTIONS,
-            *self._kernel_args())
+            *self._kernel_args(self._noise_rows(n)))
+        if self.online_modelling:
+            self._vpos += int(n_done)
         base.step_count = int(step)
         base.sample_index += int(n_done)
         base._diverged = bool(div)

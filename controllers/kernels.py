@@ -1,6 +1,6 @@
 r"""Compiled per-sample kernels shared by every filter controller.
 
-One update kernel, :func:`controller_update`, runs one control sample of every controller
+One loop kernel, :func:`controller_loop`, runs the control samples of every controller
 built on :class:`controllers.adaptive.KernelController` (FxLMS, notch FxLMS, the combined
 structure, VSMFxLMS, velocity feedback, no control): which parts act is configuration.
 :func:`closed_loop` calls it and the environment's compiled sample step
@@ -72,6 +72,31 @@ damping of oscillatory modes. A filter whose weights or output become non-finite
 exceed ``w_max`` / ``1e3`` force limits is declared diverged: its weights are zeroed, it stops
 adapting and outputs nothing (feedback, if any, continues); never NaN to the plant.
 
+Online secondary-path modelling with auxiliary white noise (Eriksson & Allie 1989; option
+``online_modelling`` of every adaptive filter). Zero-mean Gaussian white noise ``v_j(n)`` of RMS
+``sigma_v`` (``modelling_noise_rms`` N, pre-drawn from a generator seeded by ``modelling_seed``)
+is added to actuator ``j``'s output before the force limit, so ``e = d + S * (y + v)``. The FIR
+model ``Sh_kj`` (the same taps the filtered references and the IMC reference read) adapts on the
+modelling error, NLMS by default::
+
+    f_k(n)      = e_k(n) - sum_j sum_i Sh_kj[i] v_j(n - 1 - i)
+    Sh_kj[i]   <- Sh_kj[i] + mu_s f_k(n) v_j(n - 1 - i) / (eps + sum_j' sum_i' v_j'(n - 1 - i')^2)
+
+(gradient descent on ``f_k^2``: ``f = e - Sh * v``, hence the plus sign; without normalisation
+the denominator is 1). The control updates (broadband, notch, the Eq. 15 error energy) use
+``f_k(n)``, the error minus the estimated noise contribution, so the injected noise does not
+bias them; the IMC reference ``d_hat = e - Sh * u`` subtracts it too (``u`` includes ``v``).
+``Sh`` is updated after its last use of the sample (filtered references and ``d_hat`` of sample
+``n`` use ``Sh(n)``). Stability: the normalised step needs ``0 < mu_s < 2``; with the
+disturbance and the control residual in ``f`` acting as measurement noise of power
+``sigma_f^2``, the tap misadjustment is about ``mu_s sigma_f^2 / (2 sigma_v^2)`` per tap and
+the model converges in ~``J L_S / mu_s`` samples: the control must converge more slowly than
+the model (with a model more than 90 degrees off the control first diverges, and a
+saturated, clipped actuator hands the model a wrong ``v``). The notch filters keep their
+harmonic transfer matrix (not updated online). ``reset`` restores the initial model;
+``set_adaptation(False)`` freezes the model too. A non-finite model stops the modelling
+(``info["modelling_diverged"]``).
+
 Collocated feedback (velocity feedback baseline and hybrids): ``u_fb,j = -(g_j v_k + kp_j e_k)``
 with ``v_k`` the backward difference of sensor ``k`` optionally smoothed by a first-order
 filter; gains are pre-scaled to force units per error unit.
@@ -99,16 +124,16 @@ FASTMATH = {"reassoc", "contract", "nsz"}
 
 # -- integer configuration (icfg) --------------------------------------------------------
 I_K, I_J, I_R, I_LW, I_LS, I_NO, I_LB, I_RULE_B, I_RULE_N, I_NORM_B, I_NORM_N = range(11)
-I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB, I_TRIG_REC, I_LX = range(11, 18)
-N_ICFG = 18
+I_REF, I_USE_B, I_USE_N, I_PHASE_AT, I_USE_FB, I_TRIG_REC, I_LX, I_OSM, I_NORM_S = range(11, 20)
+N_ICFG = 20
 # -- float configuration (fcfg) ----------------------------------------------------------
 (F_MU_B, F_MU_N, F_ALPHA, F_BETA_B, F_BETA_N, F_ETA_B, F_ETA_N, F_LEAK_B, F_LEAK_N, F_EPS,
- F_WMAX, F_UMAX, F_FB_A, F_OBASE, F_RHO_N) = range(15)
-N_FCFG = 15
+ F_WMAX, F_UMAX, F_FB_A, F_OBASE, F_RHO_N, F_MU_S) = range(16)
+N_FCFG = 16
 # -- scalar state (st) -------------------------------------------------------------------
 (S_PHI, S_PHI_PREV, S_N, S_DIV, S_MU_B, S_MU_N, S_EB, S_UB, S_UN, S_ADAPT, S_PX, S_PU,
- S_PF) = range(13)
-N_ST = 13
+ S_PF, S_PV, S_FE, S_MDIV) = range(16)
+N_ST = 16
 
 RULE_FIXED = 0
 RULE_VERSIERA = 1
@@ -138,7 +163,7 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
                     rec_obs, rec_forces, te_last, actions,
                     err_idx, ref_idx, icfg, fcfg, orders, omult, sh, hdst, hsrc, hval, npow, pmat, fb_sensor,
                     fb_gain, fb_pgain, xbuf, ubuf, fr, wb, wb_prev, wn, wn_prev, eh, st, vel, e_prev, rn, trig, tbl,
-                    dhat):
+                    dhat, vbuf, vnoise):
     """The one compiled kernel: ``n_samples`` control samples, with or without the plant.
 
     ``plant=True`` (closed loop): the controller reads the env observation ``obs``, its
@@ -150,6 +175,10 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
     transmission error of the last step. ``plant=False`` (replay): the controller reads
     ``obs_seq[i]`` and writes its action (units of the force limit, before float32 rounding
     and clipping) into ``actions[i]``; the plant arguments are not touched.
+
+    Online secondary-path modelling (``icfg[I_OSM]``): ``vnoise[i]`` (force units) is the
+    auxiliary noise of sample ``i`` (pre-drawn; rows beyond ``vnoise.shape[0]`` inject
+    nothing), ``vbuf`` its tap line, and ``sh`` is adapted in place.
 
     The per-sample update (module docstring) is written out inside the loop so that the
     arrays are passed once per call, not once per sample. Returns ``(n_done, step, diverged)``.
@@ -213,6 +242,22 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
         Phi = st[S_PHI]
         if not finite:
             diverged = True
+
+        # online modelling: f_k(n) = e_k(n) - sum_j (Sh_kj * v_j)(n) replaces e_k in every update
+        osm = icfg[I_OSM] != 0
+        pv = int(st[S_PV])
+        if osm:
+            if finite:
+                esum = 0.0
+                for k in range(K):
+                    acc = 0.0
+                    for j in range(J):
+                        for i in range(Ls):
+                            acc += sh[k, j, i] * vbuf[j, pv + i]
+                    f = ecur[k] - acc
+                    ecur[k] = f
+                    esum += f * f
+                st[S_FE] = esum
 
         # notch: sin/cos of every order, then the sparse filtered references
         # rn[k, j, o, c] = sum_m C[m, k, j, o, c, 0] sin(m Phi) + C[m, k, j, o, c, 1] cos(m Phi)
@@ -349,6 +394,29 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
                             wn_prev[j, o, c] = w
                             wn[j, o, c] = wnew
 
+        # -- online secondary-path model: Sh_kj[i] += mu_s f_k(n) v_j(n-1-i) (after its last use) --
+        if osm and adapt and finite and n > 0 and st[S_MDIV] == 0.0:
+            mu = fcfg[F_MU_S]
+            if icfg[I_NORM_S] != 0:
+                pw = 0.0
+                for j in range(J):
+                    for i in range(Ls):
+                        v = vbuf[j, pv + i]
+                        pw += v * v
+                mu = mu / (fcfg[F_EPS] + pw)
+            ok = True
+            for k in range(K):
+                g = mu * ecur[k]
+                for j in range(J):
+                    for i in range(Ls):
+                        s = sh[k, j, i] + g * vbuf[j, pv + i]
+                        sh[k, j, i] = s
+                        if not math.isfinite(s):
+                            ok = False
+            if not ok:  # the model diverged: stop modelling, keep the control filters' guard
+                st[S_MDIV] = 1.0
+                sh[:] = 0.0
+
         # -- new reference x(n) and outputs ------------------------------------------------------
         if use_b:
             px = (px - 1) % Lx
@@ -405,6 +473,8 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
         # collocated feedback
         if use_b:
             pu = (pu - 1) % Ls
+        if osm:
+            pv = (pv - 1) % Ls
         for j in range(J):
             ufb = 0.0
             if use_fb:
@@ -418,6 +488,11 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
                     vel[j] = a * vel[j] + (1.0 - a) * raw
                     ufb = -(fb_gain[j] * vel[j] + fb_pgain[j] * ek)
             total = out[j] + vel[j + J] + ufb
+            if osm:
+                vj = vnoise[it, j] if it < vnoise.shape[0] else 0.0
+                vbuf[j, pv] = vj
+                vbuf[j, pv + Ls] = vj
+                total += vj
             if total > umax:
                 total = umax
             elif total < -umax:
@@ -435,6 +510,8 @@ def controller_loop(n_samples, plant, obs_seq, x, step, substeps, act_idx, force
         st[S_PX] = px
         st[S_PU] = pu
         st[S_PF] = pf
+        if osm:
+            st[S_PV] = pv
         st[S_N] = n + 1.0
         if not plant:
             for j in range(J):

@@ -272,3 +272,135 @@ def test_matrix_normalised_notch_with_effort_weight_reaches_the_tikhonov_point(e
     assert np.abs(slow.weights["notch"].ravel() - w_opt).max() > 10 * err_fast
     with pytest.raises(ValueError, match="notch_normalised"):
         NotchFxLMS(env, secondary_path=path_from_taps(env, s), notch_normalised="newton")
+
+
+# -- online secondary-path modelling (auxiliary white noise) --------------------------------------------
+
+def _osm_plant():
+    s = np.zeros((2, 2, 4))
+    s[0, 0] = [0.6, 0.2, 0.1, 0.0]
+    s[1, 1] = [0.5, -0.1, 0.05, 0.0]
+    s[0, 1] = [0.1, 0.05, 0.0, 0.0]
+    s[1, 0] = [0.05, 0.1, 0.0, 0.0]
+    return s
+
+
+def _osm_tone(i, Phi):
+    return 0.3 * np.array([np.sin(Phi), np.cos(2 * Phi + 1.0)])
+
+
+def simulate_switching(ctrl, s_of, d_fn, n):
+    """Linear plant whose path ``s_of(i)`` may change during the run; returns errors (n, K)."""
+    umax = ctrl._fcfg[F_UMAX]
+    s0 = s_of(0)
+    u_hist = np.zeros((s0.shape[1], s0.shape[2]))
+    E = np.empty((n, s0.shape[0]))
+    for i in range(n):
+        Phi = 2 * np.pi * i / N
+        e = d_fn(i, Phi) + np.einsum("kji,ji->k", s_of(i), u_hist)
+        a, _ = ctrl.predict(obs_vector(e, Phi))
+        u_hist[:, 1:] = u_hist[:, :-1]
+        u_hist[:, 0] = np.asarray(a, dtype=np.float64) * umax
+        E[i] = e
+    return E
+
+
+def tone_amplitude(E, orders=(1, 2)):
+    """RMS over sensors of the amplitudes of the mesh-order tones in E (the injected noise excluded)."""
+    Phi = 2 * np.pi * np.arange(E.shape[0]) / N
+    amp = 0.0
+    for o in orders:
+        for basis in (np.sin(o * Phi), np.cos(o * Phi)):
+            amp += np.sum((2 * basis @ E / E.shape[0]) ** 2)
+    return np.sqrt(amp)
+
+
+def _osm_fxlms(env, init, **kw):
+    kw = {"modelling_noise_rms": 0.2 * default_force_unit(env), "modelling_step_size": 0.02, **kw}
+    return FxLMS(env, secondary_path=path_from_taps(env, init), step_size=0.01, normalised=True,
+                 filter_length=4, **kw)
+
+
+@pytest.mark.parametrize("wrong", ["sign-flipped", "zero"])
+def test_online_modelling_corrects_a_wrong_model_and_the_filter_then_converges(env, wrong):
+    s = _osm_plant()
+    init = -s if wrong == "sign-flipped" else np.zeros_like(s)
+    n = 12000
+    D = np.array([_osm_tone(i, 2 * np.pi * i / N) for i in range(n)])
+    q = slice(n - 2000, n)
+    ref = tone_amplitude(D[q])
+    ctrl = _osm_fxlms(env, init, online_modelling=True)
+    E = simulate_switching(ctrl, lambda i: s, _osm_tone, n)
+    rel = np.linalg.norm(ctrl.secondary_path_model - s) / np.linalg.norm(s)
+    assert rel < 0.05, rel
+    assert 20 * np.log10(tone_amplitude(E[q]) / ref) <= -20.0
+    assert not ctrl.diverged and ctrl.info["online_modelling"]
+    # the same wrong model without online modelling: the filter diverges (flipped) or does nothing (zero)
+    off = _osm_fxlms(env, init)
+    E_off = simulate_switching(off, lambda i: s, _osm_tone, n)
+    assert 20 * np.log10(tone_amplitude(E_off[q]) / ref) > -3.0
+    np.testing.assert_array_equal(off.secondary_path_model, init)
+    # reset restores the initial (wrong) model: the adaptation starts again from it
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.secondary_path_model, init)
+
+
+def test_online_modelling_tracks_a_plant_change(env):
+    s = _osm_plant()
+    s2 = -s.copy()  # actuator polarity reversed half-way (a 180 degree phase change at every frequency)
+    s2[0, 0] = [-0.3, -0.4, 0.0, 0.1]
+    n, n_switch = 24000, 8000
+
+    def s_of(i):
+        return s if i < n_switch else s2
+
+    D = np.array([_osm_tone(i, 2 * np.pi * i / N) for i in range(n)])
+    q = slice(n - 2000, n)
+    ref = tone_amplitude(D[q])
+    ctrl = _osm_fxlms(env, s, online_modelling=True)
+    E = simulate_switching(ctrl, s_of, _osm_tone, n)
+    assert np.linalg.norm(ctrl.secondary_path_model - s2) / np.linalg.norm(s2) < 0.05
+    assert 20 * np.log10(tone_amplitude(E[q]) / ref) <= -20.0
+    # before the switch the model stayed at the true path
+    fixed = _osm_fxlms(env, s)
+    E_fixed = simulate_switching(fixed, s_of, _osm_tone, n)
+    assert 20 * np.log10(tone_amplitude(E_fixed[n_switch - 2000:n_switch]) / ref) <= -20.0
+    assert 20 * np.log10(tone_amplitude(E_fixed[q]) / ref) > -3.0  # the fixed model loses the plant
+
+
+def test_online_modelling_off_is_bit_identical_to_the_kernel_without_it(env):
+    # golden values recorded with the kernel before online modelling existed (same scenario)
+    s = np.zeros((2, 2, 3))
+    s[0, 0] = [0.6, 0.2, 0.1]
+    s[1, 1] = [0.5, -0.1, 0.05]
+    s[0, 1] = [0.1, 0.05, 0.0]
+    golden = [(33.11588623166972, 329.7127261546706, -0.32642045617103577, 1.0),
+              (0.01503684291110119, 0.001039886434713024, -0.0006827737670391798, -0.001525310450233519)]
+    makers = [lambda **kw: VSMFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
+                                    subharmonic_denominator=2, filter_length=4, beta=1e-2, **kw),
+              lambda **kw: FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=1e-3,
+                                 filter_length=6, normalised=True, leakage=1e-4, **kw)]
+    for make, g in zip(makers, golden, strict=True):
+        runs = []
+        for kw in ({}, {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_step_size": 0.0}):
+            ctrl = make(**kw)
+            ctrl.reset()
+            rng = np.random.default_rng(11)
+            runs.append(np.array([ctrl.predict(obs_vector(rng.normal(size=2), 2 * np.pi * i / N))[0]
+                                  for i in range(400)], dtype=np.float64))
+        A = runs[0]
+        got = (float(A.sum()), float((A ** 2).sum()), float(A[-1, 0]), float(A[-1, 1]))
+        np.testing.assert_allclose(got, g, rtol=1e-12, atol=1e-15)
+        # zero noise and zero modelling step: the option's arithmetic changes nothing (up to the
+        # float32 rounding of the action: fastmath may reassociate the sum with the zero noise)
+        np.testing.assert_allclose(runs[1], A, rtol=0, atol=1e-6)
+
+
+def test_online_modelling_bad_input(env):
+    s = _osm_plant()
+    with pytest.raises(ValueError, match="modelling_step_size"):
+        _osm_fxlms(env, s, online_modelling=True, modelling_step_size=2.5)
+    with pytest.raises(ValueError, match="modelling_noise_rms"):
+        FxLMS(env, secondary_path=path_from_taps(env, s), online_modelling=True, modelling_noise_rms=-1.0)
+    with pytest.raises(ValueError, match="online_modelling"):
+        FxLMS(env, secondary_path=path_from_taps(env, s), online_modelling="yes")

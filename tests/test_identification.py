@@ -75,6 +75,8 @@ def test_cache_returns_the_same_result(env):
 
 @pytest.mark.parametrize("name,kw", [
     ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2}),
+    ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2, "online_modelling": True,
+                  "modelling_noise_rms": 100.0, "modelling_step_size": 0.05}),
     ("velocity-feedback", {"gain": 3e4}),
 ])
 @pytest.mark.parametrize("noise,delay", [(0.0, 0), (0.05, 2)])
@@ -98,6 +100,9 @@ def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, dela
     for f in ("states", "phases", "observations", "forces"):
         np.testing.assert_allclose(getattr(fast, f), getattr(slow, f), rtol=0, atol=1e-12, err_msg=f)
     assert fast.diverged == slow.diverged
+    if kw.get("online_modelling"):  # the auxiliary noise was injected and the model adapted
+        assert c.info["modelling_noise_rms_N"] == 100.0
+        assert not np.array_equal(c.secondary_path_model, c._sh0)
     np.testing.assert_allclose(e.state, state_slow, rtol=0, atol=1e-12)
     assert e.step_count == count_slow and e.sample_index == 600
     # the env goes on consistently after the compiled rollout
