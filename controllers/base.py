@@ -63,4 +63,5 @@ class Controller:
         self._started = False
 
     def _predict(self, observation: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """Abstract hook: the action for ``observation`` (every concrete controller overrides it)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement _predict(observation) -> action")

@@ -237,14 +237,22 @@ def _time_axis(n: int, spm: int) -> np.ndarray:
 
 
 def _fig_time(plt, path, title, series, ref, spm):
-    n = max(1, len(series))
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.7 * n + 0.6), sharex=True, squeeze=False)
-    for ax, (lab, arr) in zip(axes[:, 0], series, strict=False):
+    def panel(ax, lab, arr):
         ax.plot(_time_axis(ref.shape[0], spm), ref, **REF_STYLE)
         ax.plot(_time_axis(arr.shape[0], spm), arr, lw=0.8, color="C0", label=lab)
         ax.set_ylabel("y1 [b_c]")
+
+    _stacked_figure(plt, path, title, series, panel, "time [mesh periods]")
+
+
+def _stacked_figure(plt, path, title, series, panel, xlabel):
+    """One panel per ``(label, array)`` of ``series``, stacked with a shared x axis, saved to ``path``."""
+    n = max(1, len(series))
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.7 * n + 0.6), sharex=True, squeeze=False)
+    for ax, (lab, arr) in zip(axes[:, 0], series, strict=False):
+        panel(ax, lab, arr)
         ax.legend(loc="upper right", fontsize=7)
-    axes[-1, 0].set_xlabel("time [mesh periods]")
+    axes[-1, 0].set_xlabel(xlabel)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -258,10 +266,9 @@ def _final(arr: np.ndarray, spec: EpisodeSpec) -> np.ndarray | None:
 
 
 def _fig_fft(plt, path, title, series, ref, spec):
-    n = max(1, len(series))
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.7 * n + 0.6), sharex=True, squeeze=False)
     r = _final(ref, spec)
-    for ax, (lab, arr) in zip(axes[:, 0], series, strict=False):
+
+    def panel(ax, lab, arr):
         if r is not None:
             o, a = amplitude_spectrum(r, spec.samples_per_mesh)
             ax.semilogy(o[1:], a[1:], **REF_STYLE)
@@ -272,12 +279,8 @@ def _fig_fft(plt, path, title, series, ref, spec):
         else:
             ax.text(0.5, 0.5, f"{lab}: diverged", transform=ax.transAxes, ha="center")
         ax.set_ylabel("amplitude [b_c]")
-        ax.legend(loc="upper right", fontsize=7)
-    axes[-1, 0].set_xlabel("frequency [mesh orders]")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+
+    _stacked_figure(plt, path, title, series, panel, "frequency [mesh orders]")
 
 
 def _fig_groups(plt, path, title, series, ylabel="group RMS [b_c]"):
