@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -12,6 +11,7 @@ import numba as nb
 import numpy as np
 from gymnasium import spaces
 
+from .config import ACTUATOR_NAMES, SENSOR_NAMES, EnvConfig, check_number
 from .dynamics import (
     FORCE_NAMES,
     N_STATE,
@@ -23,12 +23,9 @@ from .dynamics import (
     sample_step,
     transmission_error,
 )
-from .params import GearParams
 
-__all__ = ["GearVibrationEnv", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state"]
+__all__ = ["GearVibrationEnv", "EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state"]
 
-ACTUATOR_NAMES = ("x1", "y1", "x2", "y2")  # force on the bearing of the pinion (1) / gear (2)
-SENSOR_NAMES = tuple(SENSOR_CODES)
 OBS_BOUND = 1000.0  # bound of the dimensionless sensor part of the observation (clipped)
 
 _RB1, _RB2, _E0 = P.rb1, P.rb2, P.e0
@@ -172,6 +169,9 @@ class GearVibrationEnv(gym.Env):
 
     ## Arguments
 
+    Keyword settings (the fields of :class:`gear_env.config.EnvConfig`, which holds the one list of
+    defaults and validations), or ``GearVibrationEnv(config)`` with an ``EnvConfig``:
+
     | Parameter             | Type              | Default          | Description |
     |-----------------------|-------------------|------------------|-------------|
     | excitation_frequency  | float             | 0.52             | ``Omega = omega_mesh / omega_n`` |
@@ -208,61 +208,34 @@ class GearVibrationEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-    def __init__(
-        self,
-        excitation_frequency: float = 0.52,
-        params: GearParams | dict | None = None,
-        actuators: Sequence[str] = ("y1", "y2"),
-        sensors: Sequence[str] = ("y1", "y2"),
-        samples_per_mesh: int = 20,
-        substeps: int = 10,
-        force_limit: float = 5000.0,
-        sensor_noise: float = 0.0,
-        actuator_delay: int = 0,
-        harmonics: int = 3,
-        reward_weights: tuple[float, float] = (1.0, 0.0),
-        burn_in_periods: int = 1500,
-        initial_perturbation: float = 1e-3,
-        render_mode: str | None = None,
-    ) -> None:
-        if isinstance(params, dict):
-            params = GearParams.from_dict(params)
-        elif params is None:
-            params = GearParams()
-        elif not isinstance(params, GearParams):
-            raise ValueError(f"params must be a GearParams or a dict, got {type(params).__name__}")
-        if isinstance(excitation_frequency, bool) or not isinstance(
-                excitation_frequency, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(excitation_frequency) and 0.05 <= excitation_frequency <= 10.0):
-            raise ValueError(
-                f"excitation_frequency = {excitation_frequency!r} is invalid: "
-                "it must be a finite number in [0.05, 10]")
-        self.system = GearSystem(params, float(excitation_frequency), samples_per_mesh, substeps)
+    def __init__(self, config: EnvConfig | None = None, *, render_mode: str | None = None,
+                 **settings: Any) -> None:
+        if config is None:
+            config = EnvConfig.from_kwargs(**settings)
+        elif not isinstance(config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
+        elif settings:
+            config = config.replace(**settings)
+        self.config = config
+        params = config.params
+        self.system = GearSystem(params, config.excitation_frequency, config.samples_per_mesh, config.substeps)
         self.params = params
-        self.excitation_frequency = float(excitation_frequency)
-
-        self.actuators = self._names("actuators", actuators, ACTUATOR_NAMES)
-        self.sensors = self._names("sensors", sensors, SENSOR_NAMES)
+        self.excitation_frequency = config.excitation_frequency
+        self.actuators = config.actuators
+        self.sensors = config.sensors
         self._act_idx = np.array([FORCE_NAMES.index("u_" + a) for a in self.actuators], dtype=np.int64)
         self._codes = np.array([SENSOR_CODES[s] for s in self.sensors], dtype=np.int64)
         wn, bc = params.natural_frequency, params.displacement_scale
         self._scale = np.array([bc * wn ** int(SENSOR_TIME_POWER[c]) for c in self._codes])
         self._zero = np.concatenate([self.system.bearing_equilibrium(),
                                      [params.mesh.half_backlash + params.static_deflection]])
-
-        self.force_limit = self._positive("force_limit", force_limit, 1e-3, 1e6)
-        self.sensor_noise = self._positive("sensor_noise", sensor_noise, 0.0, 1e3)
-        self.initial_perturbation = self._positive("initial_perturbation", initial_perturbation, 0.0, 10.0)
-        self.actuator_delay = self._integer("actuator_delay", actuator_delay, 0, 10000)
-        self.harmonics = self._integer("harmonics", harmonics, 0, 50)
-        self.burn_in_periods = self._integer("burn_in_periods", burn_in_periods, 0, 10**6)
-        try:
-            w_e, w_u = (float(w) for w in reward_weights)
-        except (TypeError, ValueError):
-            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: give two numbers (w_e, w_u)") from None
-        if not (math.isfinite(w_e) and math.isfinite(w_u) and w_e >= 0 and w_u >= 0):
-            raise ValueError(f"reward_weights = {reward_weights!r} is invalid: both must be finite and >= 0")
-        self.reward_weights = (w_e, w_u)
+        self.force_limit = config.force_limit
+        self.sensor_noise = config.sensor_noise
+        self.initial_perturbation = config.initial_perturbation
+        self.actuator_delay = config.actuator_delay
+        self.harmonics = config.harmonics
+        self.burn_in_periods = config.burn_in_periods
+        self.reward_weights = config.reward_weights
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: use None or 'rgb_array'")
         self.render_mode = render_mode
@@ -285,31 +258,6 @@ class GearVibrationEnv(gym.Env):
         self._te = 0.0
         self._history: list[np.ndarray] = []
         self._renderer = None
-
-    # -- validation helpers ----------------------------------------------------------------
-    @staticmethod
-    def _names(what: str, names: Sequence[str], allowed: Sequence[str]) -> tuple[str, ...]:
-        if isinstance(names, str) or not isinstance(names, Sequence) or len(names) == 0:
-            raise ValueError(f"{what} = {names!r} is invalid: give a non-empty list from {list(allowed)}")
-        for n in names:
-            if n not in allowed:
-                raise ValueError(f"unknown {what[:-1]} {n!r}: choose from {list(allowed)}")
-        if len(set(names)) != len(names):
-            raise ValueError(f"{what} = {names!r} lists an entry twice")
-        return tuple(names)
-
-    @staticmethod
-    def _positive(name: str, v: Any, lo: float, hi: float) -> float:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(v) and lo <= v <= hi):
-            raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
-        return float(v)
-
-    @staticmethod
-    def _integer(name: str, v: Any, lo: int, hi: int) -> int:
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-            raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
-        return int(v)
 
     # -- read-only facts ---------------------------------------------------------------------
     @property
@@ -344,7 +292,7 @@ class GearVibrationEnv(gym.Env):
                              "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'")
         pert = self.initial_perturbation
         if "initial_perturbation" in options:
-            pert = self._positive("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
+            pert = check_number("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
         if "initial_state" in options:
             x = np.asarray(options["initial_state"], dtype=np.float64)
             if x.shape != (N_STATE,) or not np.all(np.isfinite(x)):
@@ -443,3 +391,19 @@ class GearVibrationEnv(gym.Env):
         d = self.__dict__.copy()
         d["_renderer"] = None
         return d
+
+
+def _signature():
+    import inspect
+
+    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+              inspect.Parameter("config", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)]
+    defaults = EnvConfig()
+    for name in EnvConfig.field_names():
+        params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=getattr(defaults, name)))
+    params.append(inspect.Parameter("render_mode", inspect.Parameter.KEYWORD_ONLY, default=None))
+    return inspect.Signature(params)
+
+
+# the keyword settings are the fields of EnvConfig (one list of defaults): show them to help()/inspect
+GearVibrationEnv.__init__.__signature__ = _signature()

@@ -1,0 +1,162 @@
+"""The environment's settings: one frozen list, :class:`EnvConfig`.
+
+Every constructor argument of :class:`gear_env.env.GearVibrationEnv` (except
+``render_mode``) is a field here, with its one default and its one validation. Everything
+else that builds an environment (the benchmark's episodes, secondary-path identification,
+RL training, the command-line tools) embeds an ``EnvConfig`` or derives one with
+:meth:`EnvConfig.replace`; none of them repeats a default.
+
+>>> cfg = EnvConfig(excitation_frequency=1.05)
+>>> cfg.force_limit, cfg.samples_per_mesh
+(5000.0, 20)
+>>> cfg.replace(force_limit=2000.0).force_limit
+2000.0
+>>> EnvConfig(force_limit=-1)
+Traceback (most recent call last):
+...
+ValueError: force_limit = -1 is invalid: it must be a finite number in [0.001, 1e+06]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from .dynamics import FORCE_NAMES, SENSOR_CODES
+from .params import GearParams
+
+__all__ = ["EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "check_number", "check_integer"]
+
+ACTUATOR_NAMES = tuple(f[2:] for f in FORCE_NAMES)  # x1, y1, x2, y2: bearing of the pinion (1) / gear (2)
+SENSOR_NAMES = tuple(SENSOR_CODES)  # x1..y2 displacement (b_c), vx1.. velocity, ax1.. acceleration, te
+
+
+def check_number(name: str, v: Any, lo: float, hi: float) -> float:
+    """``float(v)`` if ``v`` is a real finite number in ``[lo, hi]``, else ``ValueError`` naming ``name``."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
+            math.isfinite(v) and lo <= v <= hi):
+        raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
+    return float(v)
+
+
+def check_integer(name: str, v: Any, lo: int, hi: int) -> int:
+    """``int(v)`` if ``v`` is an integer in ``[lo, hi]``, else ``ValueError`` naming ``name``."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+def _names(what: str, names: Any, allowed: Sequence[str]) -> tuple[str, ...]:
+    if isinstance(names, str) or not isinstance(names, (Sequence, np.ndarray)) or len(names) == 0:
+        raise ValueError(f"{what} = {names!r} is invalid: give a non-empty list from {list(allowed)}")
+    for n in names:
+        if n not in allowed:
+            raise ValueError(f"unknown {what[:-1]} {n!r}: choose from {list(allowed)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{what} = {names!r} lists an entry twice")
+    return tuple(str(n) for n in names)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of one :class:`~gear_env.env.GearVibrationEnv` (validated, immutable).
+
+    See the environment's docstring for the meaning of each field; units are SI except
+    where stated. ``params`` accepts a :class:`GearParams`, a partial nested dict or None
+    (defaults) and is stored as a ``GearParams``.
+    """
+
+    excitation_frequency: float = 0.52  # Omega = omega_mesh / omega_n
+    params: GearParams = field(default_factory=GearParams)
+    actuators: tuple[str, ...] = ("y1", "y2")
+    sensors: tuple[str, ...] = ("y1", "y2")
+    samples_per_mesh: int = 20  # control samples per mesh period (tachometer-synchronous)
+    substeps: int = 10  # RK4 steps per control sample
+    force_limit: float = 5000.0  # N per actuator at action 1 (a 5 kN piezo stack)
+    sensor_noise: float = 0.0  # std of additive sensor noise, dimensionless units
+    actuator_delay: int = 0  # samples between an action and its force
+    harmonics: int = 3  # H, mesh-phase references (sin, cos) in the observation
+    reward_weights: tuple[float, float] = (1.0, 0.0)  # (w_e, w_u)
+    burn_in_periods: int = 1500  # uncontrolled mesh periods before the episode (cached)
+    initial_perturbation: float = 1e-3  # std of the reset perturbation / static deflection
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "excitation_frequency", check_number("excitation_frequency", self.excitation_frequency, 0.05, 10.0))
+        p = self.params
+        if p is None:
+            p = GearParams()
+        elif isinstance(p, dict):
+            p = GearParams.from_dict(p)
+        elif not isinstance(p, GearParams):
+            raise ValueError(f"params must be a GearParams or a dict, got {type(p).__name__}")
+        s(self, "params", p)
+        s(self, "actuators", _names("actuators", self.actuators, ACTUATOR_NAMES))
+        s(self, "sensors", _names("sensors", self.sensors, SENSOR_NAMES))
+        s(self, "samples_per_mesh", check_integer("samples_per_mesh", self.samples_per_mesh, 1, 100000))
+        s(self, "substeps", check_integer("substeps", self.substeps, 1, 100000))
+        s(self, "force_limit", check_number("force_limit", self.force_limit, 1e-3, 1e6))
+        s(self, "sensor_noise", check_number("sensor_noise", self.sensor_noise, 0.0, 1e3))
+        s(self, "actuator_delay", check_integer("actuator_delay", self.actuator_delay, 0, 10000))
+        s(self, "harmonics", check_integer("harmonics", self.harmonics, 0, 50))
+        try:
+            w_e, w_u = (float(w) for w in self.reward_weights)
+        except (TypeError, ValueError):
+            raise ValueError(f"reward_weights = {self.reward_weights!r} is invalid: "
+                             "give two numbers (w_e, w_u)") from None
+        if not (math.isfinite(w_e) and math.isfinite(w_u) and w_e >= 0 and w_u >= 0):
+            raise ValueError(f"reward_weights = {self.reward_weights!r} is invalid: both must be finite and >= 0")
+        s(self, "reward_weights", (w_e, w_u))
+        s(self, "burn_in_periods", check_integer("burn_in_periods", self.burn_in_periods, 0, 10**6))
+        s(self, "initial_perturbation",
+          check_number("initial_perturbation", self.initial_perturbation, 0.0, 10.0))
+
+    # -- derived and converted ---------------------------------------------------------------
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_kwargs(cls, **settings: Any) -> EnvConfig:
+        """Build from keyword settings; an unknown name raises ``ValueError`` listing the known ones."""
+        unknown = set(settings) - set(cls.field_names())
+        if unknown:
+            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: "
+                             f"allowed are {list(cls.field_names())}")
+        return cls(**settings)
+
+    def replace(self, **changes: Any) -> EnvConfig:
+        """A copy with ``changes`` (validated like the constructor)."""
+        unknown = set(changes) - set(self.field_names())
+        if unknown:
+            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: "
+                             f"allowed are {list(self.field_names())}")
+        return dataclasses.replace(self, **changes)
+
+    def to_kwargs(self) -> dict[str, Any]:
+        """The constructor keywords (``params`` as the ``GearParams`` object)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (``params`` nested, tuples as lists)."""
+        d = self.to_kwargs()
+        d["params"] = self.params.to_dict()
+        for k in ("actuators", "sensors", "reward_weights"):
+            d[k] = list(d[k])
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EnvConfig:
+        """Inverse of :meth:`to_dict` (also accepts partial dicts)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"environment settings must be a mapping, got {type(d).__name__}")
+        d = dict(d)
+        for k in ("actuators", "sensors", "reward_weights"):
+            if k in d and isinstance(d[k], list):
+                d[k] = tuple(d[k])
+        return cls.from_kwargs(**d)
