@@ -8,6 +8,14 @@
     gear-bench run --backend ray --address auto
     gear-bench sweep --controller fxlms --grid step_size=1e-6,1e-3 --grid momentum=0,0.5,0.8
     gear-bench report gear-bench-results
+
+Exit status: 0 when every task ran (or was skipped: an optional dependency is missing), 1 when
+a task failed (each failure is printed with its message), 2 on a bad argument or config file
+(one line naming the flag or the file and key, and what is expected).
+
+``--set NAME.KEY=VALUE`` overrides single keys of the controller's tuned settings at each
+frequency (``controllers.make(name, env=env, preset="standard", KEY=VALUE)``); the claims'
+runs are the paper's literal settings (no preset).
 """
 
 from __future__ import annotations
@@ -21,9 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from . import claims as claims_mod
-from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, EpisodeSpec, parse_frequencies, parse_seeds
-from .runner import BACKENDS, Task, check_controllers, label_of, load_plugins, run_tasks
-from .sweeps import PAPER_GRID, expand_grid, load_config, parse_grid_item, parse_value
+from . import options as opt
+from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, EpisodeSpec, parse_frequencies
+from .runner import BACKENDS, Task, check_controllers, check_entry, label_of, load_plugins, run_tasks
+from .sweeps import PAPER_GRID, expand_grid, parse_grid_item
 
 __all__ = ["main", "plan_run", "plan_sweep", "build_parser"]
 
@@ -32,13 +41,22 @@ DEFAULT_SWEEP_OUT = "gear-bench-sweep"
 
 
 # -- planning ---------------------------------------------------------------------------------------
+EXIT_OK, EXIT_TASK_FAILED, EXIT_BAD_ARGUMENTS = 0, 1, 2
+EXIT_HELP = ("exit status: 0 = every task ran (or was skipped: an optional dependency is missing); "
+             "1 = a task failed (each failure is printed with its message; the report is still written); "
+             "2 = a bad argument or config file.")
+
+
 def _spec(base: EpisodeSpec, episode: dict[str, Any] | None) -> EpisodeSpec:
     if not episode:
         return base
-    d = base.to_dict() | dict(episode)
+    d = base.to_dict() | opt.episode_settings(dict(episode), "episode")
     d["sensors"] = tuple(d["sensors"])
     d["actuators"] = tuple(d["actuators"])
-    return EpisodeSpec.from_dict(d)
+    try:
+        return EpisodeSpec.from_dict(d)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"episode settings: {exc}") from None
 
 
 def _ref_task(spec: EpisodeSpec, seed: int, reference: str, plugins: tuple[str, ...]) -> Task:
@@ -54,7 +72,12 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
              frequencies: Any = None, seeds: Any = None, overrides: dict[str, dict[str, Any]] | None = None,
              episode: dict[str, Any] | None = None, claims: bool = True, plugins: Sequence[str] = (),
              reference: str = REFERENCE_CONTROLLER) -> tuple[list[Task], dict[str, Any]]:
-    """The tasks and manifest of ``gear-bench run``; raises ``ValueError`` on bad arguments."""
+    """The tasks and manifest of ``gear-bench run``; raises ``ValueError`` on bad arguments.
+
+    A controller of the standard set runs its tuned settings (``controllers.presets``
+    ``"standard"``) at each frequency with its ``overrides`` merged on top, key by key; the
+    claims' runs are their literal settings on the class defaults.
+    """
     import controllers as ctl
 
     preset = QUICK if quick else STANDARD
@@ -78,7 +101,7 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
         if name not in names:
             raise ValueError(f"--set names controller {name!r}, which is not in this run: {names}")
     freqs = parse_frequencies(preset.frequencies if frequencies is None else frequencies)
-    seed_list = parse_seeds(preset.seeds if seeds is None else seeds)
+    seed_list = opt.check_seeds(preset.seeds if seeds is None else seeds, "seeds")
     base = _spec(preset.spec, episode)
     tasks: list[Task] = []
     entries: list[dict[str, Any]] = []
@@ -91,14 +114,14 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
                 entries.append(_entry(ref, ref, group="reference"))
             for name in names:
                 kw = overrides.get(name, {})
-                t = Task(name, spec, s, kw, plugins, label=label_of(name, kw), group="standard")
+                t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="standard")
                 tasks.append(t)
                 entries.append(_entry(t, ref))
             if claims:
                 for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
                     if cf != f or cname not in registered:
                         continue
-                    t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims")
+                    t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
                     tasks.append(t)
                     entries.append(_entry(t, ref, claim_run=run_name))
     manifest = {"kind": "run", "preset": preset.name, "reference": reference, "spec": base.to_dict(),
@@ -110,8 +133,17 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
 def plan_sweep(*, controller: str, grid: dict[str, list[Any]], fixed: dict[str, Any] | None = None,
                quick: bool = False, frequencies: Any = None, seeds: Any = None,
                episode: dict[str, Any] | None = None, plugins: Sequence[str] = (),
-               reference: str = REFERENCE_CONTROLLER) -> tuple[list[Task], dict[str, Any]]:
-    """The tasks and manifest of ``gear-bench sweep``; raises ``ValueError`` on bad arguments."""
+               reference: str = REFERENCE_CONTROLLER, preset: str | None = None) -> tuple[list[Task], dict[str, Any]]:
+    """The tasks and manifest of ``gear-bench sweep``; raises ``ValueError`` on bad arguments.
+
+    ``preset``: the tuned settings the fixed and swept keywords are merged onto (default
+    ``None``: the class defaults, as in the paper's Figs. 12-13).
+    """
+    if preset is not None:
+        from controllers.presets import PRESETS
+
+        if preset not in PRESETS:
+            raise ValueError(f"preset {preset!r} is unknown: choose from {sorted(PRESETS)} (or none)")
     plugins = tuple(plugins)
     check_controllers([controller, reference], plugins)
     fixed = dict(fixed or {})
@@ -119,10 +151,10 @@ def plan_sweep(*, controller: str, grid: dict[str, list[Any]], fixed: dict[str, 
     if both:
         raise ValueError(f"parameter(s) {sorted(both)} are both fixed and swept")
     points = expand_grid(grid)
-    preset = QUICK if quick else STANDARD
-    freqs = parse_frequencies(preset.frequencies if frequencies is None else frequencies)
-    seed_list = parse_seeds((1 if quick else preset.seeds) if seeds is None else seeds)
-    base = _spec(preset.spec, episode)
+    bench = QUICK if quick else STANDARD
+    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
+    seed_list = opt.check_seeds((1 if quick else bench.seeds) if seeds is None else seeds, "seeds")
+    base = _spec(bench.spec, episode)
     tasks, entries = [], []
     for f in freqs:
         spec = base.with_(frequency=f)
@@ -132,12 +164,13 @@ def plan_sweep(*, controller: str, grid: dict[str, list[Any]], fixed: dict[str, 
             entries.append(_entry(ref, ref, group="reference"))
             for pt in points:
                 kw = fixed | pt
-                t = Task(controller, spec, s, kw, plugins, label=label_of(controller, kw), group="sweep")
+                t = Task(controller, spec, s, kw, plugins, label=label_of(controller, kw, preset), group="sweep",
+                         preset=preset)
                 tasks.append(t)
                 entries.append(_entry(t, ref, point=pt))
-    manifest = {"kind": "sweep", "preset": preset.name, "reference": reference, "controller": controller,
-                "grid": grid, "fixed": fixed, "spec": base.to_dict(), "frequencies": list(freqs),
-                "seeds": list(seed_list), "plugins": list(plugins), "tasks": entries}
+    manifest = {"kind": "sweep", "preset": bench.name, "reference": reference, "controller": controller,
+                "controller_preset": preset, "grid": grid, "fixed": fixed, "spec": base.to_dict(),
+                "frequencies": list(freqs), "seeds": list(seed_list), "plugins": list(plugins), "tasks": entries}
     return tasks, manifest
 
 
@@ -166,24 +199,27 @@ def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="gear-bench",
+        prog="gear-bench", epilog=EXIT_HELP,
         description="Benchmark vibration controllers of the gear pair on standard episodes "
                     "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,report}")
-    p = sub.add_parser("run", help="run the standard benchmark and write the report",
+    p = sub.add_parser("run", help="run the standard benchmark and write the report", epilog=EXIT_HELP,
                        description="Run every (or the given) registered controller on the standard episodes, "
                                    "plus the runs behind the paper's claims C1-C10; write results.csv, "
                                    "results.json, report.md and figures/ into --out; print the summary table. "
                                    "Finished episodes are cached in OUT/cache: a rerun computes only what is "
-                                   "missing.")
+                                   "missing (or damaged).")
     p.add_argument("--controllers", help="comma-separated controller names (default: every registered "
                                          "controller of the standard set)")
     p.add_argument("--set", action="append", default=[], metavar="NAME.KEY=VALUE",
-                   help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable)")
+                   help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable); it overrides "
+                        "that key of the controller's tuned settings (controllers.presets 'standard'), "
+                        "the others stay")
     p.add_argument("--claims", action=argparse.BooleanOptionalAction, default=None,
                    help="run the extra episodes behind the claims table C1-C10 (default: on, off with --quick)")
     _add_common(p, DEFAULT_OUT)
     p = sub.add_parser("sweep", help="sweep controller parameters over a grid per frequency (Figs. 12-13)",
+                       epilog=EXIT_HELP,
                        description="Run a controller over the Cartesian product of parameter values at each "
                                    "frequency; write sweep_results.csv/.json and sweep.md with heat maps and "
                                    "40-group RMS figures. Default grid: the paper's step_size x momentum for "
@@ -194,113 +230,71 @@ def build_parser() -> argparse.ArgumentParser:
                         f"{', '.join(f'{k}={v}' for k, v in PAPER_GRID.items())})")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a fixed keyword argument of the swept controller (repeatable)")
+    p.add_argument("--preset", default=None,
+                   help="start the swept controller from these tuned settings (e.g. standard; default: "
+                        "none, the class defaults as in the paper's figures); --set and --grid override keys")
     _add_common(p, DEFAULT_SWEEP_OUT)
     p = sub.add_parser("report", help="rebuild report.md / sweep.md and the tables from an output folder",
+                       epilog=EXIT_HELP,
                        description="Rebuild results.csv, results.json, report.md (and sweep_*.csv/json, "
-                                   "sweep.md) from the cached runs of an output folder.")
+                                   "sweep.md) from the cached runs of an output folder. A damaged cache "
+                                   "entry is reported and moved aside (rerun gear-bench run to recompute it).")
     p.add_argument("dir", help="output folder of gear-bench run or sweep")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return parser
 
 
-def _kv(items: Sequence[str], what: str) -> dict[str, Any]:
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"{what} {item!r} is invalid: write KEY=VALUE")
-        k, _, v = item.partition("=")
-        k = k.strip()
-        if not k:
-            raise ValueError(f"{what} {item!r} has no name before '='")
-        out[k] = parse_value(v)
-    return out
-
-
-def _overrides(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {}
-    for k, v in _kv(items, "--set").items():
-        name, dot, key = k.rpartition(".")
-        if not dot or not name or not key.isidentifier():
-            raise ValueError(f"--set {k}={v!r} is invalid: write CONTROLLER.KEY=VALUE, e.g. fxlms.step_size=1e-4")
-        out.setdefault(name, {})[key] = v
-    return out
-
-
-def _csv_list(v: Any) -> list[str] | None:
-    if v is None:
-        return None
-    if isinstance(v, str):
-        return [s.strip() for s in v.split(",") if s.strip()]
-    return [str(s) for s in v]
-
-
 def _pick(cli: Any, cfg: dict[str, Any], key: str, default: Any = None) -> Any:
-    return cli if cli not in (None, [], {}) else cfg.get(key, default)
+    return cli if cli is not None else cfg.get(key, default)
 
 
-CONFIG_KEYS_RUN = {"controllers", "frequencies", "seeds", "episode", "claims", "plugins", "reference", "jobs",
-                   "backend", "address", "out", "quick"}
-CONFIG_KEYS_SWEEP = {"controller", "grid", "fixed", "frequencies", "seeds", "episode", "plugins", "reference",
-                     "jobs", "backend", "address", "out", "quick"}
-
-
-def _config(path: str | None, allowed: set[str]) -> dict[str, Any]:
-    if not path:
-        return {}
-    cfg = load_config(path)
-    unknown = set(cfg) - allowed
-    if unknown:
-        raise ValueError(f"config file {path!r}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-    return cfg
+def _common(a: argparse.Namespace, cfg: dict[str, Any]) -> dict[str, Any]:
+    """The settings shared by run and sweep: flags win over the config file."""
+    seeds = opt.check_seeds(a.seeds, "--seeds") if a.seeds is not None else cfg.get("seeds")
+    return {"frequencies": _pick(a.frequencies, cfg, "frequencies"), "seeds": seeds,
+            "episode": dict(cfg.get("episode") or {}) | opt.episode_from_cli(a.episode),
+            "plugins": list(cfg.get("plugins") or []) + list(a.plugin),
+            "reference": _pick(a.reference, cfg, "reference", REFERENCE_CONTROLLER)}
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
     from .report import write_report
 
-    cfg = _config(a.config, CONFIG_KEYS_RUN)
-    quick = a.quick or bool(cfg.get("quick", False))
+    cfg = opt.read_config(a.config, opt.RUN_KEYS)
+    quick = a.quick or cfg.get("quick", False)
     cfg_ctl = cfg.get("controllers")
-    overrides = _overrides(a.set)
+    overrides: dict[str, dict[str, Any]] = {}
     if isinstance(cfg_ctl, dict):  # controllers: {fxlms: {step_size: 1e-3}, none: {}}
-        overrides = {k: dict(v or {}) for k, v in cfg_ctl.items()} | overrides
+        overrides = {k: dict(v) for k, v in cfg_ctl.items()}
         cfg_ctl = list(cfg_ctl)
-    controllers = _csv_list(a.controllers) or _csv_list(cfg_ctl)
-    episode = dict(cfg.get("episode") or {}) | _kv(a.episode, "--episode")
-    plugins = list(cfg.get("plugins") or []) + list(a.plugin)
+    for name, kw in opt.overrides_from_cli(a.set).items():  # --set overrides single keys of the file's
+        overrides[name] = overrides.get(name, {}) | kw
+    controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers is not None else cfg_ctl
     out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
-    tasks, manifest = plan_run(quick=quick, controllers=controllers,
-                               frequencies=_pick(a.frequencies, cfg, "frequencies"),
-                               seeds=_pick(a.seeds, cfg, "seeds"), overrides=overrides, episode=episode,
-                               claims=a.claims if a.claims is not None else bool(cfg.get("claims", not quick)),
-                               plugins=plugins,
-                               reference=a.reference or cfg.get("reference", REFERENCE_CONTROLLER))
+    claims = a.claims if a.claims is not None else cfg.get("claims", not quick)
+    tasks, manifest = plan_run(quick=quick, controllers=controllers, overrides=overrides, claims=claims,
+                               **_common(a, cfg))
     return _execute(a, cfg, out, tasks, manifest, "run.json", write_report)
 
 
 def _cmd_sweep(a: argparse.Namespace) -> int:
     from .sweeps import write_sweep_report
 
-    cfg = _config(a.config, CONFIG_KEYS_SWEEP)
+    cfg = opt.read_config(a.config, opt.SWEEP_KEYS)
     grid: dict[str, list[Any]] = {}
     for item in a.grid:
         k, v = parse_grid_item(item)
         if k in grid:
             raise ValueError(f"--grid {k} is given twice")
         grid[k] = v
-    if not grid:
-        grid = {str(k): list(v) if isinstance(v, (list, tuple)) else [v] for k, v in (cfg.get("grid") or {}).items()}
+    grid = grid or cfg.get("grid") or dict(PAPER_GRID)
     controller = a.controller or cfg.get("controller", "fxlms")
-    if not grid:
-        grid = dict(PAPER_GRID)
-    fixed = dict(cfg.get("fixed") or {}) | _kv(a.set, "--set")
+    fixed = dict(cfg.get("fixed") or {}) | opt.kv_from_cli(a.set, "--set")
     out = Path(a.out if a.out != DEFAULT_SWEEP_OUT else cfg.get("out", a.out))
-    tasks, manifest = plan_sweep(controller=controller, grid=grid, fixed=fixed, quick=a.quick or bool(cfg.get("quick")),
-                                 frequencies=_pick(a.frequencies, cfg, "frequencies"),
-                                 seeds=_pick(a.seeds, cfg, "seeds"),
-                                 episode=dict(cfg.get("episode") or {}) | _kv(a.episode, "--episode"),
-                                 plugins=list(cfg.get("plugins") or []) + list(a.plugin),
-                                 reference=a.reference or cfg.get("reference", REFERENCE_CONTROLLER))
+    preset = cfg.get("preset") if a.preset is None else opt.SWEEP_KEYS["preset"](a.preset, "--preset")
+    tasks, manifest = plan_sweep(controller=controller, grid=grid, fixed=fixed, preset=preset,
+                                 quick=a.quick or cfg.get("quick", False), **_common(a, cfg))
     return _execute(a, cfg, out, tasks, manifest, "sweep.json", write_sweep_report)
 
 
@@ -330,7 +324,34 @@ def _execute(a, cfg, out: Path, tasks, manifest, manifest_name: str, writer) -> 
         _print_claims(out)
     print(f"\nwall time {manifest['run_wall_s']:.1f} s ({manifest['n_computed']} episodes computed); "
           f"written: {out}/{'report.md' if manifest_name == 'run.json' else 'sweep.md'}", file=sys.stderr)
-    return 0
+    return _report_failures(out, manifest, a.command)
+
+
+def _report_failures(out: Path, manifest: dict[str, Any], command: str) -> int:
+    """Print every failed (or missing) task with its message; the exit status (0 or 1)."""
+    cache = out / "cache"
+    lines: dict[str, list[str]] = {"skipped": [], "FAILED": [], "MISSING": []}
+    seen = set()
+    for t in manifest["tasks"]:
+        if t["key"] in seen:
+            continue
+        seen.add(t["key"])
+        res = check_entry(cache, t["key"]).result
+        what = f"{t['label']} at Omega = {float(t['frequency']):g}, seed {t['seed']}"
+        if res is None:
+            lines["MISSING"].append(f"{what}: no result in the cache (interrupted or damaged: rerun gear-bench)")
+        elif res["status"] != "ok":
+            kind = "FAILED" if res["status"] == "error" else "skipped"
+            lines[kind].append(f"{what}: {res.get('message') or 'no message'}")
+    for kind, found in lines.items():
+        for line in found:
+            print(f"gear-bench {command}: {kind} {line}", file=sys.stderr)
+    n_bad = len(lines["FAILED"]) + len(lines["MISSING"])
+    if n_bad:
+        print(f"gear-bench {command}: {n_bad} of {len(seen)} episodes failed or are missing (exit status "
+              f"{EXIT_TASK_FAILED}); a failed task's traceback is in {cache}/<key>.json", file=sys.stderr)
+        return EXIT_TASK_FAILED
+    return EXIT_OK
 
 
 def _print_claims(out: Path) -> None:
@@ -356,23 +377,27 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 def _cmd_report(a: argparse.Namespace) -> int:
-    from .report import write_report
+    from .report import load_manifest, write_report
+    from .runner import set_aside_damaged
     from .sweeps import write_sweep_report
 
     out = Path(a.dir)
     if not out.is_dir():
         raise ValueError(f"{str(out)!r} is not a folder")
-    done = False
-    if (out / "run.json").is_file():
-        print(write_report(out, progress=not a.no_progress, figures=not a.no_figures))
-        _print_claims(out)
-        done = True
-    if (out / "sweep.json").is_file():
-        print(write_sweep_report(out, progress=not a.no_progress, figures=not a.no_figures))
+    status, done = EXIT_OK, False
+    for name, writer in (("run.json", write_report), ("sweep.json", write_sweep_report)):
+        if not (out / name).is_file():
+            continue
+        manifest = load_manifest(out, name)
+        set_aside_damaged(out / "cache", [t["key"] for t in manifest["tasks"]])
+        print(writer(out, progress=not a.no_progress, figures=not a.no_figures))
+        if name == "run.json":
+            _print_claims(out)
+        status = max(status, _report_failures(out, manifest, "report"))
         done = True
     if not done:
         raise ValueError(f"{str(out)!r} holds neither run.json nor sweep.json: is it a gear-bench output folder?")
-    return 0
+    return status
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -381,7 +406,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return {"run": _cmd_run, "sweep": _cmd_sweep, "report": _cmd_report}[args.command](args)
     except (ValueError, ImportError) as exc:
-        parser.exit(2, f"gear-bench {args.command}: error: {exc}\n")
+        message = " ".join(str(exc).split())
+        parser.exit(EXIT_BAD_ARGUMENTS, f"gear-bench {args.command}: error: {message}\n")
 
 
 if __name__ == "__main__":

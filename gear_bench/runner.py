@@ -6,11 +6,21 @@ configuration (controller, kwargs, every episode setting, the complete gear para
 the seed, plugin files, the result format version), so a result is reused exactly when
 nothing that could change it has changed.
 
-Results live in ``<out>/cache/<key>.json`` (numbers) and ``<key>.npz`` (time histories).
-Both are written atomically: to a temporary file in the same folder, then ``os.replace``;
-the ``.npz`` first, so an existing ``.json`` means a complete result. A rerun after a kill
-loads the ``.json`` files whose stored key matches, and recomputes only the missing (or
-failed) tasks; temporary files are never read.
+Results live in ``<out>/cache`` (:mod:`gear_bench.cache`: one ``.json`` and ``.npz`` per key,
+written atomically, checked when loaded). A rerun after a kill loads the entries whose stored
+key matches and recomputes only the missing, failed or damaged tasks (a damaged entry is
+reported in one line and set aside).
+
+A task's controller settings: with ``preset="standard"`` (the default) the tuned settings of
+:mod:`controllers.presets` at the task's frequency, if the controller has any, with the
+task's ``kwargs`` merged on top key by key -- the rule of ``controllers.make(name, env=env,
+preset=..., **kwargs)``; with ``preset=None`` the ``kwargs`` alone on the class defaults
+(the claims' literal paper settings, sweeps). The merged settings are part of the key.
+
+The identification cost a result reports (``prepare``) is a property of the task: the cost
+of the identification it needs, whether this worker computed it or reused one computed for
+another task (how it was obtained is kept apart, in ``prepare_reuse``), so a resumed run's
+tables equal an uninterrupted run's.
 
 Workers compute and return results; the driver alone writes the cache, so the same code
 works on a remote Ray cluster without a shared file system. The tasks of one episode
@@ -26,7 +36,6 @@ import importlib.util
 import json
 import math
 import os
-import re
 import sys
 import time
 import traceback
@@ -37,19 +46,24 @@ from typing import Any
 
 import numpy as np
 
+from .cache import check_entry, clean_tmp, load_arrays, load_result, save_result, set_aside_damaged, short_message
 from .episodes import EpisodeSpec, make_env
 
-__all__ = ["Task", "run_tasks", "run_task", "load_result", "task_key", "FORMAT_VERSION", "BACKENDS",
-           "load_plugins", "check_controllers"]
+__all__ = ["Task", "run_tasks", "run_task", "load_result", "load_arrays", "check_entry", "task_key",
+           "effective_kwargs", "task_cost", "short_message", "FORMAT_VERSION", "BACKENDS", "load_plugins",
+           "check_controllers"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: preset-merged kwargs, task-property identification cost
 BACKENDS = ("joblib", "ray")
 TIMING_KEYS = ("wall_s", "samples_per_s", "prepare_wall_s", "make_wall_s")
 
 
 @dataclass(frozen=True)
 class Task:
-    """One episode to run. ``label`` and ``group`` are for display only (not in the key)."""
+    """One episode to run. ``label`` and ``group`` are for display only (not in the key).
+
+    ``preset``: the tuned settings the ``kwargs`` are merged onto (``None``: the class defaults).
+    """
 
     controller: str
     spec: EpisodeSpec
@@ -58,6 +72,7 @@ class Task:
     plugins: tuple[str, ...] = ()
     label: str = ""
     group: str = "standard"
+    preset: str | None = "standard"
 
     def config(self) -> dict[str, Any]:
         from gear_env.params import GearParams
@@ -72,11 +87,11 @@ class Task:
             "seed": int(self.seed),
             "plugins": [str(Path(p).resolve()) if p.endswith(".py") else p for p in self.plugins],
         }
-        # a controller run without options runs its tuned settings (controllers.presets "standard") at
-        # this frequency; the settings are part of the key, so re-tuning invalidates the cached result
-        preset = _standard_preset(self.controller, self.spec.frequency) if not self.kwargs else None
+        # the tuned settings (controllers.presets) at this frequency, under the task's kwargs; they are
+        # part of the key, so re-tuning invalidates the cached result
+        preset = _preset(self.controller, self.spec.frequency, self.preset)
         if preset is not None:
-            cfg["preset"] = {"name": "standard", "kwargs": _jsonable(preset)}
+            cfg["preset"] = {"name": self.preset, "kwargs": _jsonable(preset)}
         return cfg
 
     @property
@@ -85,23 +100,47 @@ class Task:
 
     @property
     def display(self) -> str:
-        return self.label or label_of(self.controller, self.kwargs)
+        return self.label or label_of(self.controller, self.kwargs, self.preset)
 
 
-def _standard_preset(controller: str, frequency: float) -> dict[str, Any] | None:
+def _preset(controller: str, frequency: float, preset: str | None) -> dict[str, Any] | None:
+    """The tuned settings of ``controller`` at ``frequency`` in ``preset``, or ``None`` if it has none."""
+    if preset is None:
+        return None
     try:
         from controllers.presets import preset_kwargs
 
-        return preset_kwargs(controller, frequency, "standard")
+        return preset_kwargs(controller, frequency, preset)
     except (ImportError, ValueError):
         return None
 
 
-def label_of(controller: str, kwargs: dict[str, Any]) -> str:
-    """``fxlms(step_size=0.001)``: the controller name with its non-default keyword arguments."""
+def _has_preset(controller: str, preset: str | None) -> bool:
+    try:
+        from controllers.presets import preset_frequencies
+    except ImportError:
+        return False
+    return preset is not None and bool(preset_frequencies(controller, preset))
+
+
+def effective_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments a task's controller is built with: its preset's, then its own on top."""
+    return {**config.get("preset", {}).get("kwargs", {}), **config["kwargs"]}
+
+
+def label_of(controller: str, kwargs: dict[str, Any], preset: str | None = None) -> str:
+    """The controller name with the keyword arguments it is given.
+
+    ``fxlms(step_size=0.001)``: those keywords on the class defaults;
+    ``fxlms(preset=standard, step_size=0.0001)``: on top of the controller's tuned preset.
+    A controller with its preset alone (or without one, and no keywords) is its name.
+    """
     if not kwargs:
         return controller
-    return controller + "(" + ", ".join(f"{k}={_fmt(v)}" for k, v in sorted(kwargs.items())) + ")"
+    items = [f"{k}={_fmt(v)}" for k, v in sorted(kwargs.items())]
+    if _has_preset(controller, preset):
+        items.insert(0, f"preset={preset}")
+    return controller + "(" + ", ".join(items) + ")"
 
 
 def _fmt(v: Any) -> str:
@@ -189,8 +228,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         env = make_env(spec)
         t0 = time.perf_counter()
         try:
-            kwargs = {**config.get("preset", {}).get("kwargs", {}), **config["kwargs"]}
-            policy = _make(controllers, config["controller"], env, kwargs, seed)
+            policy = _make(controllers, config["controller"], env, effective_kwargs(config), seed)
         except ImportError as exc:
             result.update(status="skipped", message=short_message(exc))
             return result, None
@@ -200,7 +238,9 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         if hasattr(policy, "prepare"):
             cost = dict(policy.prepare(env, seed) or {})
         result["prepare_wall_s"] = result["make_wall_s"] + time.perf_counter() - t0
+        cost, reuse = task_cost(cost, env.unwrapped.sample_time)
         result["prepare"] = _jsonable(cost)
+        result["prepare_reuse"] = _jsonable(reuse)
         rec = controllers.run_episode(policy, env, spec.n_samples, seed)
         result["wall_s"] = float(rec.wall_s)
         result["samples_per_s"] = rec.n_done / rec.wall_s if rec.wall_s > 0 else math.nan
@@ -216,24 +256,45 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         return result, None
 
 
-_ANSI = re.compile(r"\x1b\[[0-9;]*m")
-
-
-def short_message(exc: BaseException, limit: int = 300) -> str:
-    """``Type: first line of the message`` without terminal colour codes, at most ``limit`` characters."""
-    text = _ANSI.sub("", str(exc)).strip().splitlines()
-    msg = f"{type(exc).__name__}: {text[0] if text else ''}"
-    return msg if len(msg) <= limit else msg[: limit - 3] + "..."
-
-
 def _make(controllers, name: str, env, kwargs: dict[str, Any], seed: int):
-    """``controllers.make(name, env=env, **kwargs)``.
+    """``controllers.make(name, env=env, preset=None, **kwargs)``: ``kwargs`` already hold the preset.
 
     The episode ``seed`` is not passed: controllers that identify their secondary path do it
     once per operating point in ``prepare(env, seed)`` with their own identification seed
     (cached in-process, so the tasks of a bundle share it).
     """
-    return controllers.make(name, env=env, **kwargs)
+    return controllers.make(name, env=env, preset=None, **kwargs)
+
+
+# the parts of a secondary-path identification (controllers.secondary_path): samples run, samples
+# with injected force, RMS of that force
+_COST_PARTS = (("fir_samples", "fir_injected_samples", "fir_injection_rms_N"),
+               ("harmonic_samples", "harmonic_injected_samples", "harmonic_injection_rms_N"))
+_REUSE_KEYS = ("reused", "fir_reused", "reused_from")
+
+
+def task_cost(cost: dict[str, Any], sample_time: float) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(cost, reuse)``: the cost of the identification a task needs, and how it was obtained.
+
+    ``prepare`` reports what this process ran: nothing new when an identification (or its
+    FIR part) was cached in-process for another task, so its totals depend on which tasks
+    shared a worker. The totals here (``samples``, ``injected_samples``, ``injection_rms_N``,
+    ``plant_time_s``) are summed over every part the identification consists of, whoever ran
+    it; the reuse flags go to ``reuse``. Costs of other forms pass unchanged.
+    """
+    reuse = {k: cost[k] for k in _REUSE_KEYS if k in cost}
+    out = {k: v for k, v in cost.items() if k not in _REUSE_KEYS}
+    parts = [p for p in _COST_PARTS if all(k in out for k in p)]
+    if parts:
+        samples = sum(int(out[p[0]]) for p in parts)
+        injected = sum(int(out[p[1]]) for p in parts)
+        energy = 0.0
+        for p in parts:
+            energy += float(out[p[2]]) ** 2 * int(out[p[1]])
+        out.update(samples=samples, injected_samples=injected,
+                   injection_rms_N=float(math.sqrt(energy / injected)) if injected else 0.0,
+                   plant_time_s=float(samples * sample_time))
+    return out, reuse
 
 
 def run_bundle(configs: list[dict[str, Any]]) -> list[tuple[dict[str, Any], dict[str, np.ndarray] | None]]:
@@ -259,56 +320,15 @@ def _bundles(configs: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
     return sorted(groups.values(), key=len, reverse=True)
 
 
-# -- the cache --------------------------------------------------------------------------------------
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
-def _save(cache: Path, result: dict[str, Any], arrays: dict[str, np.ndarray] | None) -> None:
-    key = result["key"]
-    if arrays is not None:
-        import io
-
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)
-        _atomic_write_bytes(cache / f"{key}.npz", buf.getvalue())
-    _atomic_write_bytes(cache / f"{key}.json", json.dumps(result, indent=1, sort_keys=True).encode())
-
-
-def load_result(cache: Path, key: str) -> dict[str, Any] | None:
-    """A completed result from the cache, or ``None`` (missing, unreadable, failed or another key)."""
-    path = Path(cache) / f"{key}.json"
-    try:
-        with open(path) as fh:
-            res = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    if not isinstance(res, dict) or res.get("key") != key or res.get("status") not in ("ok", "skipped"):
-        return None
-    if res["status"] == "ok" and not (Path(cache) / f"{key}.npz").is_file():
-        return None
-    return res
-
-
-def load_arrays(cache: Path, key: str) -> dict[str, np.ndarray] | None:
-    path = Path(cache) / f"{key}.npz"
-    try:
-        with np.load(path) as z:
-            return {k: z[k] for k in z.files}
-    except (OSError, ValueError):
-        return None
-
-
 # -- many tasks -----------------------------------------------------------------------------------
 def run_tasks(tasks: Sequence[Task], out: str | os.PathLike, *, jobs: int | None = None,
               backend: str = "joblib", address: str | None = None, progress: bool = True,
-              desc: str = "episodes") -> dict[str, dict[str, Any]]:
-    """Run the tasks not yet in ``<out>/cache``; return ``{key: result}`` for all of them."""
+              desc: str = "episodes", log=None) -> dict[str, dict[str, Any]]:
+    """Run the tasks not yet in ``<out>/cache``; return ``{key: result}`` for all of them.
+
+    A damaged cache entry is reported (one line to ``log``, default stderr), set aside and
+    recomputed; see :func:`check_entry`.
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r} is invalid: choose from {list(BACKENDS)}")
     jobs = _jobs(jobs)
@@ -319,6 +339,7 @@ def run_tasks(tasks: Sequence[Task], out: str | os.PathLike, *, jobs: int | None
         configs.setdefault(t.key, t.config())
     results: dict[str, dict[str, Any]] = {}
     missing: list[dict[str, Any]] = []
+    set_aside_damaged(cache, configs, log)
     for key, cfg in configs.items():
         res = load_result(cache, key)
         if res is None:
@@ -331,12 +352,12 @@ def run_tasks(tasks: Sequence[Task], out: str | os.PathLike, *, jobs: int | None
             runner = _run_ray if backend == "ray" else _run_joblib
             for bundle in runner(_bundles(missing), jobs, address):
                 for res, arrays in bundle:
-                    _save(cache, res, arrays)
+                    save_result(cache, res, arrays)
                     results[res["key"]] = res
                     bar.update(1)
         finally:
             bar.close()
-    _clean_tmp(cache)
+    clean_tmp(cache)
     return results
 
 
@@ -390,14 +411,3 @@ def _run_ray(bundles: list[list[dict[str, Any]]], jobs: int, address: str | None
         done, pending = ray.wait(pending, num_returns=1)
         for ref in done:
             yield ray.get(ref)
-
-
-def _clean_tmp(cache: Path) -> None:
-    """Remove temporary files left by a killed run of this process's parents (never read anyway)."""
-    now = time.time()
-    for p in cache.glob(".*.tmp"):
-        try:
-            if now - p.stat().st_mtime > 60.0:
-                p.unlink()
-        except OSError:
-            pass

@@ -34,24 +34,48 @@ import numpy as np
 
 from .episodes import EpisodeSpec
 
-__all__ = ["PAPER_GRID", "expand_grid", "parse_grid_item", "parse_value", "write_sweep_report", "load_config"]
+__all__ = ["PAPER_GRID", "expand_grid", "parse_grid_item", "parse_value", "check_finite", "write_sweep_report",
+           "load_config"]
 
 PAPER_GRID: dict[str, list[Any]] = {"step_size": [1e-6, 1e-3], "momentum": [0.0, 0.3, 0.5, 0.8]}
 MAX_GRID_POINTS = 10_000
 
 
-def parse_value(text: str) -> Any:
-    """A command-line value: JSON (numbers incl. ``1e-3``, true/false, null, lists) or a plain string."""
+_NON_FINITE = ("nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
+
+
+def parse_value(text: str, name: str = "value") -> Any:
+    """A command-line value: JSON (numbers incl. ``1e-3``, true/false, null, lists) or a plain string.
+
+    A non-finite number (``nan``, ``inf``, ``1e999``) raises a ``ValueError`` naming ``name``:
+    no setting takes one, and the results files could not store it.
+    """
     t = text.strip()
     low = t.lower()
     if low in ("none", "null"):
         return None
     if low in ("true", "false"):
         return low == "true"
+    if low in _NON_FINITE:
+        raise ValueError(f"{name} = {t!r} is not a finite number: give a finite value")
     try:
-        return json.loads(t)
+        value = json.loads(t)
     except ValueError:
         return t
+    check_finite(value, name)
+    return value
+
+
+def check_finite(value: Any, name: str) -> None:
+    """Raise a ``ValueError`` naming ``name`` if ``value`` is, or holds, a non-finite number."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            check_finite(v, f"{name}.{k}")
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            check_finite(v, name)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} is not a finite number: give a finite value")
 
 
 def parse_grid_item(item: str) -> tuple[str, list[Any]]:
@@ -62,7 +86,7 @@ def parse_grid_item(item: str) -> tuple[str, list[Any]]:
     name = name.strip()
     if not name.isidentifier():
         raise ValueError(f"grid parameter name {name!r} is not a valid keyword argument name")
-    vals = [parse_value(v) for v in values.split(",") if v.strip()]
+    vals = [parse_value(v, f"--grid {name}") for v in values.split(",") if v.strip()]
     if not vals:
         raise ValueError(f"grid entry {item!r} lists no values")
     return name, vals
@@ -85,25 +109,57 @@ def expand_grid(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
-    """A YAML (``.yaml``/``.yml``) or TOML (``.toml``) configuration file as a dict."""
+    """A YAML (``.yaml``/``.yml``) or TOML (``.toml``) configuration file as a dict.
+
+    YAML is read with ``yaml.safe_load`` (no tags that build Python objects). A file that is
+    missing, unreadable or not valid YAML/TOML raises a one-line ``ValueError`` naming it.
+    """
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"config file {str(p)!r} does not exist")
-    if p.suffix in (".yaml", ".yml"):
-        import yaml
-
-        data = yaml.safe_load(p.read_text())
-    elif p.suffix == ".toml":
-        import tomllib
-
-        data = tomllib.loads(p.read_text())
-    else:
+    if p.suffix not in (".yaml", ".yml", ".toml"):
         raise ValueError(f"config file {str(p)!r}: use a .yaml, .yml or .toml file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"config file {str(p)!r} is not readable: {exc}") from None
+    data = _parse_yaml(p, text) if p.suffix in (".yaml", ".yml") else _parse_toml(p, text)
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ValueError(f"config file {str(p)!r} must hold a mapping at the top level")
+        raise ValueError(f"config file {str(p)!r} must hold a mapping at the top level, "
+                         f"got a {type(data).__name__}")
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise ValueError(f"config file {str(p)!r}: the keys {bad!r} are not names")
     return data
+
+
+def _parse_yaml(p: Path, text: str) -> Any:
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        what = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ValueError(f"config file {str(p)!r} is not valid YAML{where}: {what}") from None
+
+
+def _parse_toml(p: Path, text: str) -> Any:
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        try:
+            import tomli as tomllib
+        except ImportError:
+            raise ValueError(f"config file {str(p)!r}: reading TOML needs Python >= 3.11 or "
+                             "`pip install tomli`; or use YAML") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"config file {str(p)!r} is not valid TOML: {' '.join(str(exc).split())}") from None
 
 
 # -- report ------------------------------------------------------------------------------------------------
