@@ -114,11 +114,17 @@ def _frequencies(value: Any, where: str) -> Any:
 
 
 # -- controller keyword arguments ------------------------------------------------------------------------
-def _keyword_args(value: Any, where: str) -> dict[str, Any]:
+def _mapping(value: Any, where: str, expected: str) -> dict:
+    """``value`` as a dict (``None``: empty); anything else is a ``ValueError`` saying what is expected."""
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise _bad(where, "a mapping of keyword arguments (or nothing)", value)
+        raise _bad(where, expected, value)
+    return value
+
+
+def _keyword_args(value: Any, where: str) -> dict[str, Any]:
+    value = _mapping(value, where, "a mapping of keyword arguments (or nothing)")
     for k, v in value.items():
         if not isinstance(k, str) or not k.isidentifier():
             raise _bad(where, "keyword argument names", k)
@@ -192,10 +198,7 @@ def _episode_value(key: str, value: Any, default: Any, where: str) -> Any:
 
 def episode_settings(value: Any, where: str) -> dict[str, Any]:
     """Episode settings (a mapping of :class:`~gear_bench.episodes.EpisodeSpec` fields), type-checked."""
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise _bad(where, "a mapping of episode settings, e.g. {n_mesh_periods: 200}", value)
+    value = _mapping(value, where, "a mapping of episode settings, e.g. {n_mesh_periods: 200}")
     defaults = _episode_defaults()
     unknown = sorted(str(k) for k in value if k not in defaults)
     if unknown:

@@ -392,6 +392,21 @@ def test_standard_run_labels_and_claims_are_unchanged():
     assert effective_kwargs(fx.config()) == preset_kwargs("fxlms", 0.52)
 
 
+def test_sweep_starts_from_class_defaults_or_from_the_preset(tmp_path, capsys):
+    from controllers.presets import preset_kwargs
+    from gear_bench.cli import plan_sweep
+
+    grid = {"step_size": [1e-4]}
+    for preset, expected, label in ((None, {"step_size": 1e-4}, "fxlms(step_size=0.0001)"),
+                                    ("standard", {**preset_kwargs("fxlms", 1.05), "step_size": 1e-4},
+                                     "fxlms(preset=standard, step_size=0.0001)")):
+        tasks, manifest = plan_sweep(controller="fxlms", grid=grid, frequencies="1.05", seeds=1, preset=preset)
+        task = next(t for t in tasks if t.group == "sweep")
+        assert effective_kwargs(task.config()) == expected and task.display == label
+    err = _bad_exit(["sweep", "--quick", "--out", str(tmp_path), "--controller", "fxlms", "--preset", "nope"], capsys)
+    assert "preset 'nope' is unknown" in err
+
+
 def test_set_merges_with_the_config_files_keywords(tmp_path, monkeypatch):
     import gear_bench.cli as cli
 
