@@ -1,12 +1,14 @@
 """On-gear targets of the adaptive controllers (issue 4): every controller x 0.52 / 1.05 / 2.49.
 
-Standard episode: env defaults (samples_per_mesh 20, force_limit 2000 N, no noise, no delay),
-8000 samples = 400 mesh periods from reset(seed). Metrics over the final 25% (mean removed):
-error RMS change (dB, sum over the error sensors) vs the uncontrolled episode (same seed,
-zero force), dynamic transmission-error RMS change (dB), control RMS force (N, per actuator),
-convergence time = mesh periods until the 20-period moving error RMS stays within 3 dB of the
-final level. Identification (on a separate env copy) is cached per configuration; its cost is
-printed once.
+Episode: the env's defaults (gear_env.config.EnvConfig), 8000 samples = 400 mesh periods from
+reset(seed=0), against the same episode with the zero-force controller "none". The metrics are
+those of gear_env.metrics, over the final 25 % of the episode, AC part (mean removed):
+``error_dB`` = all_sensors_rms_change_db (all error sensors pooled), ``error_y1_dB`` =
+first_sensor_rms_change_db (the benchmark's rms_reduction_db), ``te_dB`` = RMS change of the
+dynamic transmission error, ``force_rms_N`` = RMS force about zero per actuator, and
+``convergence_mesh_periods`` = the benchmark's convergence time (first of 40 groups after which
+the group RMS of y1 stays within 1 dB of the last group). Identification (on a separate env
+copy) is cached per configuration; its cost is printed once.
 
     python benchmarks/controllers_on_gear.py [--frequencies 0.52 1.05 2.49] [--jobs 2] [--json out.json]
 """
@@ -17,9 +19,8 @@ import argparse
 import json
 import time
 
-import numpy as np
-
 SAMPLES = 8000
+N_GROUPS = 40
 
 
 def configs(omega: float) -> list[tuple[str, str, dict]]:
@@ -44,32 +45,29 @@ def configs(omega: float) -> list[tuple[str, str, dict]]:
     ]
 
 
-def metrics(rec, rec0) -> dict:
+def metrics(rec, rec0, params) -> dict:
     from gear_env.dynamics import transmission_error
-
-    q = slice(-SAMPLES // 4, None)
-
-    def err_rms(r):
-        e = r.observations[q] - r.observations[q].mean(0)
-        return float(np.sqrt((e ** 2).sum(1).mean()))
-
-    def te_rms(r, p):
-        te = transmission_error(r.states[q], r.phases[q], p)
-        return float((te - te.mean()).std())
+    from gear_env.metrics import (
+        all_sensors_rms_change_db,
+        convergence_index,
+        final_window,
+        first_sensor_rms_change_db,
+        group_rms,
+        rms_change_db,
+        rms_per_channel,
+    )
 
     if rec.n_done < SAMPLES:
         return {"diverged_plant": True}
-    from gear_env.env import GearVibrationEnv  # noqa: F401
-
-    p = metrics.p
-    e = rec.observations - rec.observations.mean(0)
-    w = 400
-    run = np.sqrt(np.convolve((e ** 2).sum(1), np.ones(w) / w, "valid"))
-    final = err_rms(rec)
-    bad = np.nonzero(run > final * np.sqrt(2))[0]
-    conv = (bad[-1] + w if bad.size else 0) / rec.samples_per_mesh
-    return {"error_dB": 20 * np.log10(final / err_rms(rec0)), "te_dB": 20 * np.log10(te_rms(rec, p) / te_rms(rec0, p)),
-            "force_rms_N": rec.forces[q].std(0).round(0).tolist(), "convergence_mesh_periods": conv}
+    w = SAMPLES // 4
+    te, te0 = (transmission_error(r.states, r.phases, params) for r in (rec, rec0))
+    groups = group_rms(rec.observations[:, 0], N_GROUPS, SAMPLES)
+    gi = convergence_index(groups)
+    return {"error_dB": all_sensors_rms_change_db(rec.observations, rec0.observations, w),
+            "error_y1_dB": first_sensor_rms_change_db(rec.observations, rec0.observations, w),
+            "te_dB": rms_change_db(final_window(te, w), final_window(te0, w)),
+            "force_rms_N": rms_per_channel(final_window(rec.forces, w), ac=False).round(0).tolist(),
+            "convergence_mesh_periods": None if gi is None else gi * (SAMPLES // N_GROUPS) / rec.samples_per_mesh}
 
 
 def run_frequency(omega: float) -> list[dict]:
@@ -77,7 +75,6 @@ def run_frequency(omega: float) -> list[dict]:
     from gear_env.env import GearVibrationEnv
 
     env = GearVibrationEnv(excitation_frequency=omega)
-    metrics.p = env.system.p
     rec0 = controllers.run_episode(controllers.make("none", env=env), env, SAMPLES, seed=0)
     rows = []
     for label, name, kw in configs(omega):
@@ -88,7 +85,7 @@ def run_frequency(omega: float) -> list[dict]:
         row = {"omega": omega, "label": label, "name": name, "kwargs": kw, "plant_diverged": rec.diverged,
                "filter_diverged": bool(getattr(c, "diverged", False)), "episode_s": rec.wall_s,
                "prepare_s": t_id, "identification_cost": getattr(c, "prepared_cost", {})}
-        row.update(metrics(rec, rec0))
+        row.update(metrics(rec, rec0, env.system.p))
         rows.append(row)
         print(f"{omega:5.2f} {label:32s} err {row.get('error_dB', float('nan')):6.1f} dB  "
               f"TE {row.get('te_dB', float('nan')):6.1f} dB  F {row.get('force_rms_N')}  "
@@ -102,7 +99,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
-    print(f"standard episode: env defaults, {SAMPLES} samples, metric over the final 25%")
+    print(f"episode: env defaults, {SAMPLES} samples, metrics over the final 25 %")
     if args.jobs > 1:
         from joblib import Parallel, delayed
 

@@ -1,12 +1,14 @@
-"""Error-RMS reduction of the RL baseline at the standard frequencies, through controllers.run_episode.
+"""Error-RMS change of the RL baseline at the standard frequencies, through controllers.run_episode.
 
     python benchmarks/rl_eval.py                       # the shipped model, Omega 0.52 / 1.05 / 2.49
     python benchmarks/rl_eval.py --model runs/x/final --seeds 0 1 2 --json out.json
 
 Per episode: 8000 samples (400 mesh periods) from the env's standard start, the controller on
-from the first sample; reduction = 20 log10(rms_ctrl / rms_unctrl) of the AC part of the error
-sensors over the last 2000 samples, against the same seed with zero action (negative = quieter).
-The table gives the median over seeds. Loading a model executes pickled code: trusted files only.
+from the first sample, against the same seed with the zero-force controller "none"; the metrics
+of gear_env.metrics over the last 2000 samples, AC part (negative = quieter): "all dB" =
+all_sensors_rms_change_db (all error sensors pooled), "y1 dB" / "y2 dB" = per_sensor_rms_change_db
+(y1 is the benchmark's rms_reduction_db). The table gives the median over seeds. Loading a model
+executes pickled code: trusted files only.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     from controllers.rl.evaluate import error_rms_reduction
 
     rows = []
-    print(f"{'Omega':>6} {'seeds':>5} {'rms unctrl':>10} {'rms ctrl':>9} {'red. dB':>8} "
+    print(f"{'Omega':>6} {'seeds':>5} {'rms unctrl':>10} {'rms ctrl':>9} {'all dB':>8} "
           f"{'y1 dB':>7} {'y2 dB':>7} {'force rms N':>14} {'s/episode':>9}")
     for f in args.frequencies:
         res = []
@@ -51,10 +53,10 @@ def main(argv: list[str] | None = None) -> int:
             res.append(r)
         rows.extend(res)
         med = lambda key, res=res: float(np.median([r[key] for r in res]))  # noqa: E731
-        per = np.median(np.array([r["reduction_db_per_sensor"] for r in res]), axis=0)
+        per = np.median(np.array([r["per_sensor_rms_change_db"] for r in res]), axis=0)
         force = np.median(np.array([r["force_rms_N"] for r in res], dtype=float), axis=0)
         print(f"{f:6.2f} {len(res):5d} {med('rms_uncontrolled'):10.3f} {med('rms_controlled'):9.3f} "
-              f"{med('reduction_db'):+8.2f} {per[0]:+7.2f} {per[-1]:+7.2f} "
+              f"{med('all_sensors_rms_change_db'):+8.2f} {per[0]:+7.2f} {per[-1]:+7.2f} "
               f"{' '.join(f'{x:6.0f}' for x in force):>14} {med('eval_wall_s'):9.1f}"
               + ("  DIVERGED" if any(r["diverged"] for r in res) else ""))
     if args.json:

@@ -77,7 +77,7 @@ def tune_frequency(omega: float, te_tol: float) -> list[dict]:
     from gear_bench import metrics
     from gear_bench.episodes import EpisodeSpec, make_env
 
-    spec = EpisodeSpec(frequency=omega)
+    spec = EpisodeSpec.from_dict({"frequency": omega})
     env = make_env(spec)
     rec0 = controllers.run_episode(controllers.make("none", env=env), env, spec.n_samples, 0)
     ref = metrics.episode_stats(rec0, env, spec)

@@ -1,4 +1,4 @@
-"""The seed paper's claims C1-C10 (``../shared/design/CONTROLLERS.md``), judged from the runs.
+"""The seed paper's claims C1-C10 (README, section "The benchmark"), judged from the runs.
 
 Each claim names the runs it needs (a controller with keyword arguments, at some
 frequencies, on the standard episodes and seeds) in :data:`CLAIM_RUNS`, and a criterion

@@ -1,18 +1,19 @@
-"""The standard episodes every controller is scored on.
+"""The standard episodes every controller is scored on (README, section "The benchmark").
 
-A standard episode (``../shared/design/BENCHMARK.md``) is fixed by an :class:`EpisodeSpec`:
+A standard episode is fixed by an :class:`EpisodeSpec`:
 
 - excitation frequency ``Omega`` in :data:`STANDARD_FREQUENCIES` = (0.52, 1.05, 2.49)
   (period-1, quasi-periodic, chaotic motion);
-- the environment's defaults: 20 control samples per mesh period (10 RK4 steps each),
-  force limit 5000 N per actuator, error sensors ``y1, y2`` and y-force actuators at
-  both bearings, no sensor noise, no actuator delay, 3 mesh-phase harmonics;
-- burn-in without control: 1500 mesh periods from the static equilibrium (the
-  environment's cached starting state, which depends only on ``Omega`` and the
+- every other environment setting at its default (:class:`gear_env.config.EnvConfig`:
+  samples per mesh period, force limit, sensors ``y1, y2`` and y-force actuators at both
+  bearings, no sensor noise, no actuator delay, ...; :meth:`EpisodeSpec.describe` and the
+  report state them);
+- burn-in without control: ``burn_in_periods`` mesh periods from the static equilibrium
+  (the environment's cached starting state, which depends only on ``Omega`` and the
   parameters), then a seed-drawn perturbation of the bearing displacements;
-- 400 mesh periods = 8000 samples with the controller on;
-- the final window = the last 25 % of the episode (100 mesh periods = 2000 samples), on
-  which the RMS and spectrum metrics are taken; 40 equal groups for the group RMS;
+- 400 mesh periods with the controller on;
+- the final window = the last 25 % of the episode, on which the RMS and spectrum
+  metrics are taken; 40 equal groups for the group RMS;
 - seeds (0, 1, 2); the seed fixes every random draw (initial perturbation, sensor
   noise, identification noise in a controller's ``prepare``).
 
@@ -22,18 +23,23 @@ and uses one seed; it is for CI and smoke tests, not for conclusions.
 The uncontrolled reference of an episode is the same episode (same frequency, seed and
 settings) run with the zero-force controller ``"none"``.
 
->>> spec = EpisodeSpec(frequency=0.52)
+>>> spec = EpisodeSpec(EnvConfig(excitation_frequency=0.52, samples_per_mesh=20))
 >>> spec.n_samples, spec.final_window_samples, spec.group_samples
 (8000, 2000, 200)
+>>> spec.with_(frequency=1.05).frequency
+1.05
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+
+from gear_env.config import EnvConfig, check_integer
+from gear_env.params import GearParams
 
 __all__ = [
     "EpisodeSpec",
@@ -64,89 +70,139 @@ QUICK_CONTROLLERS: tuple[str, ...] = ("none", "velocity-feedback", "fxlms", "vsm
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """Everything that defines one episode except the controller and the seed."""
+    """Everything that defines one episode except the controller and the seed.
 
-    frequency: float = 0.52  # Omega = omega_mesh / omega_n
+    ``env`` holds every environment setting (its defaults are :class:`EnvConfig`'s); the
+    episode adds its length and how it is scored. Flat settings work wherever a spec is
+    built from user input: :meth:`from_dict`, :meth:`with_` and :meth:`to_dict` take and
+    give ``frequency`` (the excitation frequency, the name of the results column) and the
+    other ``EnvConfig`` fields by name, beside the episode's own fields.
+
+    >>> EpisodeSpec.from_dict({"frequency": 1.05, "force_limit": 2000.0}).env.force_limit
+    2000.0
+    """
+
+    env: EnvConfig = field(default_factory=EnvConfig)
     n_mesh_periods: int = 400  # with the controller on
-    burn_in_periods: int = 1500  # uncontrolled, before the episode
-    samples_per_mesh: int = 20
-    substeps: int = 10
-    force_limit: float = 5000.0  # N per actuator (the env default: a 5 kN piezo-stack actuator)
-    sensors: tuple[str, ...] = ("y1", "y2")
-    actuators: tuple[str, ...] = ("y1", "y2")
-    sensor_noise: float = 0.0  # dimensionless std
-    actuator_delay: int = 0
-    harmonics: int = 3
-    initial_perturbation: float = 1e-3
     final_fraction: float = 0.25  # final window = last 25 % of the episode
     n_groups: int = 40  # the paper's 40-group RMS (Figs. 12-13)
-    params: dict[str, Any] = field(default_factory=dict)  # partial nested GearParams overrides
 
     def __post_init__(self) -> None:
-        f = self.frequency
-        if isinstance(f, bool) or not isinstance(f, (int, float, np.integer, np.floating)) or not (
-                math.isfinite(f) and 0.05 <= f <= 10.0):
-            raise ValueError(f"frequency = {f!r} is invalid: it must be a finite number in [0.05, 10]")
-        object.__setattr__(self, "frequency", float(f))
-        for name, lo in (("n_mesh_periods", 1), ("burn_in_periods", 0), ("samples_per_mesh", 1),
-                         ("substeps", 1), ("actuator_delay", 0), ("harmonics", 0), ("n_groups", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ValueError(f"{name} = {v!r} is invalid: it must be an integer >= {lo}")
-            object.__setattr__(self, name, int(v))
-        if not (0.0 < self.final_fraction <= 1.0):
-            raise ValueError(f"final_fraction = {self.final_fraction!r} is invalid: it must be in (0, 1]")
-        if not (math.isfinite(self.force_limit) and self.force_limit > 0):
-            raise ValueError(f"force_limit = {self.force_limit!r} is invalid: it must be a positive number")
-        object.__setattr__(self, "sensors", tuple(self.sensors))
-        object.__setattr__(self, "actuators", tuple(self.actuators))
+        if isinstance(self.env, dict):
+            object.__setattr__(self, "env", EnvConfig.from_dict(self.env))
+        elif not isinstance(self.env, EnvConfig):
+            raise ValueError(f"env must be an EnvConfig, got {type(self.env).__name__}")
+        object.__setattr__(self, "n_mesh_periods", check_integer("n_mesh_periods", self.n_mesh_periods, 1, 10**7))
+        object.__setattr__(self, "n_groups", check_integer("n_groups", self.n_groups, 1, 10**7))
+        f = self.final_fraction
+        if isinstance(f, bool) or not isinstance(f, (int, float, np.integer, np.floating)) or not 0.0 < f <= 1.0:
+            raise ValueError(f"final_fraction = {f!r} is invalid: it must be in (0, 1]")
+        object.__setattr__(self, "final_fraction", float(f))
         if self.n_samples < self.n_groups:
             raise ValueError(f"the episode has {self.n_samples} samples, fewer than n_groups = {self.n_groups}")
-        if not isinstance(self.params, dict):
-            raise ValueError(f"params must be a dict of GearParams overrides, got {type(self.params).__name__}")
+
+    # -- the environment's settings under the names of the results -------------------------------
+    @property
+    def frequency(self) -> float:
+        """The excitation frequency ``Omega`` (``env.excitation_frequency``; ``frequency`` in the results)."""
+        return self.env.excitation_frequency
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The gear parameters that differ from :class:`GearParams`'s defaults, as a partial nested dict."""
+        return _changed(self.env.params.to_dict(), GearParams().to_dict())
 
     # -- derived sizes -----------------------------------------------------------------------
     @property
     def n_samples(self) -> int:
         """Control samples in the episode."""
-        return self.n_mesh_periods * self.samples_per_mesh
+        return self.n_mesh_periods * self.env.samples_per_mesh
 
     @property
     def final_window_samples(self) -> int:
         """Samples in the final window (a whole number of mesh periods, at least one)."""
         periods = max(1, int(round(self.final_fraction * self.n_mesh_periods)))
-        return periods * self.samples_per_mesh
+        return periods * self.env.samples_per_mesh
 
     @property
     def group_samples(self) -> int:
         """Samples per group of the group RMS (the last group takes any remainder)."""
         return self.n_samples // self.n_groups
 
+    # -- flat settings ------------------------------------------------------------------------
+    @classmethod
+    def setting_names(cls) -> tuple[str, ...]:
+        """The keys of :meth:`to_dict` / :meth:`from_dict`."""
+        env = tuple(n for n in EnvConfig.field_names() if n != "excitation_frequency")
+        return ("frequency", *env, *_OWN)
+
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["sensors"] = list(self.sensors)
-        d["actuators"] = list(self.actuators)
+        """Flat, JSON-ready settings (the key of a cached result is computed from them).
+
+        ``params`` holds only the parameters that differ from the defaults, and
+        ``reward_weights`` (no benchmark number depends on the reward) only when it is not
+        the environment's default, so that the keys of earlier results stay valid.
+        """
+        env = self.env.to_dict()
+        d: dict[str, Any] = {"frequency": env.pop("excitation_frequency"), **env}
+        d["params"] = self.params
+        if self.env.reward_weights == EnvConfig().reward_weights:
+            del d["reward_weights"]
+        d.update({k: getattr(self, k) for k in _OWN})
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> EpisodeSpec:
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown episode setting(s) {sorted(unknown)}: allowed are {sorted(names)}")
-        return cls(**d)
+        """Build from flat settings (partial is fine: the rest keep their defaults)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"episode settings must be a mapping, got {type(d).__name__}")
+        own, env = _split_settings(d)
+        return cls(EnvConfig.from_dict(env), **own)
 
     def with_(self, **changes: Any) -> EpisodeSpec:
-        return replace(self, **changes)
+        """A copy with flat ``changes``, e.g. ``with_(frequency=1.05, force_limit=2000.0)``."""
+        own, env = _split_settings(changes)
+        return replace(self, env=self.env.replace(**env) if env else self.env, **own)
 
     def describe(self) -> str:
-        return (f"burn-in {self.burn_in_periods} mesh periods, then {self.n_mesh_periods} mesh periods "
-                f"({self.n_samples} samples, {self.samples_per_mesh} per mesh period) with control; "
+        e = self.env
+        return (f"burn-in {e.burn_in_periods} mesh periods, then {self.n_mesh_periods} mesh periods "
+                f"({self.n_samples} samples, {e.samples_per_mesh} per mesh period) with control; "
                 f"final window = last {self.final_window_samples} samples "
-                f"({self.final_window_samples // self.samples_per_mesh} mesh periods); "
-                f"{self.n_groups} groups; force limit {self.force_limit:g} N; "
-                f"sensors {', '.join(self.sensors)}; actuators {', '.join(self.actuators)}; "
-                f"sensor noise {self.sensor_noise:g}")
+                f"({self.final_window_samples // e.samples_per_mesh} mesh periods); "
+                f"{self.n_groups} groups; force limit {e.force_limit:g} N; "
+                f"sensors {', '.join(e.sensors)}; actuators {', '.join(e.actuators)}; "
+                f"sensor noise {e.sensor_noise:g}")
+
+
+_OWN = ("n_mesh_periods", "final_fraction", "n_groups")  # EpisodeSpec's own fields
+
+
+def _split_settings(d: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Flat settings -> (EpisodeSpec's own fields, EnvConfig fields); unknown names raise ``ValueError``."""
+    env = {k: v for k, v in d.items() if k not in _OWN}
+    if "frequency" in env:
+        if "excitation_frequency" in env:
+            raise ValueError("give the excitation frequency once: frequency or excitation_frequency, not both")
+        env["excitation_frequency"] = env.pop("frequency")
+    unknown = set(env) - set(EnvConfig.field_names())
+    if unknown:
+        raise ValueError(f"unknown episode setting(s) {sorted(unknown)}: "
+                         f"allowed are {sorted(EpisodeSpec.setting_names())}")
+    return {k: d[k] for k in _OWN if k in d}, env
+
+
+def _changed(d: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
+    """The entries of nested dict ``d`` that differ from ``base`` (same nesting)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            sub = _changed(v, base[k])
+            if sub:
+                out[k] = sub
+        elif v != base[k]:
+            out[k] = v
+    return out
 
 
 @dataclass(frozen=True)
@@ -169,20 +225,7 @@ def make_env(spec: EpisodeSpec):
     """The (unwrapped) ``GearVibrationEnv`` of an episode spec; no ``TimeLimit`` is applied."""
     from gear_env.env import GearVibrationEnv
 
-    return GearVibrationEnv(
-        excitation_frequency=spec.frequency,
-        params=dict(spec.params) if spec.params else None,
-        actuators=spec.actuators,
-        sensors=spec.sensors,
-        samples_per_mesh=spec.samples_per_mesh,
-        substeps=spec.substeps,
-        force_limit=spec.force_limit,
-        sensor_noise=spec.sensor_noise,
-        actuator_delay=spec.actuator_delay,
-        harmonics=spec.harmonics,
-        burn_in_periods=spec.burn_in_periods,
-        initial_perturbation=spec.initial_perturbation,
-    )
+    return GearVibrationEnv(spec.env)
 
 
 def parse_frequencies(values: Any) -> tuple[float, ...]:

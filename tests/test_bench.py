@@ -20,6 +20,7 @@ from gear_bench import metrics
 from gear_bench.cli import main, plan_run
 from gear_bench.episodes import EpisodeSpec, parse_frequencies, parse_seeds
 from gear_bench.runner import run_tasks
+from gear_env.config import EnvConfig
 
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
 BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-claims", "--no-progress"]
@@ -294,7 +295,9 @@ def test_claim_runs_are_data_with_existing_frequencies():
 # -- episodes -----------------------------------------------------------------------------------------------
 def test_standard_episode_definition():
     s = EpisodeSpec()
-    assert (s.n_samples, s.burn_in_periods, s.force_limit, s.final_window_samples) == (8000, 1500, 5000.0, 2000)
+    assert s.env == EnvConfig()  # the environment's own defaults, not a copy of them
+    spm = s.env.samples_per_mesh
+    assert (s.n_samples, s.final_window_samples, s.group_samples) == (400 * spm, 100 * spm, 10 * spm)
     assert parse_frequencies("0.52, 1.05,2.49") == (0.52, 1.05, 2.49)
     assert parse_seeds("3") == (0, 1, 2) and parse_seeds("4,7") == (4, 7) and parse_seeds(2) == (0, 1)
     with pytest.raises(ValueError, match="final_fraction"):
@@ -304,3 +307,31 @@ def test_standard_episode_definition():
 def test_plugin_file_must_exist(tmp_path):
     with pytest.raises(SystemExit):
         main(["run", "--quick", "--out", str(tmp_path), "--plugin", os.path.join(str(tmp_path), "nope.py")])
+
+
+# the keys of EpisodeSpec.to_dict() go into every result's cache key and into run.json: they stay
+FLAT_KEYS = {"frequency", "n_mesh_periods", "burn_in_periods", "samples_per_mesh", "substeps", "force_limit",
+             "sensors", "actuators", "sensor_noise", "actuator_delay", "harmonics", "initial_perturbation",
+             "final_fraction", "n_groups", "params"}
+
+
+def test_episode_spec_embeds_envconfig_and_keeps_its_flat_settings():
+    from gear_bench.episodes import make_env
+
+    s = EpisodeSpec.from_dict({"frequency": 1.05, "force_limit": 2000.0, "sensors": ["y1"],
+                               "params": {"bearing": {"stiffness": 6e8}}, "n_mesh_periods": 50})
+    assert s.env == EnvConfig(excitation_frequency=1.05, force_limit=2000.0, sensors=("y1",),
+                              params={"bearing": {"stiffness": 6e8}})
+    assert (s.frequency, s.n_mesh_periods, s.params) == (1.05, 50, {"bearing": {"stiffness": 6e8}})
+    assert set(s.to_dict()) == FLAT_KEYS and EpisodeSpec.from_dict(s.to_dict()) == s
+    assert set(EpisodeSpec().to_dict()) == FLAT_KEYS and EpisodeSpec().to_dict()["params"] == {}
+    assert EpisodeSpec().with_(frequency=2.49, substeps=5).env == EnvConfig(excitation_frequency=2.49, substeps=5)
+    assert s.with_(reward_weights=(1.0, 0.5)).to_dict()["reward_weights"] == [1.0, 0.5]  # only when not default
+    env = make_env(s)
+    assert env.config == s.env and env.force_limit == 2000.0
+    for bad, message in (({"no_such_setting": 1}, "unknown episode setting"),
+                         ({"frequency": 1.0, "excitation_frequency": 1.0}, "not both"),
+                         ({"force_limit": -1.0}, "force_limit"), ({"n_groups": 0}, "n_groups"),
+                         ({"n_mesh_periods": 1, "n_groups": 40}, "fewer than n_groups")):
+        with pytest.raises(ValueError, match=message):
+            EpisodeSpec.from_dict(bad)

@@ -1,10 +1,14 @@
-"""Error-RMS reduction of a controller on a standard episode, through ``controllers.run_episode``.
+"""How much a controller quiets the error sensors on one episode, through ``controllers.run_episode``.
 
-``reduction_db = 20 log10(rms_controlled / rms_uncontrolled)`` of the AC part (mean removed
-per sensor) of the sensor signals over the final ``window`` samples of an ``n_samples``
-episode; "uncontrolled" is the same episode (same frequency and seed) with zero action.
-Negative is better. ``reduction_db`` pools all error sensors (the quantity the env's reward
-penalises); ``reduction_db_per_sensor`` gives each (``y1`` is the paper's ``q2``).
+The metrics are those of :mod:`gear_env.metrics`, over the final ``window`` samples of an
+``n_samples`` episode, AC part (each sensor's own mean removed), against the same episode
+(same frequency and seed) run with the zero-force controller ``"none"``; negative is better:
+
+- ``all_sensors_rms_change_db``: all error sensors pooled (the quantity the env's reward
+  penalises); ``reduction_db`` is the same number under its earlier name;
+- ``per_sensor_rms_change_db``: one per sensor (``reduction_db_per_sensor``, earlier name);
+- ``first_sensor_rms_change_db``: the first sensor (``y1`` by default, the paper's ``q2``),
+  the quantity of the benchmark's ``rms_reduction_db`` column.
 """
 
 from __future__ import annotations
@@ -14,66 +18,73 @@ from typing import Any
 
 import numpy as np
 
-from ..base import Controller
+from gear_env.metrics import (
+    all_sensors_rms_change_db,
+    final_window,
+    first_sensor_rms_change_db,
+    per_sensor_rms_change_db,
+    rms,
+    rms_per_channel,
+)
+
 from ..evaluation import EpisodeRecord, run_episode
 
-__all__ = ["ZeroAction", "error_rms_reduction", "rms_reduction_db"]
-
-
-class ZeroAction(Controller):
-    """No control: action 0 (the uncontrolled reference episode)."""
-
-    name = "zero"
-
-    def _predict(self, observation: np.ndarray) -> np.ndarray:
-        return np.zeros(self.n_actions)
-
-
-def _ac_window(rec: EpisodeRecord, window: int) -> np.ndarray:
-    e = rec.observations[-window:].astype(np.float64)
-    return e - e.mean(axis=0)
+__all__ = ["error_rms_reduction", "rms_reduction_db"]
 
 
 def rms_reduction_db(controlled: EpisodeRecord, uncontrolled: EpisodeRecord, window: int) -> dict[str, Any]:
-    """Compare two records of the same episode over their final ``window`` samples."""
-    if not isinstance(window, (int, np.integer)) or window < 2:
+    """Compare two records of the same episode over their final ``window`` samples (see the module doc).
+
+    Also gives the AC RMS values themselves (``rms_controlled`` pooled, ``..._per_sensor``) and
+    ``force_rms_N``, the RMS actuator force about zero per actuator over the window.
+    """
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 2:
         raise ValueError(f"window = {window!r} is invalid: it must be an integer >= 2")
     if uncontrolled.n_done < window:
         raise ValueError(f"the uncontrolled record has {uncontrolled.n_done} samples < window {window}")
-    eu = _ac_window(uncontrolled, window)
-    rms_u = float(np.sqrt(np.mean(eu**2)))
-    rms_u_k = np.sqrt(np.mean(eu**2, axis=0))
-    out: dict[str, Any] = {"window": int(window), "rms_uncontrolled": rms_u,
+    eu = final_window(uncontrolled.observations, window)
+    rms_u_k = rms_per_channel(eu)
+    out: dict[str, Any] = {"window": int(window), "rms_uncontrolled": rms(eu),
                            "rms_uncontrolled_per_sensor": rms_u_k.tolist(), "diverged": bool(controlled.diverged),
                            "n_done": controlled.n_done}
     if controlled.diverged or controlled.n_done < window:
-        out.update(rms_controlled=math.nan, rms_controlled_per_sensor=[math.nan] * len(rms_u_k),
-                   reduction_db=math.nan, reduction_db_per_sensor=[math.nan] * len(rms_u_k),
-                   force_rms_N=math.nan)
-        return out
-    ec = _ac_window(controlled, window)
-    rms_c = float(np.sqrt(np.mean(ec**2)))
-    rms_c_k = np.sqrt(np.mean(ec**2, axis=0))
-    f = controlled.forces[-window:]
-    out.update(rms_controlled=rms_c, rms_controlled_per_sensor=rms_c_k.tolist(),
-               reduction_db=float(20 * np.log10(rms_c / rms_u)),
-               reduction_db_per_sensor=(20 * np.log10(rms_c_k / rms_u_k)).tolist(),
-               force_rms_N=np.sqrt(np.mean(f**2, axis=0)).tolist())
+        nan_k = [math.nan] * len(rms_u_k)
+        out.update(rms_controlled=math.nan, rms_controlled_per_sensor=nan_k, all_sensors_rms_change_db=math.nan,
+                   per_sensor_rms_change_db=nan_k, first_sensor_rms_change_db=math.nan, force_rms_N=math.nan)
+    else:
+        ec, uo = controlled.observations, uncontrolled.observations
+        out.update(rms_controlled=rms(final_window(ec, window)),
+                   rms_controlled_per_sensor=rms_per_channel(final_window(ec, window)).tolist(),
+                   all_sensors_rms_change_db=all_sensors_rms_change_db(ec, uo, window),
+                   per_sensor_rms_change_db=per_sensor_rms_change_db(ec, uo, window),
+                   first_sensor_rms_change_db=first_sensor_rms_change_db(ec, uo, window),
+                   force_rms_N=rms_per_channel(final_window(controlled.forces, window), ac=False).tolist())
+    # the earlier names (controllers/rl/train.py and the shipped models' metadata use them)
+    out["reduction_db"] = out["all_sensors_rms_change_db"]
+    out["reduction_db_per_sensor"] = out["per_sensor_rms_change_db"]
     return out
 
 
 def error_rms_reduction(policy, frequency: float, seed: int = 0, n_samples: int = 8000, window: int = 2000,
                         env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Run ``policy`` and the zero action on the episode ``(frequency, seed)``; compare the final window."""
+    """Run ``policy`` and the zero-force controller ``"none"`` on the episode ``(frequency, seed)``.
+
+    ``reduction_db`` (= ``all_sensors_rms_change_db``) is the AC RMS change in dB of all error
+    sensors pooled over the final ``window`` of ``n_samples`` samples; the result also holds the
+    per-sensor and first-sensor changes (see :func:`rms_reduction_db`). The env is
+    ``gym.make("GearVibration-v0")`` with ``env_kwargs`` (EnvConfig fields) at ``frequency``.
+    """
     import gymnasium as gym
 
     import gear_env  # noqa: F401
+
+    from .. import registry
 
     env = gym.make("GearVibration-v0", excitation_frequency=float(frequency), max_episode_steps=int(n_samples),
                    **(env_kwargs or {}))
     try:
         ctrl = run_episode(policy, env, int(n_samples), seed)
-        unctrl = run_episode(ZeroAction(len(env.unwrapped.actuators)), env, int(n_samples), seed)
+        unctrl = run_episode(registry.make("none", env=env), env, int(n_samples), seed)
     finally:
         env.close()
     out = {"frequency": float(frequency), "seed": seed, "n_samples": int(n_samples), "wall_s": ctrl.wall_s}

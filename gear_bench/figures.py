@@ -1,0 +1,239 @@
+"""The report's figures: time histories, FFT spectra and 40-group RMS bars (the paper's Figs. 12-16).
+
+Each figure is drawn from the stored time histories (``cache/<key>.npz``) of the smallest
+seed, or from the seed means of :func:`.tables.aggregate`; :func:`make_figures` writes them to
+``<out>/figures`` and returns the report's Markdown lines that show them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gear_env.metrics import amplitude_spectrum, final_window
+
+from . import claims as claims_mod
+from .episodes import EpisodeSpec
+from .runner import load_arrays
+from .tables import aggregate
+
+__all__ = ["pyplot", "fig_groups", "make_figures"]
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the file-only Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+REF_STYLE = {"color": "0.6", "lw": 0.8, "label": "uncontrolled"}
+
+
+def _time_axis(n: int, spm: int) -> np.ndarray:
+    return np.arange(1, n + 1) / spm
+
+
+def _fig_time(plt, path, title, series, ref, spm):
+    def panel(ax, lab, arr):
+        ax.plot(_time_axis(ref.shape[0], spm), ref, **REF_STYLE)
+        ax.plot(_time_axis(arr.shape[0], spm), arr, lw=0.8, color="C0", label=lab)
+        ax.set_ylabel("y1 [b_c]")
+
+    _stacked_figure(plt, path, title, series, panel, "time [mesh periods]")
+
+
+def _stacked_figure(plt, path, title, series, panel, xlabel):
+    """One panel per ``(label, array)`` of ``series``, stacked with a shared x axis, saved to ``path``."""
+    n = max(1, len(series))
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.7 * n + 0.6), sharex=True, squeeze=False)
+    for ax, (lab, arr) in zip(axes[:, 0], series, strict=False):
+        panel(ax, lab, arr)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _final(arr: np.ndarray, spec: EpisodeSpec) -> np.ndarray | None:
+    """The final window of a time history, or None when the episode stopped early."""
+    if arr.shape[0] < spec.n_samples:
+        return None
+    return final_window(arr, spec.final_window_samples, spec.n_samples)
+
+
+def _fig_fft(plt, path, title, series, ref, spec):
+    r = _final(ref, spec)
+
+    def panel(ax, lab, arr):
+        if r is not None:
+            o, a = amplitude_spectrum(r, spec.env.samples_per_mesh)
+            ax.semilogy(o[1:], a[1:], **REF_STYLE)
+        x = _final(arr, spec)
+        if x is not None:
+            o, a = amplitude_spectrum(x, spec.env.samples_per_mesh)
+            ax.semilogy(o[1:], a[1:], lw=0.8, color="C0", label=lab)
+        else:
+            ax.text(0.5, 0.5, f"{lab}: diverged", transform=ax.transAxes, ha="center")
+        ax.set_ylabel("amplitude [b_c]")
+
+    _stacked_figure(plt, path, title, series, panel, "frequency [mesh orders]")
+
+
+def fig_groups(plt, path, title, series, ylabel="group RMS [b_c]"):
+    fig, ax = plt.subplots(figsize=(8, 3))
+    n = max(1, len(series))
+    width = 0.85 / n
+    for i, (lab, g) in enumerate(series):
+        g = np.asarray(g, dtype=float)
+        x = np.arange(1, g.shape[0] + 1) + (i - (n - 1) / 2) * width
+        ax.bar(x, g, width=width, label=lab, color="0.6" if lab == "uncontrolled" else f"C{i}")
+    ax.set_yscale("log")
+    ax.set_xlabel("group (40 equal parts of the episode)")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=7, ncol=min(4, n))
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _fig_compare(plt, path, title, panels, spec):
+    """Paper Figs. 14-16: per step size, time history and FFT of uncontrolled / FxLMS / VSMFxLMS."""
+    fig, axes = plt.subplots(2, len(panels), figsize=(5.5 * len(panels), 5.5), squeeze=False)
+    for j, (sub, series) in enumerate(panels):
+        ax_t, ax_f = axes[0, j], axes[1, j]
+        for i, (lab, arr) in enumerate(series):
+            style = dict(REF_STYLE) if lab == "uncontrolled" else {"lw": 0.8, "color": f"C{i}", "label": lab}
+            ax_t.plot(_time_axis(arr.shape[0], spec.env.samples_per_mesh), arr, **style)
+            x = _final(arr, spec)
+            if x is not None:
+                o, a = amplitude_spectrum(x, spec.env.samples_per_mesh)
+                ax_f.semilogy(o[1:], a[1:], **style)
+        ax_t.set_title(sub, fontsize=9)
+        ax_t.set_xlabel("time [mesh periods]")
+        ax_t.set_ylabel("y1 [b_c]")
+        ax_f.set_xlabel("frequency [mesh orders] (final window)")
+        ax_f.set_ylabel("amplitude [b_c]")
+        ax_t.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _first_seed_arrays(out: Path, rows: list[dict[str, Any]]):
+    """{(label, frequency): (e, reference e)} for the smallest seed with a result."""
+    cache = Path(out) / "cache"
+    best: dict[tuple[str, float], dict[str, Any]] = {}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        k = (r["label"], float(r["frequency"]))
+        if k not in best or r["seed"] < best[k]["seed"]:
+            best[k] = r
+    arrays = {}
+    for k, r in best.items():
+        a, ref = load_arrays(cache, r["key"]), load_arrays(cache, r["reference_key"])
+        if a is not None and ref is not None:
+            arrays[k] = (a["e"], ref["e"])
+    return arrays
+
+
+def make_figures(out: Path, rows: list[dict[str, Any]], manifest: dict[str, Any], progress: bool) -> list[str]:
+    """Draw every figure of the report into ``out/figures``; return the Markdown lines that show them."""
+    from tqdm.auto import tqdm
+
+    plt = pyplot()
+    fig_dir = out / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    spec0 = EpisodeSpec.from_dict(manifest["spec"])
+    std = [r for r in rows if r["group"] == "standard"]
+    ctx = {"plt": plt, "dir": fig_dir, "arrays": _first_seed_arrays(out, rows), "rows": rows, "std": std,
+           "reference": manifest["reference"], "agg": aggregate(std),
+           "labels": [lab for lab in dict.fromkeys(r["label"] for r in std) if lab != manifest["reference"]],
+           "claim_agg": aggregate(rows, by="claim_run"),
+           "claim_label": {r["claim_run"]: r["label"] for r in rows if r.get("claim_run")}}
+    jobs = [(_standard_figures, f) for f in sorted({float(r["frequency"]) for r in std})]
+    jobs += [(_compare_figure, f) for f in claims_mod.ALL]
+    jobs += [(_momentum_figures, f) for f in claims_mod.ALL]
+    lines: list[str] = []
+    for draw, f in tqdm(jobs, desc="figures", disable=not progress, leave=False):
+        lines += draw(ctx, spec0.with_(frequency=f), f, f"{f:g}".replace(".", "p"))
+    return lines
+
+
+def _reference_groups(ctx: dict[str, Any], f: float) -> list[tuple[str, Any]]:
+    ref_agg = ctx["agg"].get((ctx["reference"], f))
+    return [("uncontrolled", ref_agg["group_rms"])] if ref_agg and ref_agg.get("group_rms") else []
+
+
+def _standard_figures(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str) -> list[str]:
+    """Time history, FFT and 40-group RMS of every standard controller at ``f``."""
+    arrays, labels, agg, plt, fig_dir = ctx["arrays"], ctx["labels"], ctx["agg"], ctx["plt"], ctx["dir"]
+    series = [(lab, arrays[(lab, f)][0]) for lab in labels if (lab, f) in arrays]
+    ref = next((arrays[(lab, f)][1] for lab in labels if (lab, f) in arrays), None)
+    if ref is None:
+        ref_key = (ctx["reference"], f)
+        ref = arrays[ref_key][1] if ref_key in arrays else None
+    if ref is None:
+        return []
+    lines = [f"### Omega = {f:g}\n"]
+    name = f"time_{tag}.png"
+    _fig_time(plt, fig_dir / name, f"Omega = {f:g}: bearing displacement y1, seed "
+              f"{min(r['seed'] for r in ctx['std'])}", series, ref, spec.env.samples_per_mesh)
+    lines.append(f"![time history at {f:g}](figures/{name})\n")
+    name = f"fft_{tag}.png"
+    _fig_fft(plt, fig_dir / name, f"Omega = {f:g}: FFT spectrum of y1, final window", series, ref, spec)
+    lines.append(f"![FFT spectrum at {f:g}](figures/{name})\n")
+    gser = _reference_groups(ctx, f)
+    gser += [(lab, agg[(lab, f)]["group_rms"]) for lab in labels
+             if (lab, f) in agg and agg[(lab, f)].get("group_rms")]
+    name = f"groups_{tag}.png"
+    fig_groups(plt, fig_dir / name, f"Omega = {f:g}: 40-group RMS of y1 (seed mean)", gser)
+    lines.append(f"![40-group RMS at {f:g}](figures/{name})\n")
+    return lines
+
+
+def _compare_figure(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str) -> list[str]:
+    """Paper Figs. 14-16: FxLMS against VSMFxLMS at step sizes 1e-3 and 1e-6 (claim runs)."""
+    arrays, claim_label = ctx["arrays"], ctx["claim_label"]
+    panels = []
+    for step in ("1e-3", "1e-6"):
+        kf, kv = (claim_label.get(f"fxlms_{step}"), f), (claim_label.get(f"vsm_{step}"), f)
+        if kf in arrays and kv in arrays:
+            panels.append((f"step size {step}", [("uncontrolled", arrays[kf][1]), ("FxLMS", arrays[kf][0]),
+                                                 ("VSMFxLMS", arrays[kv][0])]))
+    if not panels:
+        return []
+    fig_no = {0.52: 14, 1.05: 15, 2.49: 16}[f]
+    name = f"compare_{tag}.png"
+    _fig_compare(ctx["plt"], ctx["dir"] / name, f"FxLMS vs VSMFxLMS at Omega = {f:g} (paper Fig. {fig_no})",
+                 panels, spec)
+    return [f"![FxLMS vs VSMFxLMS at {f:g} (paper Fig. {fig_no})](figures/{name})\n"]
+
+
+def _momentum_figures(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str) -> list[str]:
+    """Paper Figs. 12-13: 40-group RMS of FxLMS with momentum (claim runs, seed means)."""
+    claim_agg = ctx["claim_agg"]
+    lines = []
+    sets = [("1e-6", claims_mod.MOMENTA)] + ([("1e-3", (0.0, 0.8))] if f == claims_mod.F1 else [])
+    for step, etas in sets:
+        names = [(f"eta = {e:g}", f"fxlms_{step}_eta{e:g}") for e in etas]
+        have = [(lab, n) for lab, n in names if (n, f) in claim_agg and claim_agg[(n, f)].get("group_rms")]
+        if not have:
+            continue
+        gser = _reference_groups(ctx, f) + [(lab, claim_agg[(n, f)]["group_rms"]) for lab, n in have]
+        fig_no = 13 if step == "1e-3" else 12
+        name = f"momentum_{step}_{tag}.png"
+        fig_groups(ctx["plt"], ctx["dir"] / name, f"FxLMS step {step} with momentum at Omega = {f:g} "
+                   f"(paper Fig. {fig_no}, seed mean)", gser)
+        lines.append(f"![momentum, step {step}, {f:g} (paper Fig. {fig_no})](figures/{name})\n")
+    return lines

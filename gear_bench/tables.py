@@ -1,0 +1,222 @@
+"""Results tables: one row per episode, seed means, the summary table, ``*.csv`` / ``*.json``.
+
+Every number comes from the stored results of the runs a manifest lists (``run.json`` of
+``gear-bench run``, ``sweep.json`` of ``gear-bench sweep``) and from :func:`.metrics.compare`;
+none is typed in. :func:`load_rows` reads a manifest and its rows for both reports.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .metrics import compare, number
+from .runner import load_result
+
+__all__ = ["SUMMARY_COLUMNS", "load_manifest", "load_rows", "build_rows", "aggregate", "summary_table",
+           "write_tables"]
+
+SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    # (aggregate key, header, format)
+    ("rms_reduction_db", "RMS dB (AC)", "{:+.1f}"),
+    ("rms_reduction_full_db", "RMS dB (full)", "{:+.1f}"),
+    ("dte_rms_change_db", "DTE dB (AC)", "{:+.1f}"),
+    ("mesh_force_rms_change_db", "mesh force dB (AC)", "{:+.1f}"),
+    ("peak_reduction_db", "peak dB", "{:+.1f}"),
+    ("convergence_periods", "conv. (mesh per.)", "{:.0f}"),
+    ("control_rms", "force RMS N", "{:.0f}"),
+    ("saturation_fraction", "sat. %", "{:.1%}"),
+    ("prepare_cost_samples", "prep. samples", "{:.0f}"),
+    ("prepare_wall_s", "prep. s", "{:.2f}"),
+    ("wall_s", "episode s", "{:.2f}"),
+)
+
+SCALAR_STATS = ("rms", "rms_full", "rms_all_sensors", "dte_rms", "dte_rms_full", "mesh_force_rms",
+                "mesh_force_rms_full", "control_rms", "control_rms_episode", "control_peak",
+                "saturation_fraction", "peak_amplitude", "peak_order", "off_harmonic_rms",
+                "harmonic1_amplitude", "harmonic2_amplitude", "harmonic3_amplitude", "convergence_periods",
+                "convergence_s", "late_growth_db", "unstable", "diverged", "controller_diverged", "n_done",
+                "n_requested")
+
+
+def load_manifest(out: Path, name: str) -> dict[str, Any] | None:
+    path = Path(out) / name
+    if not path.is_file():
+        return None
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def load_rows(out: str | Path, manifest_name: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The manifest ``manifest_name`` (``run.json`` / ``sweep.json``) of ``out`` and its :func:`build_rows`.
+
+    Raises ``ValueError`` saying which command writes the manifest when ``out`` holds none.
+    """
+    manifest = load_manifest(Path(out), manifest_name)
+    if manifest is None:
+        command = Path(manifest_name).stem  # run.json -> gear-bench run
+        raise ValueError(f"{out} holds no {manifest_name}: run `gear-bench {command} --out {out}` first")
+    return manifest, build_rows(Path(out), manifest)
+
+
+# -- rows ---------------------------------------------------------------------------------------------
+def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per manifest entry (label x frequency x seed) with all metrics of :mod:`.metrics`."""
+    cache = Path(out) / "cache"
+    loaded: dict[str, dict[str, Any] | None] = {}
+
+    def get(key: str) -> dict[str, Any] | None:
+        if key not in loaded:
+            loaded[key] = load_result(cache, key) or _load_failed(cache, key)
+        return loaded[key]
+
+    rows = []
+    for t in manifest["tasks"]:
+        res = get(t["key"])
+        ref = get(t["reference_key"])
+        row: dict[str, Any] = {
+            "label": t["label"], "group": t["group"], "controller": t["controller"],
+            "kwargs": json.dumps(t["kwargs"], sort_keys=True), "frequency": t["frequency"], "seed": t["seed"],
+            "claim_run": t.get("claim_run") or "", "key": t["key"], "reference_key": t["reference_key"],
+        }
+        if res is None:
+            row.update(status="missing", message="no result in the cache (run interrupted?)")
+            rows.append(row)
+            continue
+        row.update(status=res["status"], message=res.get("message", ""))
+        if res["status"] == "ok":
+            st = res["stats"]
+            for k in SCALAR_STATS:
+                row[k] = st.get(k)
+            row["group_rms"] = st.get("group_rms")
+            for k in ("wall_s", "samples_per_s", "prepare_wall_s"):
+                row[k] = res.get(k)
+            for k, v in (res.get("prepare") or {}).items():
+                if isinstance(v, (int, float, str, bool)) or v is None:
+                    row["prepare_cost_" + k] = v
+            if ref is not None and ref.get("status") == "ok":
+                row.update(compare(st, ref["stats"]))
+            else:
+                row["message"] = (row["message"] + "; " if row["message"] else "") + "reference run missing"
+        rows.append(row)
+    return rows
+
+
+def _load_failed(cache: Path, key: str) -> dict[str, Any] | None:
+    try:
+        with open(cache / f"{key}.json") as fh:
+            res = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return res if isinstance(res, dict) and res.get("key") == key else None
+
+
+def aggregate(rows: list[dict[str, Any]], by: str = "label") -> dict[tuple[str, float], dict[str, Any]]:
+    """Seed averages per (``by``, frequency): means over seeds (NaN-skipping) and counts."""
+    groups: dict[tuple[str, float], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if by == "claim_run" and not r.get("claim_run"):
+            continue
+        groups[(r[by], float(r["frequency"]))].append(r)
+    out = {}
+    for k, rs in groups.items():
+        ok = [r for r in rs if r["status"] == "ok"]
+        agg: dict[str, Any] = {"n": len(rs), "n_ok": len(ok), "status": _status(rs),
+                               "diverged_n": sum(bool(r.get("diverged")) for r in ok),
+                               "unstable_n": sum(bool(r.get("unstable")) for r in ok),
+                               "controller_diverged_n": sum(bool(r.get("controller_diverged")) for r in ok),
+                               "message": "; ".join(sorted({r["message"] for r in rs if r.get("message")}))}
+        keys = set().union(*(r.keys() for r in ok)) if ok else set()
+        for key in keys:
+            vals = [number(r.get(key)) for r in ok]
+            if key in ("group_rms",) or all(isinstance(r.get(key), str) for r in ok):
+                continue
+            finite = [v for v in vals if math.isfinite(v)]
+            agg[key] = float(np.mean(finite)) if finite else math.nan
+        g = [np.asarray(r["group_rms"], dtype=float) for r in ok if r.get("group_rms")]
+        if g:
+            q = max(1, g[0].shape[0] // 4)
+            agg["group_rms"] = np.nanmean(np.vstack(g), axis=0).tolist()
+            agg["first_quarter_rms"] = float(np.nanmean([np.nanmean(x[:q]) for x in g]))
+        else:
+            agg["first_quarter_rms"] = math.nan
+        out[k] = agg
+    return out
+
+
+def _status(rs: list[dict[str, Any]]) -> str:
+    s = {r["status"] for r in rs}
+    return "ok" if s == {"ok"} else "/".join(sorted(s))
+
+
+# -- tables and files ---------------------------------------------------------------------------------------------
+def _cell(agg: dict[str, Any], key: str, fmt: str) -> str:
+    v = agg.get(key, math.nan)
+    return "n/a" if v is None or not math.isfinite(number(v)) else fmt.format(v)
+
+
+def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown: bool = True) -> str:
+    """The summary table: seed means per controller and frequency."""
+    sel = [r for r in rows if r["group"] == group]
+    agg = aggregate(sel)
+    labels = list(dict.fromkeys(r["label"] for r in sel))
+    freqs = sorted({float(r["frequency"]) for r in sel})
+    header = ["controller", "Omega", "seeds"] + [h for _, h, _ in SUMMARY_COLUMNS] + ["diverged", "filter div."]
+    lines = []
+    for f in freqs:
+        for lab in labels:
+            a = agg.get((lab, f))
+            if a is None:
+                continue
+            if a["n_ok"] == 0:
+                cells = [lab, f"{f:g}", f"0/{a['n']}"] + ["-"] * len(SUMMARY_COLUMNS) + [a["status"], "-"]
+            else:
+                cells = ([lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
+                         + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS]
+                         + [f"{a['diverged_n']}/{a['n_ok']}", f"{a['controller_diverged_n']}/{a['n_ok']}"])
+            lines.append(cells)
+    if markdown:
+        out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        out += ["| " + " | ".join(c) + " |" for c in lines]
+        return "\n".join(out)
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *lines, strict=True)]
+    fmt_line = "  ".join("{:<" + str(w) + "}" for w in widths)
+    return "\n".join([fmt_line.format(*header), fmt_line.format(*["-" * w for w in widths])]
+                     + [fmt_line.format(*c) for c in lines])
+
+
+def write_tables(out: Path, rows: list[dict[str, Any]], stem: str) -> None:
+    cols: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in cols and k != "group_rms":
+                cols.append(k)
+    with open(out / f"{stem}.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _csv(r.get(k)) for k in cols})
+    with open(out / f"{stem}.json", "w") as fh:
+        json.dump([{k: _json(v) for k, v in r.items()} for r in rows], fh, indent=1)
+
+
+def _csv(v: Any) -> Any:
+    if v is None:
+        return ""
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan"
+    return v
+
+
+def _json(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_json(x) for x in v]
+    return v
