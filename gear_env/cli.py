@@ -5,6 +5,11 @@ Examples::
     gear-dynamics bifurcation --omega 0.3:3.0:0.01 --out figs --jobs 2
     gear-dynamics classify --omega 1.05 --out figs
     gear-dynamics classify --omega 2.49 --set mesh.damping_ratio=0.02 --params my.toml
+    gear-dynamics classify --omega 1.05 --burn-in-periods 10000 --points 4096
+
+``--omega`` gives the excitation frequency ``Omega`` (the Python argument
+``excitation_frequency``). ``--burn-in-periods`` (mesh periods discarded before recording)
+was called ``--transient``; the old flag still works as a deprecated alias.
 """
 
 from __future__ import annotations
@@ -89,8 +94,10 @@ def make_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, required=True, help="output directory (created)")
     b.add_argument("--jobs", type=_positive_int("--jobs"), default=2,
                    help="parallel processes; the two sweep directions run in parallel (default 2)")
-    b.add_argument("--transient", type=_positive_int("--transient", 0), default=500,
-                   help="mesh periods discarded at each frequency (default 500)")
+    b.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods",
+                   type=_positive_int("--burn-in-periods", 0), default=500, metavar="N",
+                   help="mesh periods discarded at each frequency (default 500; --transient is a "
+                        "deprecated alias)")
     b.add_argument("--record", type=_positive_int("--record", 16), default=200,
                    help="mesh periods recorded at each frequency (default 200)")
     b.add_argument("--direction", choices=("both", "up", "down"), default="both",
@@ -104,8 +111,10 @@ def make_parser() -> argparse.ArgumentParser:
                                    "write time-history, spectrum and Poincare-section PNGs.")
     c.add_argument("--omega", required=True, help="frequency, or a comma list / start:stop:step")
     c.add_argument("--out", type=Path, default=None, help="directory for state_<Omega>.png and JSON")
-    c.add_argument("--transient", type=_positive_int("--transient", 0), default=1500,
-                   help="mesh periods of transient from the static equilibrium (default 1500)")
+    c.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods",
+                   type=_positive_int("--burn-in-periods", 0), default=1500, metavar="N",
+                   help="mesh periods of burn-in from the static equilibrium (default 1500, the "
+                        "environment's burn-in; --transient is a deprecated alias)")
     c.add_argument("--points", type=_positive_int("--points", 64), default=2048,
                    help="Poincare points recorded (default 2048)")
     c.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -120,13 +129,13 @@ def _bifurcation(args: argparse.Namespace, params: GearParams) -> int:
     directions = ("up", "down") if args.direction == "both" else (args.direction,)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    res = bifurcation_sweep(params, omegas, directions=directions, transient=args.transient,
+    res = bifurcation_sweep(params, omegas, directions=directions, burn_in_periods=args.burn_in_periods,
                             record=args.record, substeps=args.substeps, jobs=args.jobs,
                             progress=not args.no_progress)
     elapsed = time.perf_counter() - t0
     data: dict[str, np.ndarray] = {}
     for d, r in res.items():
-        data[f"{d}_omega"] = r.omegas
+        data[f"{d}_omega"] = r.excitation_frequencies
         data[f"{d}_poincare_te"] = r.poincare_te
         data[f"{d}_spectrum"] = r.spectrum.astype(np.float32)
         data[f"{d}_points"] = r.points
@@ -137,7 +146,7 @@ def _bifurcation(args: argparse.Namespace, params: GearParams) -> int:
         w = csv.writer(fh)
         w.writerow(["direction", "omega", "period", "distinct_points", "te_min", "te_max"])
         for d, r in res.items():
-            for i, om in enumerate(r.omegas):
+            for i, om in enumerate(r.excitation_frequencies):
                 te = r.poincare_te[i]
                 ok = np.isfinite(te).all()
                 w.writerow([d, f"{om:.6g}", int(r.period[i]), int(r.points[i]),
@@ -157,7 +166,7 @@ def _classify(args: argparse.Namespace, params: GearParams) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     results = []
     for om in omegas:
-        res, data = classify(params, float(om), transient=args.transient, n_points=args.points,
+        res, data = classify(params, float(om), burn_in_periods=args.burn_in_periods, n_points=args.points,
                              substeps=args.substeps, return_data=True)
         results.append(res.to_dict())
         if not args.json:

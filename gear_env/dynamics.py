@@ -61,6 +61,8 @@ __all__ = [
     "rhs",
     "advance",
     "rollout",
+    "geometric_transmission_error",
+    "transmission_error_at",
     "transmission_error",
     "mesh_force",
     "phase_grid",
@@ -119,6 +121,27 @@ def _pair_stiffness(p, xi):
     return p[_kp] * (1.0 - a * u * u) / (1.0 - a / 3.0)
 
 
+@nb.njit(cache=True, inline="always")
+def geometric_transmission_error(x, off, p):
+    """Geometric transmission error ``y1 - y2 + rb1 th1 - rb2 th2`` of the state ``x`` (16,).
+
+    ``off = 0`` reads the positions (m), ``off = 8`` the velocities (its rate, m/s). This is
+    the one place the mesh coordinate is written; every other use calls it (or
+    :func:`transmission_error_at`, :func:`transmission_error`).
+    """
+    return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
+
+
+@nb.njit(cache=True, inline="always")
+def transmission_error_at(x, s, p):
+    """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m).
+
+    One state ``x`` (16,) at mesh phase ``s`` (mesh periods); compiled and inlined where it
+    is called (the recorded-array form is :func:`transmission_error`).
+    """
+    return geometric_transmission_error(x, 0, p) - p[_e0] * math.sin(TWO_PI * s)
+
+
 @nb.njit(cache=True)
 def mesh_forces(x, s, s_ref, p):
     """Mesh and friction forces: ``(F1, F2, Ff1, Ff2, L11, L12, Y, Ydot)``.
@@ -127,13 +150,11 @@ def mesh_forces(x, s, s_ref, p):
     that selects the discrete branches (pairs in contact, friction direction): the midpoint
     of the current RK4 step, so a step never straddles a switch.
     """
-    rb1 = p[_rb1]
-    rb2 = p[_rb2]
     arg = TWO_PI * s
     e = p[_e0] * math.sin(arg)
     edot = p[_e0] * TWO_PI / p[_Tmesh] * math.cos(arg)
-    Y = x[2] - x[5] + rb1 * x[3] - rb2 * x[6] - e
-    Yd = x[10] - x[13] + rb1 * x[11] - rb2 * x[14] - edot
+    Y = geometric_transmission_error(x, 0, p) - e
+    Yd = geometric_transmission_error(x, 8, p) - edot
     two = s_ref < p[_eps] - 1.0
     L11 = p[_L0] + p[_pb] * s
     L12 = L11 + p[_pb]
@@ -251,8 +272,22 @@ def is_diverged(x, p):
     lim = DIVERGENCE_DISPLACEMENT
     if abs(x[1]) > lim or abs(x[2]) > lim or abs(x[4]) > lim or abs(x[5]) > lim:
         return True
-    Y = x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6]
-    return abs(Y) > lim
+    return abs(geometric_transmission_error(x, 0, p)) > lim
+
+
+@nb.njit(cache=True, inline="always")
+def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
+    """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store ``x`` in ``record[i]``.
+
+    ``record`` of shape ``(0, 16)`` stores nothing. Returns ``(step, diverged)``: the state is
+    stored before the divergence check, so the record ends with the diverged state.
+    """
+    step = advance(x, step, n_steps, u, p, grid, work)
+    remove_rigid_rotation(x, p)
+    if record.shape[0] > 0:
+        for c in range(N_STATE):
+            record[i, c] = x[c]
+    return step, is_diverged(x, p)
 
 
 @nb.njit(cache=True)
@@ -268,17 +303,12 @@ def rollout(x, step, n_samples, substeps, forces, p, grid, record):
     work = np.empty((5, N_STATE))
     u = np.zeros(4)
     use_f = forces.shape[0] > 0
-    rec = record.shape[0] > 0
     for i in range(n_samples):
         if use_f:
             for c in range(4):
                 u[c] = forces[i, c]
-        step = advance(x, step, substeps, u, p, grid, work)
-        remove_rigid_rotation(x, p)
-        if rec:
-            for c in range(N_STATE):
-                record[i, c] = x[c]
-        if is_diverged(x, p):
+        step, diverged = advance_and_record(x, step, substeps, u, p, grid, work, record, i)
+        if diverged:
             return step, i + 1, STATUS_DIVERGED
     return step, n_samples, STATUS_OK
 
@@ -313,11 +343,27 @@ def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarra
 
 
 def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:
-    """Dynamic transmission error ``Y`` (m) of states (..., 16) at mesh phases ``s``."""
-    states = np.asarray(states)
-    e = p[_e0] * np.sin(TWO_PI * np.asarray(s))
-    return (states[..., 2] - states[..., 5] + p[_rb1] * states[..., 3]
-            - p[_rb2] * states[..., 6] - e)
+    """Dynamic transmission error ``Y`` (m) of recorded states (..., 16) at mesh phases ``s``.
+
+    ``s`` (mesh periods) broadcasts against ``states[..., 0]``; the result has that shape.
+    Element by element the value is :func:`transmission_error_at`.
+    """
+    states = np.asarray(states, dtype=np.float64)
+    if states.shape[-1:] != (N_STATE,):
+        raise ValueError(f"states must have shape (..., {N_STATE}), got {states.shape}")
+    shape = states.shape[:-1]
+    phases = np.broadcast_to(np.asarray(s, dtype=np.float64), shape)
+    flat = np.ascontiguousarray(states.reshape(-1, N_STATE))
+    out = _transmission_error_many(flat, np.ascontiguousarray(phases.reshape(-1)), p)
+    return out.reshape(shape)
+
+
+@nb.njit(cache=True)
+def _transmission_error_many(states, s, p):
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        out[i] = transmission_error_at(states[i], s[i], p)
+    return out
 
 
 def mesh_force(states: np.ndarray, s: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -408,10 +454,13 @@ class GearSystem:
                                        self.grid, rec)
         return x, rec[:n_done] if record else rec, step, status
 
-    def burn_in(self, n_mesh_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-        """Uncontrolled motion from static equilibrium for ``n_mesh_periods``: ``(state, step)``."""
+    def burn_in(self, burn_in_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Uncontrolled motion from static equilibrium (or ``x0``) for ``burn_in_periods`` mesh periods.
+
+        Returns ``(state, step)``; raises ``RuntimeError`` if the motion diverges.
+        """
         x = self.static_equilibrium() if x0 is None else x0
-        xf, _, step, status = self.run(x, n_mesh_periods * self.samples_per_mesh, record=False)
+        xf, _, step, status = self.run(x, burn_in_periods * self.samples_per_mesh, record=False)
         if status != STATUS_OK:
             raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.omega}")
         return xf, step
