@@ -37,7 +37,28 @@ __all__ = [
     "GearParams",
     "DEFAULT_PARAMS",
     "KERNEL_LAYOUT",
+    "load_toml",
 ]
+
+
+def load_toml(text: str, source: str = "<string>") -> dict[str, Any]:
+    """Parse TOML: ``tomllib`` (Python >= 3.11), else the ``tomli`` package it came from.
+
+    Raises ``ValueError`` naming ``source`` when neither is available (Python 3.10 without
+    ``pip install tomli``) or the text is not valid TOML.
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        try:
+            import tomli as tomllib
+        except ModuleNotFoundError:
+            raise ValueError(f"reading {source} needs Python >= 3.11 or the tomli package "
+                             "(pip install tomli); JSON works everywhere") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{source} is not valid TOML: {exc}") from None
 
 
 def _check(name: str, value: float, low: float, high: float, *, low_open: bool = False,
@@ -291,13 +312,13 @@ class GearParams:
         return 2.0 * self.mesh.damping_ratio * math.sqrt(
             self.mean_mesh_stiffness * self.geometry.equivalent_mass)
 
-    def mesh_frequency(self, omega: float) -> float:
+    def mesh_frequency(self, excitation_frequency: float) -> float:
         """Mesh frequency in Hz for the dimensionless excitation frequency ``Omega``."""
-        return omega * self.natural_frequency / (2.0 * math.pi)
+        return excitation_frequency * self.natural_frequency / (2.0 * math.pi)
 
-    def kernel_vector(self, omega: float) -> np.ndarray:
-        """Flat float64 vector for the compiled kernels (see ``KERNEL_LAYOUT``)."""
-        _check("excitation_frequency", omega, 0.0, 20.0, low_open=True)
+    def kernel_vector(self, excitation_frequency: float) -> np.ndarray:
+        """Flat float64 vector for the compiled kernels (see ``KERNEL_LAYOUT``) at ``Omega``."""
+        _check("excitation_frequency", excitation_frequency, 0.0, 20.0, low_open=True)
         g, b, s = self.geometry, self.bearing, self.shaft
         i_eq1 = s.inertia_motor * g.inertia_pinion / (s.inertia_motor + g.inertia_pinion)
         i_eq2 = g.inertia_gear * s.inertia_load / (g.inertia_gear + s.inertia_load)
@@ -321,7 +342,7 @@ class GearParams:
             "L0": g.contact_start, "pb": g.base_pitch,
             "asin": g.centre_distance * math.sin(g.pressure_angle),
             "pitch_arm": g.pitch_point_arm, "eps": g.contact_ratio,
-            "T_mesh": 1.0 / self.mesh_frequency(omega),
+            "T_mesh": 1.0 / self.mesh_frequency(excitation_frequency),
         }
         return np.array([vals[k] for k in KERNEL_LAYOUT], dtype=np.float64)
 
@@ -376,9 +397,7 @@ class GearParams:
             raise ValueError(f"parameter file {str(path)!r} does not exist")
         text = path.read_text()
         if path.suffix.lower() == ".toml":
-            import tomllib
-
-            data = tomllib.loads(text)
+            data = load_toml(text, str(path))
         else:
             data = json.loads(text)
         return cls.from_dict(data)

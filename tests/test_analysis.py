@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -48,7 +51,7 @@ def test_environment_start_is_on_the_stated_attractor():
         assert env.system.steps_per_mesh == 200 and env.burn_in_periods == 1500
         x, step = starting_state(env.system, env.burn_in_periods)
         assert step % env.system.steps_per_mesh == 0
-        res = classify(env.params, omega, transient=0, x0=x, n_points=1024)
+        res = classify(env.params, omega, burn_in_periods=0, x0=x, n_points=1024)
         assert res.state == EXPECTED[omega], res.summary()
 
 
@@ -125,8 +128,8 @@ def test_bad_input():
     with pytest.raises(ValueError, match="frequency range"):
         parse_omega_range("abc")
     assert len(parse_omega_range("0.3:3.0:0.01")) == 271
-    with pytest.raises(ValueError, match="transient"):
-        classify(DEFAULT_PARAMS, 1.0, transient=-1)
+    with pytest.raises(ValueError, match="burn_in_periods"):
+        classify(DEFAULT_PARAMS, 1.0, burn_in_periods=-1)
     with pytest.raises(ValueError, match="direction"):
         bifurcation_sweep(DEFAULT_PARAMS, [1.0], directions=("sideways",))
     with pytest.raises(ValueError, match="at least 64"):
@@ -135,8 +138,9 @@ def test_bad_input():
 
 def test_sweep_continuation_and_directions():
     res = bifurcation_sweep(DEFAULT_PARAMS, np.array([0.50, 0.52]), directions=("up", "down"),
-                            transient=100, record=32, jobs=1)
-    assert list(res["up"].omegas) == [0.50, 0.52] and list(res["down"].omegas) == [0.52, 0.50]
+                            burn_in_periods=100, record=32, jobs=1)
+    assert list(res["up"].excitation_frequencies) == [0.50, 0.52]
+    assert list(res["down"].excitation_frequencies) == [0.52, 0.50]
     assert res["up"].poincare_te.shape == (2, 32)
     assert np.all(res["up"].period == 1)  # period-1 at 0.50-0.52
     # the same frequency reached from both sides lands on the same period-1 orbit
@@ -166,7 +170,7 @@ def test_cli_bad_arguments(capsys):
 
 def test_cli_tiny_runs_write_files(tmp_path, capsys):
     assert cli_main(["bifurcation", "--omega", "0.50:0.52:0.02", "--out", str(tmp_path), "--jobs", "1",
-                     "--transient", "20", "--record", "16", "--no-progress"]) == 0
+                     "--burn-in-periods", "20", "--record", "16", "--no-progress"]) == 0
     for name in ("bifurcation.png", "waterfall.png", "bifurcation.npz", "bifurcation.csv"):
         assert (tmp_path / name).stat().st_size > 0
     data = np.load(tmp_path / "bifurcation.npz")
@@ -174,7 +178,45 @@ def test_cli_tiny_runs_write_files(tmp_path, capsys):
     assert len((tmp_path / "bifurcation.csv").read_text().splitlines()) == 1 + 4
     params = tmp_path / "p.json"
     params.write_text('{"mesh": {"damping_ratio": 0.05}}')
-    assert cli_main(["classify", "--omega", "0.52", "--out", str(tmp_path), "--transient", "200",
+    assert cli_main(["classify", "--omega", "0.52", "--out", str(tmp_path), "--burn-in-periods", "200",
                      "--points", "128", "--params", str(params)]) == 0
     out = capsys.readouterr().out
     assert "period-1" in out and (tmp_path / "state_0.52.png").stat().st_size > 0
+    # the JSON keeps its published keys
+    saved = json.loads((tmp_path / "state_0.52.json").read_text())
+    assert saved["omega"] == 0.52 and saved["transient"] == 200 and "burn_in_periods" not in saved
+
+
+# -- the old argument names still work, with a warning -----------------------------------------------
+def test_transient_is_a_deprecated_alias_of_burn_in_periods():
+    with pytest.warns(DeprecationWarning, match="burn_in_periods"):
+        old = classify(DEFAULT_PARAMS, 0.52, transient=300, n_points=128)
+    new = classify(DEFAULT_PARAMS, 0.52, burn_in_periods=300, n_points=128)
+    assert old == new and new.burn_in_periods == 300 and new.to_dict()["transient"] == 300
+    with pytest.raises(ValueError, match="transient"):  # errors name the argument the caller gave
+        with pytest.warns(DeprecationWarning):
+            classify(DEFAULT_PARAMS, 1.0, transient=-1)
+    with pytest.raises(ValueError, match="not both"):
+        classify(DEFAULT_PARAMS, 1.0, burn_in_periods=10, transient=10)
+    with pytest.warns(DeprecationWarning, match="deprecated") as caught:
+        old_sweep = bifurcation_sweep(DEFAULT_PARAMS, [0.52], transient=20, first_transient=30, record=16)
+    assert sorted(str(w.message).split("=")[0] for w in caught) == ["first_transient", "transient"]
+    new_sweep = bifurcation_sweep(DEFAULT_PARAMS, [0.52], burn_in_periods=20, first_burn_in_periods=30, record=16)
+    assert np.array_equal(old_sweep["up"].poincare_te, new_sweep["up"].poincare_te)
+    assert old_sweep["up"].omegas is old_sweep["up"].excitation_frequencies
+
+
+def test_cli_transient_flag_still_works(capsys):
+    argv = ["classify", "--omega", "0.52", "--points", "128"]
+    assert cli_main([*argv, "--transient", "300"]) == 0
+    old = capsys.readouterr().out
+    assert cli_main([*argv, "--burn-in-periods", "300"]) == 0
+    assert capsys.readouterr().out == old and "period-1" in old
+    with pytest.raises(SystemExit):
+        cli_main(["classify", "--help"])
+    assert "--burn-in-periods" in capsys.readouterr().out
+
+
+def test_importing_the_analysis_does_not_load_matplotlib():
+    code = "import sys, gear_env.analysis; assert 'matplotlib' not in sys.modules, 'matplotlib loaded'"
+    subprocess.run([sys.executable, "-c", code], check=True)

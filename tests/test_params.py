@@ -77,3 +77,24 @@ def test_kernel_vector_is_finite_and_params_are_frozen():
         p.kernel_vector(-1.0)
     with pytest.raises(AttributeError):
         p.mesh.pair_stiffness = 1.0  # type: ignore[misc]
+
+
+def test_toml_reader_falls_back_to_tomli_and_says_what_is_missing(monkeypatch, tmp_path):
+    import sys
+
+    from gear_env.params import load_toml
+
+    tomllib = pytest.importorskip("tomllib")  # the real parser stands in for tomli below
+
+    path = tmp_path / "p.toml"
+    path.write_text("[friction]\ncoefficient = 0.03\n")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_toml("[friction\n", "broken.toml")
+    monkeypatch.setitem(sys.modules, "tomllib", None)  # Python 3.10: no tomllib ...
+    monkeypatch.setitem(sys.modules, "tomli", tomllib)  # ... but the tomli package
+    assert GearParams.from_file(path).friction.coefficient == 0.03
+    monkeypatch.setitem(sys.modules, "tomli", None)  # neither
+    with pytest.raises(ValueError, match="Python >= 3.11 or the tomli package"):
+        GearParams.from_file(path)
+    (tmp_path / "p.json").write_text('{"friction": {"coefficient": 0.03}}')
+    assert GearParams.from_file(tmp_path / "p.json").friction.coefficient == 0.03  # JSON needs neither

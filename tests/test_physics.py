@@ -9,13 +9,18 @@ import pytest
 from scipy.linalg import eig
 
 from gear_env.dynamics import (
+    DIVERGENCE_DISPLACEMENT,
+    STATUS_DIVERGED,
     GearSystem,
     P,
+    geometric_transmission_error,
+    is_diverged,
     mesh_force,
     mesh_forces,
     remove_rigid_rotation,
     rhs,
     transmission_error,
+    transmission_error_at,
 )
 from gear_env.params import GearParams
 from gear_env.reference import reference_rollout
@@ -190,3 +195,50 @@ def test_rk4_matches_dop853_on_the_same_rhs():
     scale = params.static_deflection
     assert abs(y_rk4 - y_ref) / scale < 1e-5
     np.testing.assert_allclose(x_rk4[[1, 2, 4, 5]], x_ref[[1, 2, 4, 5]], atol=1e-5 * scale)
+
+
+def test_transmission_error_is_one_definition_seen_everywhere():
+    """The scalar, the recorded-array form and the mesh force's ``Y`` and ``dY/dt`` agree exactly."""
+    sys = GearSystem(GearParams(), 1.05, samples_per_mesh=20, substeps=10)
+    p = sys.p
+    rng = np.random.default_rng(3)
+    states = rng.normal(scale=1e-6, size=(40, 16))
+    phases = rng.uniform(0.0, 1.0, 40)
+    rb1, rb2, e0 = p[P.rb1], p[P.rb2], p[P.e0]
+    by_hand = states[:, 2] - states[:, 5] + rb1 * states[:, 3] - rb2 * states[:, 6] - e0 * np.sin(2 * np.pi * phases)
+    series = transmission_error(states, phases, p)
+    np.testing.assert_allclose(series, by_hand, rtol=0, atol=1e-18)
+    assert transmission_error(states.reshape(4, 10, 16), phases.reshape(4, 10), p).shape == (4, 10)
+    assert transmission_error(states, 0.25, p).shape == (40,)
+    omega_mesh = 2 * np.pi / sys.mesh_period
+    for x, s, y in zip(states, phases, series, strict=True):
+        assert transmission_error_at(x, s, p) == y
+        *_, Y, Yd = mesh_forces(x, s, s, p)
+        assert Y == y
+        edot = e0 * omega_mesh * math.cos(2 * np.pi * s)
+        assert Yd == pytest.approx(geometric_transmission_error(x, 8, p) - edot, rel=1e-12, abs=1e-18)
+    with pytest.raises(ValueError, match="shape"):
+        transmission_error(states[:, :8], phases, p)
+
+
+def test_divergence_is_read_on_the_geometric_transmission_error():
+    p = GearSystem(GearParams(), 0.52).p
+    x = np.zeros(16)
+    x[3] = 0.9 * DIVERGENCE_DISPLACEMENT / p[P.rb1]  # only the mesh coordinate is large
+    assert not is_diverged(x, p)
+    x[3] = 1.1 * DIVERGENCE_DISPLACEMENT / p[P.rb1]
+    assert geometric_transmission_error(x, 0, p) > DIVERGENCE_DISPLACEMENT and is_diverged(x, p)
+
+
+def test_rollout_records_every_sample_and_the_diverged_one():
+    sys = GearSystem(GearParams(), 0.52, samples_per_mesh=20, substeps=10)
+    x0, step = sys.burn_in(50)
+    xa, rec, _, status = sys.run(x0, 40, step)
+    xb, empty, _, _ = sys.run(x0, 40, step, record=False)
+    assert status == 0 and rec.shape == (40, 16) and empty.shape == (0, 16)
+    assert np.array_equal(xa, xb) and np.array_equal(rec[-1], xa)
+    kick = np.zeros((40, 4))
+    kick[5:, 1] = 1e9  # a force far beyond the model's range: diverges within a few samples
+    xd, rec_d, _, status_d = sys.run(x0, 40, step, forces=kick)
+    assert status_d == STATUS_DIVERGED and len(rec_d) < 40
+    assert np.array_equal(rec_d[-1], xd) and is_diverged(rec_d[-1], sys.p)
