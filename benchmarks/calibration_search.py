@@ -9,18 +9,19 @@ rejected at its first failure::
     stage 2 (200 steps/period):  2.48, 2.50 chaotic; 1.04 quasi-periodic; 0.51-0.53 period-1
     stage 3 (400 steps/period):  all nine again
 
-Classification: :func:`gear_env.analysis.classify` with 1500 transient mesh periods (the
-environment's burn-in) and 2048 Poincare points, from the static equilibrium.
+Classification: :func:`gear_env.analysis.classify` with 1500 burn-in mesh periods (the
+environment's burn-in, ``burn_in_periods``) and 2048 Poincare points, from the static
+equilibrium (``docs/calibration.md`` has the results).
 
 Candidates: a seeded random sample (uniform, log-uniform for stiffnesses) in ranges around
-set C of PHYSICS.md, all within the plausible ranges listed there (friction up to 0.095,
-boundary lubrication). ``--baseline`` evaluates only the current defaults.
+set C of the physics design notes (not shipped), all within the plausible ranges listed there
+(friction up to 0.095, boundary lubrication). ``--baseline`` evaluates only the current defaults.
 
 Usage::
 
     python benchmarks/calibration_search.py --n 120 --jobs 2 --seed 1 --out bench_out/calibration.csv
     python benchmarks/calibration_search.py --baseline --all      # the 18 checks of the defaults
-    python benchmarks/calibration_search.py --baseline --long     # long transients and records
+    python benchmarks/calibration_search.py --baseline --long     # long burn-ins and records
     python benchmarks/calibration_search.py --n 150 --around 0.04 --base excitation.amplitude_ratio=1.42
 
 Prints one line per candidate (stages passed and the numbers) and writes a CSV.
@@ -41,52 +42,28 @@ from joblib import Parallel, delayed
 from gear_env.analysis import classify
 from gear_env.params import DEFAULT_PARAMS
 
-# (name, low, high, log-scale); all inside PHYSICS.md's plausible ranges
-RANGES = [
-    ("bearing.stiffness", 4.0e8, 6.5e8, True),
-    ("bearing.damping_ratio", 0.015, 0.025, False),
-    ("mesh.damping_ratio", 0.015, 0.022, False),
-    ("excitation.amplitude_ratio", 1.30, 1.50, False),
-    ("shaft.stiffness", 3.5e4, 5.5e4, True),
-    ("shaft.inertia_motor", 0.8e-2, 1.3e-2, True),
-    ("shaft.inertia_load", 1.7e-2, 2.6e-2, True),
-    ("friction.coefficient", 0.05, 0.095, False),
+# The sampling spaces, all inside the plausible ranges of the physics design notes (not shipped):
+#   setc  (default) around their set C;
+#   wide  their whole plausible ranges (bearing stiffness 2e8-2e9 etc.);
+#   seta  around their set A (mesh damping acting also when the teeth separate), whose tori have a
+#         Lyapunov exponent of 0 to +-0.003 and whose quasi-periodic window is wide;
+#   seta2 set A damping, lower damping ratios (wider chaos), around the best seta candidate.
+SPACE_NAMES = ("setc", "wide", "seta", "seta2")
+# parameter, log-scale, then (low, high) in each space of SPACE_NAMES
+_SPACE_TABLE = [
+    ("bearing.stiffness", True, (4.0e8, 6.5e8), (2.0e8, 2.0e9), (4.8e8, 5.8e8), (4.9e8, 5.2e8)),
+    ("bearing.damping_ratio", False, (0.015, 0.025), (0.01, 0.03), (0.01, 0.025), (0.010, 0.018)),
+    ("mesh.damping_ratio", False, (0.015, 0.022), (0.01, 0.02), (0.010, 0.016), (0.008, 0.012)),
+    ("excitation.amplitude_ratio", False, (1.30, 1.50), (1.0, 1.5), (1.40, 1.50), (1.40, 1.50)),
+    ("shaft.stiffness", True, (3.5e4, 5.5e4), (3.0e4, 6.0e4), (5.0e4, 6.0e4), (5.4e4, 6.2e4)),
+    ("shaft.inertia_motor", True, (0.8e-2, 1.3e-2), (5.0e-3, 2.0e-2), (5.0e-3, 1.2e-2), (6.0e-3, 1.0e-2)),
+    ("shaft.inertia_load", True, (1.7e-2, 2.6e-2), (1.0e-2, 3.0e-2), (1.5e-2, 2.5e-2), (1.6e-2, 2.2e-2)),
+    ("friction.coefficient", False, (0.05, 0.095), (0.03, 0.09), (0.03, 0.09), (0.05, 0.09)),
 ]
-# --space wide: the whole plausible ranges of PHYSICS.md (bearing stiffness 2e8-2e9 etc.)
-WIDE_RANGES = [
-    ("bearing.stiffness", 2.0e8, 2.0e9, True),
-    ("bearing.damping_ratio", 0.01, 0.03, False),
-    ("mesh.damping_ratio", 0.01, 0.02, False),
-    ("excitation.amplitude_ratio", 1.0, 1.5, False),
-    ("shaft.stiffness", 3.0e4, 6.0e4, True),
-    ("shaft.inertia_motor", 5.0e-3, 2.0e-2, True),
-    ("shaft.inertia_load", 1.0e-2, 3.0e-2, True),
-    ("friction.coefficient", 0.03, 0.09, False),
-]
-# --space seta2: set A damping, lower damping ratios (wider chaos), around the best seta candidate
-SETA2_RANGES = [
-    ("bearing.stiffness", 4.9e8, 5.2e8, True),
-    ("bearing.damping_ratio", 0.010, 0.018, False),
-    ("mesh.damping_ratio", 0.008, 0.012, False),
-    ("excitation.amplitude_ratio", 1.40, 1.50, False),
-    ("shaft.stiffness", 5.4e4, 6.2e4, True),
-    ("shaft.inertia_motor", 6.0e-3, 1.0e-2, True),
-    ("shaft.inertia_load", 1.6e-2, 2.2e-2, True),
-    ("friction.coefficient", 0.05, 0.09, False),
-]
-# --space seta: around set A of PHYSICS.md (mesh damping acting also when the teeth separate),
-# whose tori have a Lyapunov exponent of 0 to +-0.003 and whose quasi-periodic window is wide
-SETA_RANGES = [
-    ("bearing.stiffness", 4.8e8, 5.8e8, True),
-    ("bearing.damping_ratio", 0.01, 0.025, False),
-    ("mesh.damping_ratio", 0.010, 0.016, False),
-    ("excitation.amplitude_ratio", 1.40, 1.50, False),
-    ("shaft.stiffness", 5.0e4, 6.0e4, True),
-    ("shaft.inertia_motor", 5.0e-3, 1.2e-2, True),
-    ("shaft.inertia_load", 1.5e-2, 2.5e-2, True),
-    ("friction.coefficient", 0.03, 0.09, False),
-]
-SPACES = {"wide": WIDE_RANGES, "seta": SETA_RANGES, "seta2": SETA2_RANGES}
+# (name, low, high, log-scale) per space
+SPACES = {space: [(name, *row[k], log) for name, log, *row in _SPACE_TABLE]
+          for k, space in enumerate(SPACE_NAMES)}
+RANGES = SPACES["setc"]
 EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
             1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
             2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
@@ -122,7 +99,7 @@ def sample(rng: np.random.Generator, n: int, around: float | None = None,
     return out
 
 
-def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int = 2048,
+def evaluate(overrides: dict[str, float], burn_in_periods: int = 1500, n_points: int = 2048,
              stages: list | None = None, stop: bool = True) -> dict:
     """Classify the stage frequencies; stop at the first failure unless ``stop`` is False."""
     params = DEFAULT_PARAMS.replace(**overrides) if overrides else DEFAULT_PARAMS
@@ -133,7 +110,7 @@ def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int =
     failed = ""
     for stage in stages:
         for om, sub in stage:
-            r = classify(params, om, transient=transient, n_points=n_points, substeps=sub)
+            r = classify(params, om, burn_in_periods=burn_in_periods, n_points=n_points, substeps=sub)
             key = f"{om:.2f}@{sub * 20}"
             row[f"state {key}"] = r.state
             row[f"lambda {key}"] = round(r.lyapunov, 4)
@@ -152,6 +129,14 @@ def evaluate(overrides: dict[str, float], transient: int = 1500, n_points: int =
     return row
 
 
+def _print_points(parts: list[dict]) -> None:
+    """One line per classified point of single-point ``evaluate`` rows: state, lambda, K."""
+    for p in parts:
+        key = next(k for k in p if k.startswith("state "))[6:]
+        st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
+        print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
+
+
 def _value(text: str) -> float | bool:
     return text.lower() == "true" if text.lower() in ("true", "false") else float(text)
 
@@ -168,13 +153,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", action="append", default=[],
                     help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
                          "random sample (repeatable)")
-    ap.add_argument("--space", choices=("setc", "wide", "seta", "seta2"), default="setc",
-                    help="sampling ranges: around set C (default) or PHYSICS.md's whole plausible ranges")
+    ap.add_argument("--space", choices=SPACE_NAMES, default="setc",
+                    help="sampling ranges: around set C (default), the whole plausible ranges (wide), "
+                         "around set A (seta, seta2); the sets are those of the physics design notes")
     ap.add_argument("--around", type=float, default=None,
                     help="sample within +-AROUND (relative) of the --base values / defaults, "
                          "clipped to the ranges")
     ap.add_argument("--long", action="store_true",
-                    help="with --baseline: classify 1.04-1.06 and 2.48-2.50 after 10000 transient periods "
+                    help="with --baseline: classify 1.04-1.06 and 2.48-2.50 after 10000 burn-in periods "
                          "with 4096 points (both step sizes)")
     ap.add_argument("--all", action="store_true", help="classify every stage frequency (no early stop)")
     ap.add_argument("--first", type=float, action="append", default=[],
@@ -190,8 +176,7 @@ def main(argv: list[str] | None = None) -> int:
             name, vals = g.split("=")
             cands = [dict(c, **{name: float(v)}) for c in cands for v in vals.split(",")]
     else:
-        cands = sample(np.random.default_rng(args.seed), args.n, args.around, base,
-                       SPACES.get(args.space, RANGES))
+        cands = sample(np.random.default_rng(args.seed), args.n, args.around, base, SPACES[args.space])
     stages = [list(st) for st in STAGES[: args.stages]]
     for om in reversed(args.first):  # move these frequencies to the front of stage 1
         for st in stages:
@@ -215,19 +200,13 @@ def main(argv: list[str] | None = None) -> int:
             row["seconds"] = round(sum(p["seconds"] for p in mine), 1)
             rows.append(row)
             print(f"passed {row['passed']}/{total}; failed: {row['failed'] or '-'}; {c}")
-            for p in mine:
-                key = next(k for k in p if k.startswith("state "))[6:]
-                st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
-                print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
-    if args.long:  # long-transient / long-record check of the non-periodic states
+            _print_points(mine)
+    if args.long:  # long burn-in / long-record check of the non-periodic states
         pts = [(om, sub) for om in (1.04, 1.05, 1.06, 2.48, 2.49, 2.50) for sub in (10, 20)]
         parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[0], 10000, 4096, [[pt]], False)
                                            for pt in pts)
-        print(f"long check (10000 transient + 4096 recorded mesh periods) of {cands[0]}:")
-        for p in parts:
-            key = next(k for k in p if k.startswith("state "))[6:]
-            st, lam, k01 = p["state " + key], p["lambda " + key], p["K " + key]
-            print(f"   {key}: {st:15s} lambda {lam:+.4f}  K {k01:.2f}")
+        print(f"long check (10000 burn-in + 4096 recorded mesh periods) of {cands[0]}:")
+        _print_points(parts)
         return 0
     gen = [] if args.all else Parallel(n_jobs=args.jobs, return_as="generator")(
         delayed(evaluate)(c, stages=stages) for c in cands)

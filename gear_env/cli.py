@@ -76,6 +76,13 @@ def _common(ap: argparse.ArgumentParser) -> None:
                          "200 steps per mesh period, 20 doubles them (default 10)")
 
 
+def _burn_in(ap: argparse.ArgumentParser, default: int, help_start: str) -> None:
+    """``--burn-in-periods N``; ``--transient`` (its old name) stays as a deprecated alias."""
+    ap.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods", metavar="N",
+                    type=_positive_int("--burn-in-periods", 0), default=default,
+                    help=help_start + "; --transient is a deprecated alias)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="gear-dynamics",
@@ -94,10 +101,7 @@ def make_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, required=True, help="output directory (created)")
     b.add_argument("--jobs", type=_positive_int("--jobs"), default=2,
                    help="parallel processes; the two sweep directions run in parallel (default 2)")
-    b.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods",
-                   type=_positive_int("--burn-in-periods", 0), default=500, metavar="N",
-                   help="mesh periods discarded at each frequency (default 500; --transient is a "
-                        "deprecated alias)")
+    _burn_in(b, 500, "mesh periods discarded at each frequency (default 500")
     b.add_argument("--record", type=_positive_int("--record", 16), default=200,
                    help="mesh periods recorded at each frequency (default 200)")
     b.add_argument("--direction", choices=("both", "up", "down"), default="both",
@@ -111,10 +115,7 @@ def make_parser() -> argparse.ArgumentParser:
                                    "write time-history, spectrum and Poincare-section PNGs.")
     c.add_argument("--omega", required=True, help="frequency, or a comma list / start:stop:step")
     c.add_argument("--out", type=Path, default=None, help="directory for state_<Omega>.png and JSON")
-    c.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods",
-                   type=_positive_int("--burn-in-periods", 0), default=1500, metavar="N",
-                   help="mesh periods of burn-in from the static equilibrium (default 1500, the "
-                        "environment's burn-in; --transient is a deprecated alias)")
+    _burn_in(c, 1500, "mesh periods of burn-in from the static equilibrium (default 1500, the environment's burn-in")
     c.add_argument("--points", type=_positive_int("--points", 64), default=2048,
                    help="Poincare points recorded (default 2048)")
     c.add_argument("--json", action="store_true", help="print the results as JSON")

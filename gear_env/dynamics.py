@@ -6,7 +6,7 @@ then their velocities. Angles are vibration angles about the nominal rotation;
 gear's own sense. ``y`` lies along the line of action, positive along the mesh force on
 the gear; ``x`` is perpendicular to it (the friction direction).
 
-Equations (PHYSICS.md; the paper's Eq. 7 is not used, its typos are many)::
+Equations (from the physics design notes, not shipped; the paper's Eq. 7 is not used, its typos are many)::
 
     Y   = y1 - y2 + rb1 th1 - rb2 th2 - e(t),   e = e0 sin(2 pi s)             (Eq. 2, sign fixed)
     f(Y) = dead zone of half width b_h                                       (Eq. 3)
@@ -26,16 +26,13 @@ Equations (PHYSICS.md; the paper's Eq. 7 is not used, its typos are many)::
 ``s < eps - 1``. Friction uses ``|F_mi|`` so that it always opposes sliding: the paper's
 ``mu lambda F`` would inject energy whenever damping pulls the mesh force negative.
 
-Numerics. Fixed-step RK4 on a *phase grid*: every mesh period is cut into
-``samples_per_mesh`` control samples of ``substeps`` RK4 steps; inside a sample the step
-boundaries are uniform except that the nearest one is moved onto each switching phase
-(``s = eps - 1`` where a pair leaves, and the pitch points where friction reverses). The
-step counter is an integer and the phase of a step is read from the grid, so the
-discontinuities of the right-hand side never fall inside a step, float time never
-accumulates, and period-1 orbits stay period-1 over any record length. Control samples are
-equally spaced in time (a whole number per mesh period: tachometer-synchronous sampling).
-The mesh period ``T_mesh`` is a kernel parameter read per step, so a later speed ramp only
-has to change how the phase grid is walked.
+Numerics. Fixed-step RK4 on a *phase grid* (:mod:`gear_env.grid`): every mesh period is cut
+into ``samples_per_mesh`` control samples of ``substeps`` RK4 steps, with a step boundary on
+each switching phase of the right-hand side. The step counter is an integer and the phase of a
+step is read from the grid, so the discontinuities never fall inside a step, float time never
+accumulates, and period-1 orbits stay period-1 over any record length. The mesh period
+``T_mesh`` is a kernel parameter read per step, so a later speed ramp only has to change how the
+phase grid is walked.
 
 The rigid-body rotation is a free mode (no stiffness to ground); friction and torque
 round-off make it drift. The equations are invariant under a common rigid rotation, so the
@@ -50,6 +47,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .grid import phase_grid
 from .params import KERNEL_LAYOUT, GearParams
 
 __all__ = [
@@ -70,10 +68,8 @@ __all__ = [
     "STATUS_DIVERGED",
 ]
 
-STATE_NAMES = (
-    "theta_m", "x1", "y1", "theta_1", "x2", "y2", "theta_2", "theta_T",
-    "dtheta_m", "dx1", "dy1", "dtheta_1", "dx2", "dy2", "dtheta_2", "dtheta_T",
-)
+_POSITION_NAMES = ("theta_m", "x1", "y1", "theta_1", "x2", "y2", "theta_2", "theta_T")
+STATE_NAMES = _POSITION_NAMES + tuple("d" + name for name in _POSITION_NAMES)  # then the velocities
 N_STATE = 16
 FORCE_NAMES = ("u_x1", "u_y1", "u_x2", "u_y2")  # actuator forces on the bearings, N
 
@@ -123,21 +119,18 @@ def _pair_stiffness(p, xi):
 
 @nb.njit(cache=True, inline="always")
 def geometric_transmission_error(x, off, p):
-    """Geometric transmission error ``y1 - y2 + rb1 th1 - rb2 th2`` of the state ``x`` (16,).
+    """``y1 - y2 + rb1 th1 - rb2 th2`` of state ``x``: positions (``off = 0``, m) or velocities (8, m/s).
 
-    ``off = 0`` reads the positions (m), ``off = 8`` the velocities (its rate, m/s). This is
-    the one place the mesh coordinate is written; every other use calls it (or
-    :func:`transmission_error_at`, :func:`transmission_error`).
+    The one place the mesh coordinate is written; everything else calls this function.
     """
     return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
 
 
 @nb.njit(cache=True, inline="always")
 def transmission_error_at(x, s, p):
-    """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m).
+    """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m) of ``x``.
 
-    One state ``x`` (16,) at mesh phase ``s`` (mesh periods); compiled and inlined where it
-    is called (the recorded-array form is :func:`transmission_error`).
+    ``s``: mesh phase (mesh periods). For recorded state arrays use :func:`transmission_error`.
     """
     return geometric_transmission_error(x, 0, p) - p[_e0] * math.sin(TWO_PI * s)
 
@@ -277,11 +270,8 @@ def is_diverged(x, p):
 
 @nb.njit(cache=True, inline="always")
 def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
-    """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store ``x`` in ``record[i]``.
-
-    ``record`` of shape ``(0, 16)`` stores nothing. Returns ``(step, diverged)``: the state is
-    stored before the divergence check, so the record ends with the diverged state.
-    """
+    """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store it in ``record[i]``
+    (not when ``record`` has 0 rows), then check it: returns ``(step, diverged)``."""
     step = advance(x, step, n_steps, u, p, grid, work)
     remove_rigid_rotation(x, p)
     if record.shape[0] > 0:
@@ -311,35 +301,6 @@ def rollout(x, step, n_samples, substeps, forces, p, grid, record):
         if diverged:
             return step, i + 1, STATUS_DIVERGED
     return step, n_samples, STATUS_OK
-
-
-def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarray:
-    """RK4 step boundaries of one mesh period, with every switching phase on a boundary.
-
-    Uniform steps of ``1 / (samples_per_mesh * substeps)``; inside each control sample the
-    boundary nearest to a switch (pair 2 leaving at ``eps - 1``, friction reversal of either
-    pair) is moved onto it, so sample instants stay exactly uniform in time. With
-    ``substeps == 1`` every boundary is a sample instant, and the one nearest to each switch
-    moves (by less than half a step).
-    """
-    n = samples_per_mesh * substeps
-    grid = np.arange(n + 1, dtype=np.float64) / n
-    switches = [p[_eps] - 1.0]
-    for offset in (0.0, 1.0):  # pitch-point crossing of pair 1 and of pair 2
-        s_p = (p[_parm] - p[_L0]) / p[_pb] - offset
-        if 0.0 < s_p < 1.0:
-            switches.append(s_p)
-    for sw in switches:
-        j = int(round(sw * n))
-        if j % substeps == 0 and substeps > 1:  # keep sample boundaries: use the neighbour boundary
-            j = j + 1 if sw * n > j else j - 1
-        j = min(max(j, 1), n - 1)
-        grid[j] = sw
-    if np.any(np.diff(grid) <= 0):
-        raise ValueError(
-            f"samples_per_mesh * substeps = {n} is too small to resolve the mesh switches; use more substeps"
-        )
-    return grid
 
 
 def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:

@@ -220,3 +220,18 @@ def test_cli_transient_flag_still_works(capsys):
 def test_importing_the_analysis_does_not_load_matplotlib():
     code = "import sys, gear_env.analysis; assert 'matplotlib' not in sys.modules, 'matplotlib loaded'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_package_exports_the_public_api():
+    import gear_env.analysis as analysis
+
+    assert len(set(analysis.__all__)) == len(analysis.__all__)
+    assert all(hasattr(analysis, name) for name in analysis.__all__)
+    assert callable(analysis.classify) and analysis.classify is analysis.classifier.classify
+    # the names of the former single module gear_env/analysis.py
+    for name in ("SAMPLES_PER_MESH", "POINT_TOL", "PERIOD_MAX", "LYAP_TOL", "K_CHAOS", "elastic_matrix",
+                 "elastic_coordinates", "make_system", "twin_sections", "poincare_section", "lyapunov_exponent",
+                 "detect_period", "count_distinct", "sequence_spectrum", "rational_distance", "zero_one_test",
+                 "Classification", "classify", "classify_series", "BifurcationResult", "bifurcation_sweep",
+                 "parse_omega_range", "te_history", "plot_state", "plot_bifurcation", "plot_waterfall"):
+        assert name in analysis.__all__, name

@@ -15,53 +15,12 @@ Modules (every public name is re-exported here, ``from gear_env.analysis import 
 ``gear-dynamics`` (:mod:`gear_env.cli`) is the command line over these.
 """
 
-from .bifurcation import BifurcationResult, bifurcation_sweep, parse_omega_range
-from .classifier import K_CHAOS, LYAP_TOL, Classification, classify, classify_series
-from .plots import plot_bifurcation, plot_state, plot_waterfall
-from .sections import (
-    PERIOD_MAX,
-    POINT_TOL,
-    SAMPLES_PER_MESH,
-    count_distinct,
-    detect_period,
-    elastic_coordinates,
-    elastic_matrix,
-    lyapunov_exponent,
-    make_system,
-    poincare_section,
-    scaled_transmission_error,
-    te_history,
-    twin_sections,
-)
-from .spectra import amplitude_spectrum, rational_distance, sequence_spectrum, zero_one_test
+from . import bifurcation, classifier, plots, sections, spectra
+from .bifurcation import *  # noqa: F403  (each module's __all__)
+from .classifier import *  # noqa: F403
+from .plots import *  # noqa: F403
+from .sections import *  # noqa: F403
+from .spectra import *  # noqa: F403
 
-__all__ = [
-    "SAMPLES_PER_MESH",
-    "POINT_TOL",
-    "PERIOD_MAX",
-    "LYAP_TOL",
-    "K_CHAOS",
-    "elastic_matrix",
-    "elastic_coordinates",
-    "make_system",
-    "twin_sections",
-    "poincare_section",
-    "lyapunov_exponent",
-    "detect_period",
-    "count_distinct",
-    "sequence_spectrum",
-    "amplitude_spectrum",
-    "rational_distance",
-    "zero_one_test",
-    "Classification",
-    "classify",
-    "classify_series",
-    "BifurcationResult",
-    "bifurcation_sweep",
-    "parse_omega_range",
-    "scaled_transmission_error",
-    "te_history",
-    "plot_state",
-    "plot_bifurcation",
-    "plot_waterfall",
-]
+# the public names of the modules, in the order of the module list above
+__all__ = [*sections.__all__, *spectra.__all__, *classifier.__all__, *bifurcation.__all__, *plots.__all__]

@@ -62,18 +62,8 @@ from typing import Any
 import numpy as np
 
 from ..params import GearParams
-from .sections import (
-    BURN_IN_PERIODS,
-    POINT_TOL,
-    burn_in_state,
-    check_counts,
-    count_distinct,
-    detect_period,
-    elastic_coordinates,
-    make_system,
-    resolve_burn_in,
-    twin_sections,
-)
+from . import sections
+from .sections import POINT_TOL, count_distinct, detect_period
 from .spectra import line_fraction, rational_distance, sequence_spectrum, spectral_peaks, zero_one_test
 
 __all__ = [
@@ -244,7 +234,8 @@ def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float
     return res
 
 
-def classify(params: GearParams | None, excitation_frequency: float, *, burn_in_periods: int = BURN_IN_PERIODS,
+def classify(params: GearParams | None, excitation_frequency: float, *,
+             burn_in_periods: int = sections.BURN_IN_PERIODS,
              n_points: int = 2048, substeps: int = 10, x0: np.ndarray | None = None, seed: int = 0,
              return_data: bool = False, transient: int | None = None,
              ) -> Classification | tuple[Classification, dict[str, Any]]:
@@ -257,16 +248,16 @@ def classify(params: GearParams | None, excitation_frequency: float, *, burn_in_
     ``{"sections", "z", "logs", "state", "step", "system"}``. ``transient`` is the deprecated
     name of ``burn_in_periods``.
     """
-    burn_in_periods, name = resolve_burn_in(burn_in_periods, transient, BURN_IN_PERIODS)
-    check_counts((name, burn_in_periods, 0), ("n_points", n_points, 64), ("substeps", substeps, 1))
-    system = make_system(params, excitation_frequency, substeps)
+    burn_in_periods, name = sections.resolve_burn_in(burn_in_periods, transient, sections.BURN_IN_PERIODS)
+    sections.check_counts((name, burn_in_periods, 0), ("n_points", n_points, 64), ("substeps", substeps, 1))
+    system = sections.make_system(params, excitation_frequency, substeps)
     try:
-        x, step = burn_in_state(system, burn_in_periods, x0)
-        sec, logs, xf, step = twin_sections(system, x, step, n_points, seed=seed)
+        x, step = sections.burn_in_state(system, burn_in_periods, x0)
+        sec, logs, xf, step = sections.twin_sections(system, x, step, n_points, seed=seed)
     except RuntimeError as exc:
         res = Classification(state="diverged", excitation_frequency=float(excitation_frequency), notes=[str(exc)])
         return (res, {}) if return_data else res
-    z = elastic_coordinates(sec, system.params, system.p)
+    z = sections.elastic_coordinates(sec, system.params, system.p)
     res = classify_series(z, logs, excitation_frequency=float(excitation_frequency))
     res.burn_in_periods, res.substeps = int(burn_in_periods), int(substeps)
     if return_data:
