@@ -364,14 +364,18 @@ class GearSystem:
         for name, v, lo in (("samples_per_mesh", samples_per_mesh, 1), ("substeps", substeps, 1)):
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < lo or v > 100000:
                 raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, 100000]")
-        self.omega = float(excitation_frequency)
-        self.p = self.params.kernel_vector(self.omega)
+        self.excitation_frequency = float(excitation_frequency)
+        self.p = self.params.kernel_vector(self.excitation_frequency)
         self.samples_per_mesh = int(samples_per_mesh)
         self.substeps = int(substeps)
         self.steps_per_mesh = self.samples_per_mesh * self.substeps
         self.grid = phase_grid(self.p, self.samples_per_mesh, self.substeps)
         self.mesh_period = float(self.p[P.T_mesh])
         self.sample_time = self.mesh_period / self.samples_per_mesh
+
+    @property
+    def omega(self) -> float:  # the old name of excitation_frequency
+        return self.excitation_frequency
 
     def static_equilibrium(self) -> np.ndarray:
         """State of static equilibrium under the mean load ``F0`` (mean mesh stiffness, s = 0)."""
@@ -423,7 +427,7 @@ class GearSystem:
         x = self.static_equilibrium() if x0 is None else x0
         xf, _, step, status = self.run(x, burn_in_periods * self.samples_per_mesh, record=False)
         if status != STATUS_OK:
-            raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.omega}")
+            raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.excitation_frequency}")
         return xf, step
 
 

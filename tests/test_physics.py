@@ -232,6 +232,7 @@ def test_divergence_is_read_on_the_geometric_transmission_error():
 
 def test_rollout_records_every_sample_and_the_diverged_one():
     sys = GearSystem(GearParams(), 0.52, samples_per_mesh=20, substeps=10)
+    assert sys.excitation_frequency == sys.omega == 0.52  # omega: the old attribute name
     x0, step = sys.burn_in(50)
     xa, rec, _, status = sys.run(x0, 40, step)
     xb, empty, _, _ = sys.run(x0, 40, step, record=False)

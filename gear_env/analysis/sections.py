@@ -132,7 +132,7 @@ def te_history(system: GearSystem, x: np.ndarray, step: int, n_periods: int) -> 
     """Time (mesh periods) and dynamic TE (static deflections) at the 20 samples per mesh period."""
     _, rec, _, status = system.run(x, n_periods * system.samples_per_mesh, step=step)
     if status != STATUS_OK:
-        raise RuntimeError(f"motion diverged at Omega={system.omega}")
+        raise RuntimeError(f"motion diverged at Omega={system.excitation_frequency}")
     t = np.arange(1, rec.shape[0] + 1) / system.samples_per_mesh
     return t, scaled_transmission_error(system, rec)
 
@@ -215,7 +215,8 @@ def twin_sections(system: GearSystem, x: np.ndarray, step: int, n_periods: int, 
     step, n_done, status = _twin_kernel(x, xp, int(step), int(n_periods), system.steps_per_mesh, system.p,
                                         system.grid, E, float(d0), sections, logs)
     if status != 0:
-        raise RuntimeError(f"motion diverged at Omega={system.omega} after {n_done} recorded mesh periods")
+        raise RuntimeError(f"motion diverged at Omega={system.excitation_frequency} after {n_done} "
+                           "recorded mesh periods")
     return sections, logs, x, step
 
 
@@ -226,7 +227,7 @@ def burn_in_state(system: GearSystem, burn_in_periods: int, x0: np.ndarray | Non
         return x, 0
     xf, _, step, status = system.run(x, burn_in_periods * system.samples_per_mesh, record=False)
     if status != STATUS_OK:
-        raise RuntimeError(f"motion diverged during the burn-in at Omega={system.omega}")
+        raise RuntimeError(f"motion diverged during the burn-in at Omega={system.excitation_frequency}")
     return xf, step
 
 
