@@ -6,7 +6,7 @@ then their velocities. Angles are vibration angles about the nominal rotation;
 gear's own sense. ``y`` lies along the line of action, positive along the mesh force on
 the gear; ``x`` is perpendicular to it (the friction direction).
 
-Equations (PHYSICS.md; the paper's Eq. 7 is not used, its typos are many)::
+Equations (from the physics design notes, not shipped; the paper's Eq. 7 is not used, its typos are many)::
 
     Y   = y1 - y2 + rb1 th1 - rb2 th2 - e(t),   e = e0 sin(2 pi s)             (Eq. 2, sign fixed)
     f(Y) = dead zone of half width b_h                                       (Eq. 3)
@@ -26,16 +26,13 @@ Equations (PHYSICS.md; the paper's Eq. 7 is not used, its typos are many)::
 ``s < eps - 1``. Friction uses ``|F_mi|`` so that it always opposes sliding: the paper's
 ``mu lambda F`` would inject energy whenever damping pulls the mesh force negative.
 
-Numerics. Fixed-step RK4 on a *phase grid*: every mesh period is cut into
-``samples_per_mesh`` control samples of ``substeps`` RK4 steps; inside a sample the step
-boundaries are uniform except that the nearest one is moved onto each switching phase
-(``s = eps - 1`` where a pair leaves, and the pitch points where friction reverses). The
-step counter is an integer and the phase of a step is read from the grid, so the
-discontinuities of the right-hand side never fall inside a step, float time never
-accumulates, and period-1 orbits stay period-1 over any record length. Control samples are
-equally spaced in time (a whole number per mesh period: tachometer-synchronous sampling).
-The mesh period ``T_mesh`` is a kernel parameter read per step, so a later speed ramp only
-has to change how the phase grid is walked.
+Numerics. Fixed-step RK4 on a *phase grid* (:mod:`gear_env.grid`): every mesh period is cut
+into ``samples_per_mesh`` control samples of ``substeps`` RK4 steps, with a step boundary on
+each switching phase of the right-hand side. The step counter is an integer and the phase of a
+step is read from the grid, so the discontinuities never fall inside a step, float time never
+accumulates, and period-1 orbits stay period-1 over any record length. The mesh period
+``T_mesh`` is a kernel parameter read per step, so a later speed ramp only has to change how the
+phase grid is walked.
 
 The rigid-body rotation is a free mode (no stiffness to ground); friction and torque
 round-off make it drift. The equations are invariant under a common rigid rotation, so the
@@ -50,6 +47,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .grid import phase_grid
 from .params import KERNEL_LAYOUT, GearParams
 
 __all__ = [
@@ -61,6 +59,8 @@ __all__ = [
     "rhs",
     "advance",
     "rollout",
+    "geometric_transmission_error",
+    "transmission_error_at",
     "transmission_error",
     "mesh_force",
     "phase_grid",
@@ -68,10 +68,8 @@ __all__ = [
     "STATUS_DIVERGED",
 ]
 
-STATE_NAMES = (
-    "theta_m", "x1", "y1", "theta_1", "x2", "y2", "theta_2", "theta_T",
-    "dtheta_m", "dx1", "dy1", "dtheta_1", "dx2", "dy2", "dtheta_2", "dtheta_T",
-)
+_POSITION_NAMES = ("theta_m", "x1", "y1", "theta_1", "x2", "y2", "theta_2", "theta_T")
+STATE_NAMES = _POSITION_NAMES + tuple("d" + name for name in _POSITION_NAMES)  # then the velocities
 N_STATE = 16
 FORCE_NAMES = ("u_x1", "u_y1", "u_x2", "u_y2")  # actuator forces on the bearings, N
 
@@ -119,6 +117,24 @@ def _pair_stiffness(p, xi):
     return p[_kp] * (1.0 - a * u * u) / (1.0 - a / 3.0)
 
 
+@nb.njit(cache=True, inline="always")
+def geometric_transmission_error(x, off, p):
+    """``y1 - y2 + rb1 th1 - rb2 th2`` of state ``x``: positions (``off = 0``, m) or velocities (8, m/s).
+
+    The one place the mesh coordinate is written; everything else calls this function.
+    """
+    return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
+
+
+@nb.njit(cache=True, inline="always")
+def transmission_error_at(x, s, p):
+    """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m) of ``x``.
+
+    ``s``: mesh phase (mesh periods). For recorded state arrays use :func:`transmission_error`.
+    """
+    return geometric_transmission_error(x, 0, p) - p[_e0] * math.sin(TWO_PI * s)
+
+
 @nb.njit(cache=True)
 def mesh_forces(x, s, s_ref, p):
     """Mesh and friction forces: ``(F1, F2, Ff1, Ff2, L11, L12, Y, Ydot)``.
@@ -127,13 +143,11 @@ def mesh_forces(x, s, s_ref, p):
     that selects the discrete branches (pairs in contact, friction direction): the midpoint
     of the current RK4 step, so a step never straddles a switch.
     """
-    rb1 = p[_rb1]
-    rb2 = p[_rb2]
     arg = TWO_PI * s
     e = p[_e0] * math.sin(arg)
     edot = p[_e0] * TWO_PI / p[_Tmesh] * math.cos(arg)
-    Y = x[2] - x[5] + rb1 * x[3] - rb2 * x[6] - e
-    Yd = x[10] - x[13] + rb1 * x[11] - rb2 * x[14] - edot
+    Y = geometric_transmission_error(x, 0, p) - e
+    Yd = geometric_transmission_error(x, 8, p) - edot
     two = s_ref < p[_eps] - 1.0
     L11 = p[_L0] + p[_pb] * s
     L12 = L11 + p[_pb]
@@ -251,8 +265,19 @@ def is_diverged(x, p):
     lim = DIVERGENCE_DISPLACEMENT
     if abs(x[1]) > lim or abs(x[2]) > lim or abs(x[4]) > lim or abs(x[5]) > lim:
         return True
-    Y = x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6]
-    return abs(Y) > lim
+    return abs(geometric_transmission_error(x, 0, p)) > lim
+
+
+@nb.njit(cache=True, inline="always")
+def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
+    """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store it in ``record[i]``
+    (not when ``record`` has 0 rows), then check it: returns ``(step, diverged)``."""
+    step = advance(x, step, n_steps, u, p, grid, work)
+    remove_rigid_rotation(x, p)
+    if record.shape[0] > 0:
+        for c in range(N_STATE):
+            record[i, c] = x[c]
+    return step, is_diverged(x, p)
 
 
 @nb.njit(cache=True)
@@ -268,56 +293,38 @@ def rollout(x, step, n_samples, substeps, forces, p, grid, record):
     work = np.empty((5, N_STATE))
     u = np.zeros(4)
     use_f = forces.shape[0] > 0
-    rec = record.shape[0] > 0
     for i in range(n_samples):
         if use_f:
             for c in range(4):
                 u[c] = forces[i, c]
-        step = advance(x, step, substeps, u, p, grid, work)
-        remove_rigid_rotation(x, p)
-        if rec:
-            for c in range(N_STATE):
-                record[i, c] = x[c]
-        if is_diverged(x, p):
+        step, diverged = advance_and_record(x, step, substeps, u, p, grid, work, record, i)
+        if diverged:
             return step, i + 1, STATUS_DIVERGED
     return step, n_samples, STATUS_OK
 
 
-def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarray:
-    """RK4 step boundaries of one mesh period, with every switching phase on a boundary.
-
-    Uniform steps of ``1 / (samples_per_mesh * substeps)``; inside each control sample the
-    boundary nearest to a switch (pair 2 leaving at ``eps - 1``, friction reversal of either
-    pair) is moved onto it, so sample instants stay exactly uniform in time. With
-    ``substeps == 1`` every boundary is a sample instant, and the one nearest to each switch
-    moves (by less than half a step).
-    """
-    n = samples_per_mesh * substeps
-    grid = np.arange(n + 1, dtype=np.float64) / n
-    switches = [p[_eps] - 1.0]
-    for offset in (0.0, 1.0):  # pitch-point crossing of pair 1 and of pair 2
-        s_p = (p[_parm] - p[_L0]) / p[_pb] - offset
-        if 0.0 < s_p < 1.0:
-            switches.append(s_p)
-    for sw in switches:
-        j = int(round(sw * n))
-        if j % substeps == 0 and substeps > 1:  # keep sample boundaries: use the neighbour boundary
-            j = j + 1 if sw * n > j else j - 1
-        j = min(max(j, 1), n - 1)
-        grid[j] = sw
-    if np.any(np.diff(grid) <= 0):
-        raise ValueError(
-            f"samples_per_mesh * substeps = {n} is too small to resolve the mesh switches; use more substeps"
-        )
-    return grid
-
-
 def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:
-    """Dynamic transmission error ``Y`` (m) of states (..., 16) at mesh phases ``s``."""
-    states = np.asarray(states)
-    e = p[_e0] * np.sin(TWO_PI * np.asarray(s))
-    return (states[..., 2] - states[..., 5] + p[_rb1] * states[..., 3]
-            - p[_rb2] * states[..., 6] - e)
+    """Dynamic transmission error ``Y`` (m) of recorded states (..., 16) at mesh phases ``s``.
+
+    ``s`` (mesh periods) broadcasts against ``states[..., 0]``; the result has that shape.
+    Element by element the value is :func:`transmission_error_at`.
+    """
+    states = np.asarray(states, dtype=np.float64)
+    if states.shape[-1:] != (N_STATE,):
+        raise ValueError(f"states must have shape (..., {N_STATE}), got {states.shape}")
+    shape = states.shape[:-1]
+    phases = np.broadcast_to(np.asarray(s, dtype=np.float64), shape)
+    flat = np.ascontiguousarray(states.reshape(-1, N_STATE))
+    out = _transmission_error_many(flat, np.ascontiguousarray(phases.reshape(-1)), p)
+    return out.reshape(shape)
+
+
+@nb.njit(cache=True)
+def _transmission_error_many(states, s, p):
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        out[i] = transmission_error_at(states[i], s[i], p)
+    return out
 
 
 def mesh_force(states: np.ndarray, s: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -357,14 +364,18 @@ class GearSystem:
         for name, v, lo in (("samples_per_mesh", samples_per_mesh, 1), ("substeps", substeps, 1)):
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < lo or v > 100000:
                 raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, 100000]")
-        self.omega = float(excitation_frequency)
-        self.p = self.params.kernel_vector(self.omega)
+        self.excitation_frequency = float(excitation_frequency)
+        self.p = self.params.kernel_vector(self.excitation_frequency)
         self.samples_per_mesh = int(samples_per_mesh)
         self.substeps = int(substeps)
         self.steps_per_mesh = self.samples_per_mesh * self.substeps
         self.grid = phase_grid(self.p, self.samples_per_mesh, self.substeps)
         self.mesh_period = float(self.p[P.T_mesh])
         self.sample_time = self.mesh_period / self.samples_per_mesh
+
+    @property
+    def omega(self) -> float:  # the old name of excitation_frequency
+        return self.excitation_frequency
 
     def static_equilibrium(self) -> np.ndarray:
         """State of static equilibrium under the mean load ``F0`` (mean mesh stiffness, s = 0)."""
@@ -408,12 +419,15 @@ class GearSystem:
                                        self.grid, rec)
         return x, rec[:n_done] if record else rec, step, status
 
-    def burn_in(self, n_mesh_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-        """Uncontrolled motion from static equilibrium for ``n_mesh_periods``: ``(state, step)``."""
+    def burn_in(self, burn_in_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+        """Uncontrolled motion from static equilibrium (or ``x0``) for ``burn_in_periods`` mesh periods.
+
+        Returns ``(state, step)``; raises ``RuntimeError`` if the motion diverges.
+        """
         x = self.static_equilibrium() if x0 is None else x0
-        xf, _, step, status = self.run(x, n_mesh_periods * self.samples_per_mesh, record=False)
+        xf, _, step, status = self.run(x, burn_in_periods * self.samples_per_mesh, record=False)
         if status != STATUS_OK:
-            raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.omega}")
+            raise RuntimeError(f"uncontrolled motion diverged during burn-in at Omega={self.excitation_frequency}")
         return xf, step
 
 
