@@ -111,7 +111,7 @@ def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, dela
 
 
 def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, monkeypatch):
-    import controllers.secondary_path as spm
+    import controllers.identification.identify as spm
 
     calls = []
     real = spm._runner

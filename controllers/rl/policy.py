@@ -24,6 +24,7 @@ history lives in the controller and is cleared by ``reset()``.
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,8 @@ import numpy as np
 from ..base import Controller
 from .wrappers import FeatureBuilder, FeatureConfig
 
-__all__ = ["RLController", "DEFAULT_MODEL", "ACROSS_MODEL", "load_sb3_model", "ALGORITHMS"]
+__all__ = ["RLController", "DEFAULT_MODEL", "ACROSS_MODEL", "ALGORITHMS", "ModelFileError", "load_sb3_model",
+           "make_rl_controller"]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "sac_omega052"
@@ -47,6 +49,16 @@ def _sb3():
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise ImportError("the RL baseline needs stable-baselines3 and torch: pip install gear-avc[rl]") from exc
     return stable_baselines3
+
+
+class ModelFileError(ValueError):
+    """A model directory's file is missing, damaged or inconsistent (the message names the file)."""
+
+
+def make_rl_controller(env=None, model_path=None, **kwargs: Any) -> RLController:
+    """Factory of ``"rl"`` (see :data:`controllers.registry.LAZY_FACTORIES`): imports torch now."""
+    _sb3()
+    return RLController(env=env, model_path=model_path, **kwargs)
 
 
 def algorithm_class(name: str):
@@ -64,8 +76,28 @@ def load_sb3_model(algorithm: str, path: str | Path, device: str = "cpu"):
     so a model saved by another Python version loads for prediction.
     """
     cls = algorithm_class(algorithm)
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"{path}: the model file does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{path}: not a zip archive (truncated or not a stable-baselines3 model)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise ModelFileError(f"{path}: damaged zip archive ({exc})") from None
+    if bad is not None:
+        raise ModelFileError(f"{path}: damaged zip archive (member {bad!r} fails its CRC check)")
+    missing = {"data", "policy.pth"} - names
+    if missing:
+        raise ModelFileError(f"{path}: not a stable-baselines3 model (no {sorted(missing)} in the archive)")
     custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
-    return cls.load(str(path), device=device, custom_objects=custom)
+    try:
+        return cls.load(str(path), device=device, custom_objects=custom)
+    except Exception as exc:  # SB3 and torch raise AssertionError, JSONDecodeError, UnpicklingError ...
+        raise ModelFileError(f"{path}: cannot be loaded as a {algorithm.upper()} model "
+                             f"({type(exc).__name__}: {exc})") from exc
 
 
 def save_normalization(path: str | Path, vec_normalize) -> None:
@@ -79,20 +111,66 @@ def save_normalization(path: str | Path, vec_normalize) -> None:
 class _Normalization:
     """``VecNormalize``'s observation transform, frozen: ``clip((x - mean) / sqrt(var + eps))``."""
 
+    KEYS = ("mean", "var", "count", "clip_obs", "epsilon", "norm_obs")
+
     def __init__(self, path: Path, n_features: int) -> None:
-        with np.load(path, allow_pickle=False) as d:
-            self.mean = np.asarray(d["mean"], dtype=np.float64)
-            self.std = np.sqrt(np.asarray(d["var"], dtype=np.float64) + float(d["epsilon"]))
-            self.clip = float(d["clip_obs"])
-            self.enabled = bool(d["norm_obs"])
+        if not zipfile.is_zipfile(path):
+            raise ModelFileError(f"{path}: not an .npz archive (truncated or another format)")
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                missing = set(self.KEYS) - set(d.files)
+                if missing:
+                    raise ModelFileError(f"{path}: normalisation statistics lack {sorted(missing)}")
+                self.mean = np.asarray(d["mean"], dtype=np.float64)
+                self.std = np.sqrt(np.asarray(d["var"], dtype=np.float64) + float(d["epsilon"]))
+                self.clip = float(d["clip_obs"])
+                self.enabled = bool(d["norm_obs"])
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            if isinstance(exc, ModelFileError):
+                raise
+            raise ModelFileError(f"{path}: damaged normalisation statistics ({type(exc).__name__}: {exc})") from None
         if self.mean.shape != (n_features,):
-            raise ValueError(f"{path}: normalisation statistics have shape {self.mean.shape}, "
-                             f"the features have ({n_features},)")
+            raise ModelFileError(f"{path}: normalisation statistics have shape {self.mean.shape}, "
+                                 f"the features have ({n_features},)")
+        if not (np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.std)) and np.all(self.std > 0)
+                and self.clip > 0):
+            raise ModelFileError(f"{path}: normalisation statistics are not finite and positive")
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if not self.enabled:
             return x
         return np.clip((x - self.mean) / self.std, -self.clip, self.clip).astype(np.float32)
+
+
+def read_metadata(meta_file: Path) -> dict[str, Any]:
+    """The checked ``metadata.json`` of a model directory (:class:`ModelFileError` naming the problem)."""
+    if not meta_file.is_file():
+        raise ModelFileError(f"{meta_file.parent} has no metadata.json: it is not a model directory "
+                             "written by gear-train")
+    try:
+        meta = json.loads(meta_file.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{meta_file}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ModelFileError(f"{meta_file}: expected a JSON object, got {type(meta).__name__}")
+    for key in ("algorithm", "sensors", "actuators", "features"):
+        if key not in meta:
+            raise ModelFileError(f"{meta_file} lacks the entry {key!r}")
+    if meta["algorithm"] not in ALGORITHMS:
+        raise ModelFileError(f"{meta_file}: algorithm = {meta['algorithm']!r} is not one of {list(ALGORITHMS)}")
+    for key in ("sensors", "actuators"):
+        v = meta[key]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+            raise ModelFileError(f"{meta_file}: {key} = {v!r} is invalid: expected a non-empty list of names")
+    if not isinstance(meta["features"], dict):
+        raise ModelFileError(f"{meta_file}: features must be a mapping, got {type(meta['features']).__name__}")
+    try:
+        FeatureConfig.from_dict(meta["features"])
+    except (ValueError, TypeError) as exc:
+        raise ModelFileError(f"{meta_file}: features: {exc}") from None
+    if not isinstance(meta.get("env", {}), dict):
+        raise ModelFileError(f"{meta_file}: env must be a mapping")
+    return meta
 
 
 class RLController(Controller):
@@ -125,18 +203,12 @@ class RLController(Controller):
         if path.is_file() and path.suffix == ".zip":
             path = path.parent
         if not path.is_dir():
-            raise ValueError(f"model_path {str(path)!r} is not a model directory written by gear-train")
-        meta_file = path / "metadata.json"
-        if not meta_file.is_file():
-            raise ValueError(f"{path} has no metadata.json: it is not a model directory written by gear-train")
-        self.metadata: dict[str, Any] = json.loads(meta_file.read_text())
-        try:
-            self.algorithm = str(self.metadata["algorithm"])
-            self.sensors = tuple(self.metadata["sensors"])
-            self.actuators = tuple(self.metadata["actuators"])
-            self.feature_config = FeatureConfig.from_dict(self.metadata["features"])
-        except KeyError as exc:
-            raise ValueError(f"{meta_file} lacks the entry {exc.args[0]!r}") from None
+            raise ModelFileError(f"model_path {str(path)!r} is not a model directory written by gear-train")
+        self.metadata = read_metadata(path / "metadata.json")
+        self.algorithm = self.metadata["algorithm"]
+        self.sensors = tuple(self.metadata["sensors"])
+        self.actuators = tuple(self.metadata["actuators"])
+        self.feature_config = FeatureConfig.from_dict(self.metadata["features"])
         super().__init__(len(self.actuators))
         trained_env = self.metadata.get("env", {})
         self.trained_force_limit = trained_env.get("force_limit")

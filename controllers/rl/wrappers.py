@@ -46,6 +46,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from gear_env.config import check_integer, check_number
+
 __all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "make_env"]
 
 
@@ -65,16 +67,11 @@ class FeatureConfig:
 
     def __post_init__(self) -> None:
         for name in ("harmonics", "error_history", "action_history"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= 1000:
-                raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [0, 1000]")
+            check_integer(name, getattr(self, name), 0, 1000)
         for name, lo, hi in (("error_scale", 1e-9, 1e9), ("error_clip", 1e-9, 1e9),
                              ("action_scale", 1e-6, 1.0), ("reward_scale", 1e-9, 1e9),
                              ("effort_weight", 0.0, 1e9), ("reward_clip", 1e-9, 1e12)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
-                    math.isfinite(v) and lo <= v <= hi):
-                raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
+            check_number(name, getattr(self, name), lo, hi)
         if self.harmonics + self.error_history == 0:
             raise ValueError("harmonics and error_history are both 0: the policy would see nothing")
 
@@ -83,6 +80,8 @@ class FeatureConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FeatureConfig:
+        if not isinstance(d, dict):
+            raise ValueError(f"the feature options must be a mapping, got {type(d).__name__} {d!r}")
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:
