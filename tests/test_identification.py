@@ -196,3 +196,84 @@ def test_preset_lookup(env):
                          preset="standard")
     with pytest.raises(ValueError, match="unknown preset"):
         controllers.make("vsmfxlms", env=env, preset="fancy")
+
+
+def test_the_copy_is_built_from_the_env_config_with_one_harmonic_at_least():
+    from controllers.identification import identification_config
+    from gear_env.config import EnvConfig
+
+    cfg = EnvConfig(excitation_frequency=1.05, force_limit=3000.0, sensor_noise=0.01, harmonics=0,
+                    actuator_delay=2, burn_in_periods=50)
+    assert identification_config(GearVibrationEnv(cfg)) == cfg.replace(harmonics=1)
+    assert identification_config(GearVibrationEnv(cfg.replace(harmonics=4))).harmonics == 4
+
+
+def test_equal_configs_share_the_cached_identification():
+    clear_cache()
+    kw = {"n_samples": 1024, "max_taps": 128, "max_length": 32}
+    a = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100), **kw)
+    b = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100,
+                                                 reward_weights=(1.0, 0.5)), **kw)  # the reward is not the plant
+    c = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100,
+                                                 force_limit=4000.0), **kw)
+    assert not a.meta["reused"] and b.meta["reused"] and not c.meta["reused"]
+    assert a.meta["key"] == b.meta["key"] != c.meta["key"]
+
+
+def test_a_damaged_disk_cache_entry_is_recomputed(tmp_path):
+    clear_cache()
+    kw = {"n_samples": 1024, "max_taps": 128, "max_length": 32, "cache_dir": tmp_path}
+    env = GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100)
+    first = identify_secondary_path(env, **kw)
+    (f,) = tmp_path.glob("secondary_path_*.npz")
+    f.write_bytes(f.read_bytes()[:100])
+    with pytest.raises(ValueError, match="damaged"):
+        SecondaryPath.load(f)
+    clear_cache()
+    again = identify_secondary_path(env, **kw)
+    assert not again.meta["reused"]
+    np.testing.assert_array_equal(again.fir, first.fir)
+    assert SecondaryPath.load(f).meta["key"] == first.meta["key"]  # rewritten intact
+
+
+def test_gear_identify_defaults_are_the_env_config_defaults():
+    from controllers.cli import ENV_OPTIONS, build_parser
+    from gear_env.config import EnvConfig
+
+    args = build_parser().parse_args(["out.npz"])
+    for name in ENV_OPTIONS:
+        assert getattr(args, name) == getattr(EnvConfig(), name), name
+    assert args.force_limit == 5000.0
+
+
+def test_controllers_package_has_no_import_cycles():
+    import ast
+    from pathlib import Path
+
+    root = Path(controllers.__file__).parent
+    graph: dict[str, set[str]] = {}
+    for f in root.rglob("*.py"):
+        rel = f.relative_to(root.parent).with_suffix("")
+        mod = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        pkg = mod if rel.name == "__init__" else mod.rpartition(".")[0]
+        deps = graph.setdefault(mod, set())
+        for node in ast.walk(ast.parse(f.read_text())):  # function-level imports count too
+            if isinstance(node, ast.ImportFrom):
+                base = pkg
+                for _ in range(node.level - 1):
+                    base = base.rpartition(".")[0]
+                target = (base + "." + node.module if node.module else base) if node.level else node.module
+                deps.add(target)
+                deps.update(f"{target}.{a.name}" for a in node.names)
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names)
+    graph = {m: {d for d in ds if d in graph and d != m} for m, ds in graph.items()}
+    for start in ("controllers.registry", "controllers.rl.policy", "controllers.identification.identify",
+                  "controllers.secondary_path"):
+        seen, todo = set(), [start]
+        while todo:  # nothing reachable from start leads back to it (the package __init__ files excepted)
+            for d in graph[todo.pop()]:
+                if d not in seen and not d.endswith(("controllers", ".rl", ".identification")):
+                    seen.add(d)
+                    todo.append(d)
+        assert start not in seen, f"{start} imports itself back"

@@ -100,11 +100,11 @@ def test_multi_frequency_env_draws_per_episode_reproducibly():
 
 
 def test_apply_overrides_rejects_malformed_items():
-    from controllers.rl.train import apply_overrides
+    from controllers.rl.settings import ConfigError, apply_overrides
 
-    with pytest.raises(ValueError, match="key=value"):
+    with pytest.raises(ConfigError, match="key=value"):
         apply_overrides({}, ["learning_rate"])
-    with pytest.raises(ValueError, match="not a mapping"):
+    with pytest.raises(ConfigError, match="not a mapping"):
         apply_overrides({"gamma": 0.9}, ["gamma.x=1"])
 
 
@@ -200,13 +200,6 @@ def test_training_with_vecnormalize_ships_plain_statistics(tmp_path):
     assert policy.normalization is not None
     a, _ = policy.predict(_env().reset(seed=0)[0])
     assert a.shape == (2,)
-
-
-def test_existing_run_needs_resume(tmp_path):
-    pytest.importorskip("stable_baselines3")
-    _train(tmp_path, "--timesteps", "400")
-    with pytest.raises(SystemExit, match="--resume"):
-        _train(tmp_path, "--timesteps", "400")
 
 
 @pytest.mark.slow

@@ -48,7 +48,8 @@ from gymnasium import spaces
 
 from gear_env.config import check_integer, check_number
 
-__all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "make_env"]
+__all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "StandardEpisodes",
+           "make_env"]
 
 
 @dataclass(frozen=True)
@@ -258,6 +259,27 @@ class MultiFrequencyEnv(gym.Env):
     def close(self) -> None:
         for e in self.envs:
             e.close()
+
+
+class StandardEpisodes(GearFeatureWrapper):
+    """Evaluation env: cycles through fixed ``(frequency, seed)`` episodes.
+
+    ``restart()`` goes back to the first episode, so every evaluation runs the same episodes.
+    """
+
+    def __init__(self, frequencies: list[float], seeds: list[int], max_episode_steps: int,
+                 config: FeatureConfig, env_kwargs: dict[str, Any]) -> None:
+        super().__init__(MultiFrequencyEnv(frequencies, max_episode_steps, **env_kwargs), config)
+        self.episodes = [(float(f), int(s)) for f in frequencies for s in seeds]
+        self._next = 0
+
+    def restart(self) -> None:
+        self._next = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        f, s = self.episodes[self._next % len(self.episodes)]
+        self._next += 1
+        return super().reset(seed=s, options={"excitation_frequency": f})
 
 
 def make_env(frequencies: Sequence[float] | float, max_episode_steps: int, config: FeatureConfig,

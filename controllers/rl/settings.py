@@ -1,0 +1,295 @@
+"""The training configuration of ``gear-train``: read, override, validate before anything runs.
+
+A configuration is one flat YAML mapping, RL-Zoo style (``controllers/rl/config/<algo>.yaml``):
+the trainer's own keys (:data:`TRAINER_KEYS`) and keyword arguments of the stable-baselines3
+algorithm. Files are read with ``yaml.safe_load`` (a ``!!python/...`` tag is refused, never
+executed). Every value is checked against :data:`CHECKS` before an environment or a model is
+built; a bad one raises :class:`ConfigError`, one line naming the file, the key and what is
+expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import math
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from gear_env.config import EnvConfig
+
+from .wrappers import FeatureConfig
+
+__all__ = ["ConfigError", "load_config", "apply_overrides", "split_config", "TRAINER_KEYS", "CONFIG_DIR"]
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
+TRAINER_DEFAULTS: dict[str, Any] = {"n_timesteps": 50000, "policy": "MlpPolicy", "normalize": False,
+                                    "normalize_kwargs": {}, "max_episode_steps": 1000, "features": {},
+                                    "env_kwargs": {}, "noise_type": None, "noise_std": 0.1}
+TRAINER_KEYS = frozenset(TRAINER_DEFAULTS)
+COMMAND_LINE_KEYS = ("seed", "device", "tensorboard_log", "verbose")
+OBJECT_KEYS = ("action_noise", "replay_buffer_class", "rollout_buffer_class", "activation_fn",
+               "features_extractor_class", "optimizer_class")  # Python objects: not expressible in YAML
+
+
+class ConfigError(ValueError):
+    """An invalid training configuration: ``<source>: <key>: <what is expected>, got <value>``."""
+
+
+class _Bad(Exception):
+    """Raised by a check with the description of what is expected."""
+
+
+# -- checks: value -> normalised value, or _Bad(expected) ------------------------------------------------
+_YAML11_EXPONENT = re.compile(r"[-+]?\d+[eE][-+]?\d+")  # '1e-3': a string to YAML 1.1, a number to the user
+
+
+def _number(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[Any], float]:
+    what = f"a finite number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+
+    def check(v):
+        if isinstance(v, str) and _YAML11_EXPONENT.fullmatch(v):
+            v = float(v)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or not (lo < v if lo_open else lo <= v) or v > hi:
+            raise _Bad(what)
+        return float(v)
+    return check
+
+
+def _integer(lo: int, hi: int = 10**12) -> Callable[[Any], int]:
+    def check(v):
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise _Bad(f"an integer in [{lo}, {hi}]")
+        return v
+    return check
+
+
+def _boolean(v):
+    if not isinstance(v, bool):
+        raise _Bad("true or false")
+    return v
+
+
+def _optional(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    def opt(v):
+        return None if v is None else check(v)
+    return opt
+
+
+def _choice(*options: Any) -> Callable[[Any], Any]:
+    def check(v):
+        if v not in options:
+            raise _Bad(f"one of {list(options)}")
+        return v
+    return check
+
+
+def _mapping(v):
+    if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+        raise _Bad("a mapping of names to values")
+    return v
+
+
+def _train_freq(v):
+    if isinstance(v, list) and len(v) == 2 and v[1] in ("step", "episode"):
+        return [_integer(1)(v[0]), v[1]]
+    try:
+        return _integer(1)(v)
+    except _Bad:
+        raise _Bad("a positive integer or [n, 'step' | 'episode']") from None
+
+
+def _gradient_steps(v):
+    if v == -1 and not isinstance(v, bool):
+        return -1
+    try:
+        return _integer(1)(v)
+    except _Bad:
+        raise _Bad("a positive integer or -1 (as many as environment steps)") from None
+
+
+def _ent_coef(v):
+    if isinstance(v, str) and re.fullmatch(r"auto(_\d+(\.\d*)?([eE][-+]?\d+)?)?", v):
+        return v
+    try:
+        return _number(0.0, 1e6)(v)
+    except _Bad:
+        raise _Bad("'auto', 'auto_<initial value>' or a number >= 0") from None
+
+
+def _target_entropy(v):
+    return v if v == "auto" else _number(-1e6, 1e6)(v)
+
+
+def _net_arch(v):
+    layers = _integer(1, 100000)
+    if isinstance(v, list) and v:
+        return [layers(x) for x in v]
+    if isinstance(v, dict) and v and set(v) <= {"pi", "qf", "vf"} and all(isinstance(x, list) for x in v.values()):
+        return {k: [layers(x) for x in x_list] for k, x_list in v.items()}
+    raise _Bad("a list of layer sizes, or {pi: [...], qf|vf: [...]}")
+
+
+POLICY_CHECKS: dict[str, Callable[[Any], Any]] = {
+    "net_arch": _net_arch, "log_std_init": _number(-20.0, 20.0), "n_critics": _integer(1, 100),
+    "share_features_extractor": _boolean, "use_expln": _boolean, "squash_output": _boolean, "full_std": _boolean,
+    "ortho_init": _boolean, "normalize_images": _boolean, "optimizer_kwargs": _mapping,
+    "features_extractor_kwargs": _mapping, "clip_mean": _number(0.0, 1e6, lo_open=True),
+}
+
+
+def _policy_kwargs(v):
+    _mapping(v)
+    out = {}
+    for k, x in v.items():
+        if k in OBJECT_KEYS:
+            raise _Bad(f"no {k!r} (a Python object cannot be given in a configuration file)")
+        try:
+            out[k] = POLICY_CHECKS[k](x) if k in POLICY_CHECKS else x
+        except _Bad as exc:
+            raise _Bad(f"{k}: {exc}") from None
+    return out
+
+
+NORMALIZE_CHECKS = {"norm_obs": _boolean, "norm_reward": _boolean, "clip_obs": _number(0.0, 1e9, lo_open=True),
+                    "clip_reward": _number(0.0, 1e9, lo_open=True), "gamma": _number(0.0, 1.0),
+                    "epsilon": _number(0.0, 1.0, lo_open=True)}
+
+
+def _normalize_kwargs(v):
+    _mapping(v)
+    unknown = set(v) - set(NORMALIZE_CHECKS)
+    if unknown:
+        raise _Bad(f"VecNormalize options from {sorted(NORMALIZE_CHECKS)} (unknown: {sorted(unknown)})")
+    out = {}
+    for k, x in v.items():
+        try:
+            out[k] = NORMALIZE_CHECKS[k](x)
+        except _Bad as exc:
+            raise _Bad(f"{k}: {exc}") from None
+    return out
+
+
+def _features(v):
+    try:
+        FeatureConfig.from_dict(_mapping(v))
+    except ValueError as exc:
+        raise _Bad(f"feature options of controllers.rl.wrappers.FeatureConfig ({exc})") from None
+    return dict(v)
+
+
+def _env_kwargs(v):
+    _mapping(v)
+    if "excitation_frequency" in v:
+        raise _Bad("environment settings without excitation_frequency (give it with --frequencies)")
+    try:
+        EnvConfig.from_kwargs(**v)
+    except ValueError as exc:
+        raise _Bad(f"environment settings of gear_env.config.EnvConfig ({exc})") from None
+    return dict(v)
+
+
+#: one check per known key (trainer keys and stable-baselines3 keywords that YAML can express)
+CHECKS: dict[str, Callable[[Any], Any]] = {
+    "n_timesteps": _integer(1), "policy": _choice("MlpPolicy"), "normalize": _boolean,
+    "normalize_kwargs": _normalize_kwargs, "max_episode_steps": _integer(1, 10**9), "features": _features,
+    "env_kwargs": _env_kwargs, "noise_type": _optional(_choice("normal")), "noise_std": _number(0.0, 10.0),
+    "learning_rate": _number(0.0, 10.0, lo_open=True), "buffer_size": _integer(1, 10**9),
+    "learning_starts": _integer(0), "batch_size": _integer(1, 10**9), "tau": _number(0.0, 1.0, lo_open=True),
+    "gamma": _number(0.0, 1.0), "train_freq": _train_freq, "gradient_steps": _gradient_steps,
+    "replay_buffer_kwargs": _mapping, "rollout_buffer_kwargs": _mapping, "optimize_memory_usage": _boolean,
+    "n_steps": _integer(1, 10**9), "ent_coef": _ent_coef, "target_update_interval": _integer(1),
+    "target_entropy": _target_entropy, "use_sde": _boolean, "sde_sample_freq": _integer(-1),
+    "use_sde_at_warmup": _boolean, "stats_window_size": _integer(1), "policy_kwargs": _policy_kwargs,
+    "policy_delay": _integer(1), "target_policy_noise": _number(0.0, 10.0), "target_noise_clip": _number(0.0, 10.0),
+    "n_epochs": _integer(1, 10**6), "gae_lambda": _number(0.0, 1.0), "clip_range": _number(0.0, 10.0, lo_open=True),
+    "clip_range_vf": _optional(_number(0.0, 10.0, lo_open=True)), "normalize_advantage": _boolean,
+    "vf_coef": _number(0.0, 1e6), "max_grad_norm": _number(0.0, 1e6, lo_open=True),
+    "target_kl": _optional(_number(0.0, 1e6, lo_open=True)),
+}
+
+
+# -- reading ------------------------------------------------------------------------------------
+def _yaml_error_line(exc: Exception) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"not valid YAML{where}: {problem}".replace("\n", " ")
+
+
+def load_config(algo: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The YAML configuration of ``algo`` (the repository's default, or ``path``); ``ConfigError`` if unreadable."""
+    import yaml
+
+    p = Path(path) if path is not None else CONFIG_DIR / f"{algo}.yaml"
+    if not p.is_file():
+        raise ConfigError(f"{p}: the configuration file does not exist")
+    try:
+        cfg = yaml.safe_load(p.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:  # a !!python/... tag is a ConstructorError: refused
+        raise ConfigError(f"{p}: {_yaml_error_line(exc)}") from None
+    if not isinstance(cfg, dict) or not all(isinstance(k, str) for k in cfg):
+        raise ConfigError(f"{p}: expected a mapping of hyperparameter names to values, got {type(cfg).__name__}")
+    return cfg
+
+
+def apply_overrides(cfg: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Apply ``key=value`` overrides (value parsed as YAML; ``a.b=v`` sets a nested key).
+
+    >>> apply_overrides({"features": {"harmonics": 3}, "gamma": 0.98},
+    ...                 ["features.harmonics=5", "gamma=0.99", "policy_kwargs={net_arch: [32]}"])
+    {'features': {'harmonics': 5}, 'gamma': 0.99, 'policy_kwargs': {'net_arch': [32]}}
+    """
+    import yaml
+
+    out = copy.deepcopy(cfg)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--hyperparams {item!r}: write key=value")
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        if not key or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", key):
+            raise ConfigError(f"--hyperparams {item!r}: {key!r} is not a valid key")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else None
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--hyperparams {item!r}: {_yaml_error_line(exc)}") from None
+        parts = key.split(".")
+        node = out
+        for p in parts[:-1]:
+            if not isinstance(node.get(p, {}), dict):
+                raise ConfigError(f"--hyperparams {item!r}: {p!r} is not a mapping")
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return out
+
+
+def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Validated ``(trainer settings, algorithm keywords)``; ``source`` names the origin in errors."""
+    from .policy import algorithm_class
+
+    allowed = set(inspect.signature(algorithm_class(algo).__init__).parameters) - {"self", "env", "policy",
+                                                                                   "_init_setup_model"}
+    trainer, algo_kwargs = dict(TRAINER_DEFAULTS), {}
+    for key, value in cfg.items():
+        if key in COMMAND_LINE_KEYS:
+            raise ConfigError(f"{source}: {key}: set it with its command-line option, not in the configuration")
+        if key in OBJECT_KEYS:
+            raise ConfigError(f"{source}: {key}: a Python object cannot be given in a configuration file")
+        if key not in TRAINER_KEYS and key not in allowed:
+            raise ConfigError(f"{source}: {key}: unknown hyperparameter for {algo.upper()}; trainer keys are "
+                              f"{sorted(TRAINER_KEYS)}, the others are keywords of stable_baselines3."
+                              f"{algo.upper()}")
+        try:
+            value = CHECKS[key](value) if key in CHECKS else value
+        except _Bad as exc:
+            raise ConfigError(f"{source}: {key}: expected {exc}, got {value!r}") from None
+        (trainer if key in TRAINER_KEYS else algo_kwargs)[key] = value
+    if trainer["noise_type"] is not None and algo == "ppo":
+        raise ConfigError(f"{source}: noise_type: action noise is for the off-policy algorithms (sac, td3)")
+    return trainer, algo_kwargs
