@@ -126,10 +126,10 @@ class SecondaryPath:
     def load(cls, path: str | Path) -> SecondaryPath:
         """Read a file written by :meth:`save`; a missing or damaged file raises ``ValueError`` naming it."""
         path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"secondary-path file {str(path)!r} does not exist")
-        if not zipfile.is_zipfile(path):
-            raise ValueError(f"{path} is damaged or not a secondary-path file: not an .npz archive")
+        problem = ("does not exist" if not path.is_file() else
+                   None if zipfile.is_zipfile(path) else "is not an .npz archive (damaged or another format)")
+        if problem is not None:
+            raise ValueError(f"secondary-path file {str(path)!r} {problem}")
         try:
             with np.load(path, allow_pickle=False) as z:
                 missing = {"fir", "impulse_response", "header"} - set(z.files)

@@ -7,6 +7,8 @@ The callbacks subclass stable-baselines3 classes, so :func:`make_callbacks` buil
 from __future__ import annotations
 
 import json
+import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -71,9 +73,6 @@ def make_callbacks(out: Path, args, eval_venv, clock: Clock, budget_s: float | N
 
 def restore_evaluations(evalcb, ev_file: Path) -> None:
     """Keep the learning curve of the earlier parts of a resumed run (a damaged file is reported, skipped)."""
-    import sys
-    import zipfile
-
     if not ev_file.is_file():
         return
     try:

@@ -19,6 +19,9 @@ history lives in the controller and is cleared by ``reset()``.
    Load only model files you trust (the shipped one, or ones you trained yourself).
    ``metadata.json`` and ``vecnormalize.npz`` are plain data (``np.load`` with
    ``allow_pickle=False``).
+
+A missing, damaged or inconsistent file of a model directory raises :class:`ModelFileError`
+(a ``ValueError``) whose message names the file and the problem.
 """
 
 from __future__ import annotations
