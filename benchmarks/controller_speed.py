@@ -72,7 +72,7 @@ def closed_loop_ratios(repeats: int) -> None:
         for name, c in ctrls.items():
             desc = ""
             if name != "none":
-                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={c._Lw}, ref={c.reference}, "
+                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={c.settings.broadband.filter_length if c.broadband else 0}, ref={c.reference}, "
                         f"orders={len(c.orders)}, notch entries={c.info['notch_table_entries']}]")
             print(f"  {name:32s} {r[name]:>10,.0f} samples/s  ratio to plant {r[name] / r['plant']:.2f}, "
                   f"to 'none' loop {r[name] / r['none']:.2f}{desc}")
@@ -82,7 +82,7 @@ def closed_loop_ratios(repeats: int) -> None:
 
 def update_ratios(repeats: int) -> None:
     import controllers
-    from controllers.kernels import run_updates
+    from controllers.kernel import run_updates
     from controllers.secondary_path import SecondaryPath, default_force_unit
     from gear_env.env import GearVibrationEnv
 
@@ -102,7 +102,7 @@ def update_ratios(repeats: int) -> None:
             obs[:, :chans] = rng.normal(size=(m, chans)) * 0.1
             obs[:, chans + 1] = 1.0
             acts = np.zeros((m, chans))
-            args_k = f._kernel_args()
+            args_k = f.kernel_records  # (config, state) of the kernel
             run_updates(obs[:10], *args_k, actions=acts[:10])  # compile
             x_in = obs[:, 0].astype(np.float64)
             d_in = np.roll(x_in, 1)

@@ -62,6 +62,7 @@ __all__ = [
     "advance",
     "rollout",
     "transmission_error",
+    "dynamic_transmission_error",
     "mesh_force",
     "phase_grid",
     "STATUS_OK",
@@ -312,6 +313,12 @@ def phase_grid(p: np.ndarray, samples_per_mesh: int, substeps: int) -> np.ndarra
     return grid
 
 
+@nb.njit(cache=True, inline="always")
+def dynamic_transmission_error(x, s, p):
+    """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m) of one state (Eq. 2)."""
+    return x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6] - p[_e0] * math.sin(TWO_PI * s)
+
+
 def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:
     """Dynamic transmission error ``Y`` (m) of states (..., 16) at mesh phases ``s``."""
     states = np.asarray(states)
@@ -452,20 +459,18 @@ def measure(x, s, u, p, codes, zero, work, out):
         elif c < 12:
             out[i] = work[0][8 + _POS_INDEX[c - 8]]
         else:
-            e = p[_e0] * math.sin(TWO_PI * s)
-            out[i] = x[2] - x[5] + p[_rb1] * x[3] - p[_rb2] * x[6] - e - zero[4]
+            out[i] = dynamic_transmission_error(x, s, p) - zero[4]
 
 
 @nb.njit(cache=True)
 def sample_step(x, step, substeps, u, p, grid, codes, zero, work, sensors):
-    """One control sample: advance, remove the rigid rotation, check, measure.
+    """One control sample: advance, remove the rigid rotation, measure, check.
 
-    Returns ``(step, diverged)``; ``sensors`` (SI) is written only when not diverged.
+    Returns ``(step, diverged)``; ``sensors`` (SI) always holds the new sample's values (on a
+    diverged sample they may be huge or non-finite).
     """
     step = advance(x, step, substeps, u, p, grid, work)
     remove_rigid_rotation(x, p)
-    if is_diverged(x, p):
-        return step, True
     s = grid[step % (grid.shape[0] - 1)]
     measure(x, s, u, p, codes, zero, work, sensors)
-    return step, False
+    return step, is_diverged(x, p)

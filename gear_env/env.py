@@ -7,28 +7,15 @@ import math
 from typing import Any
 
 import gymnasium as gym
-import numba as nb
 import numpy as np
 from gymnasium import spaces
 
 from .config import ACTUATOR_NAMES, SENSOR_NAMES, EnvConfig, check_number
-from .dynamics import (
-    FORCE_NAMES,
-    N_STATE,
-    SENSOR_CODES,
-    SENSOR_TIME_POWER,
-    GearSystem,
-    P,
-    measure,
-    sample_step,
-    transmission_error,
-)
+from .dynamics import FORCE_NAMES, N_STATE, SENSOR_CODES, SENSOR_TIME_POWER, GearSystem
+from .plant import CLOCK_DIVERGED, CLOCK_SAMPLE, CLOCK_STEP, OBS_BOUND, PlantState, plant_measure, plant_step
 
-__all__ = ["GearVibrationEnv", "EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state"]
+__all__ = ["GearVibrationEnv", "EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state", "PlantState"]
 
-OBS_BOUND = 1000.0  # bound of the dimensionless sensor part of the observation (clipped)
-
-_RB1, _RB2, _E0 = P.rb1, P.rb2, P.e0
 _START_CACHE: dict[tuple, tuple[np.ndarray, int]] = {}
 
 
@@ -44,48 +31,6 @@ def starting_state(system: GearSystem, burn_in_periods: int) -> tuple[np.ndarray
         _START_CACHE[key] = system.burn_in(int(burn_in_periods))
     x, step = _START_CACHE[key]
     return x.copy(), step
-
-
-@nb.njit(cache=True)
-def _env_step(x, step, substeps, act, act_idx, force_limit, p, grid, codes, zero, scale,
-              noise, n_harm, work, sensors, u4, obs):
-    """Apply actions, integrate one sample, fill the observation.
-
-    Returns ``(step, diverged, mse, te)``: mean square of the dimensionless sensor signals and
-    the dynamic transmission error ``Y`` (m) at the new sample.
-    """
-    for c in range(4):
-        u4[c] = 0.0
-    for j in range(act.shape[0]):
-        a = act[j]
-        if a > 1.0:
-            a = 1.0
-        elif a < -1.0:
-            a = -1.0
-        u4[act_idx[j]] = a * force_limit
-    step, div = sample_step(x, step, substeps, u4, p, grid, codes, zero, work, sensors)
-    k = codes.shape[0]
-    mse = 0.0
-    if div:
-        for i in range(k):
-            obs[i] = 0.0
-    else:
-        for i in range(k):
-            v = sensors[i] / scale[i] + noise[i]
-            mse += v * v
-            if v > 1000.0:
-                v = 1000.0
-            elif v < -1000.0:
-                v = -1000.0
-            obs[i] = v
-        mse /= k
-    s = grid[step % (grid.shape[0] - 1)]
-    phi = 2.0 * math.pi * s
-    for h in range(n_harm):
-        obs[k + 2 * h] = math.sin((h + 1) * phi)
-        obs[k + 2 * h + 1] = math.cos((h + 1) * phi)
-    te = x[2] - x[5] + p[_RB1] * x[3] - p[_RB2] * x[6] - p[_E0] * math.sin(phi)
-    return step, div, mse, te
 
 
 class GearVibrationEnv(gym.Env):
@@ -223,12 +168,6 @@ class GearVibrationEnv(gym.Env):
         self.excitation_frequency = config.excitation_frequency
         self.actuators = config.actuators
         self.sensors = config.sensors
-        self._act_idx = np.array([FORCE_NAMES.index("u_" + a) for a in self.actuators], dtype=np.int64)
-        self._codes = np.array([SENSOR_CODES[s] for s in self.sensors], dtype=np.int64)
-        wn, bc = params.natural_frequency, params.displacement_scale
-        self._scale = np.array([bc * wn ** int(SENSOR_TIME_POWER[c]) for c in self._codes])
-        self._zero = np.concatenate([self.system.bearing_equilibrium(),
-                                     [params.mesh.half_backlash + params.static_deflection]])
         self.force_limit = config.force_limit
         self.sensor_noise = config.sensor_noise
         self.initial_perturbation = config.initial_perturbation
@@ -245,17 +184,15 @@ class GearVibrationEnv(gym.Env):
         high = np.concatenate([np.full(n_sens, OBS_BOUND), np.ones(2 * self.harmonics)]).astype(np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
 
-        self.state = np.zeros(N_STATE)
-        self.step_count = 0  # global RK4 step counter (gives the mesh phase)
-        self.sample_index = 0  # control samples since reset
-        self._work = np.empty((5, N_STATE))
-        self._sensors = np.zeros(n_sens)
-        self._u4 = np.zeros(4)
-        self._obs = np.zeros(n_sens + 2 * self.harmonics, dtype=np.float32)
-        self._noise = np.zeros(n_sens)
-        self._delay_buf = np.zeros((self.actuator_delay + 1, n_act))
-        self._diverged = False
-        self._te = 0.0
+        act_idx = [FORCE_NAMES.index("u_" + a) for a in self.actuators]
+        codes = np.array([SENSOR_CODES[s] for s in self.sensors], dtype=np.int64)
+        wn, bc = params.natural_frequency, params.displacement_scale
+        scale = np.array([bc * wn ** int(SENSOR_TIME_POWER[c]) for c in codes])
+        zero = np.concatenate([self.system.bearing_equilibrium(),
+                               [params.mesh.half_backlash + params.static_deflection]])
+        # the plant state record: lent to the controllers' compiled closed loop as ``env.plant``
+        self.plant = PlantState.build(self.system.p, self.system.grid, self.system.substeps, act_idx,
+                                      self.force_limit, codes, zero, scale, self.harmonics, self.actuator_delay)
         self._history: list[np.ndarray] = []
         self._renderer = None
 
@@ -280,6 +217,32 @@ class GearVibrationEnv(gym.Env):
         """Current mesh phase in mesh periods (0..1)."""
         return self.system.phase_of_step(self.step_count)
 
+    # -- the state, held by the plant record ``self.plant`` (see :mod:`gear_env.plant`) ------------
+    @property
+    def state(self) -> np.ndarray:
+        """The SI plant state (16 values, the plant record's array: writes change the plant)."""
+        return self.plant.x
+
+    @property
+    def step_count(self) -> int:
+        """Global RK4 step counter (gives the mesh phase)."""
+        return int(self.plant.clock[CLOCK_STEP])
+
+    @property
+    def sample_index(self) -> int:
+        """Control samples since ``reset``."""
+        return int(self.plant.clock[CLOCK_SAMPLE])
+
+    @property
+    def diverged(self) -> bool:
+        """True once the response left the physical range (the episode has ended)."""
+        return bool(self.plant.clock[CLOCK_DIVERGED])
+
+    @property
+    def observation(self) -> np.ndarray:
+        """A copy of the current observation."""
+        return self.plant.obs.copy()
+
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -303,72 +266,46 @@ class GearVibrationEnv(gym.Env):
             x, step = starting_state(self.system, self.burn_in_periods)
         if pert > 0.0:
             x[[2, 5]] += self.np_random.normal(0.0, pert * self.params.static_deflection, size=2)
-        self.state = x
-        self.step_count = step
-        self.sample_index = 0
-        self._diverged = False
-        self._delay_buf[:] = 0.0
+        plant = self.plant
+        plant.x[:] = x
+        plant.clock[:] = (step, 0, 0)
+        plant.delay[:] = 0.0
         self._history = []
         # first observation: measure without advancing (a fresh noise draw, like every step)
         if self.sensor_noise > 0.0:
-            self._noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=self._noise.shape[0])
-        measure(self.state, self.mesh_phase, self._u4 * 0.0, self.system.p, self._codes, self._zero,
-                self._work, self._sensors)
-        self._fill_observation()
-        self._te = float(transmission_error(self.state, self.mesh_phase, self.system.p))
-        return self._obs.copy(), self._info()
-
-    def _fill_observation(self) -> None:
-        k = len(self.sensors)
-        v = self._sensors / self._scale
-        if self.sensor_noise > 0.0:
-            v = v + self._noise
-        self._obs[:k] = np.clip(v, -OBS_BOUND, OBS_BOUND)
-        phi = 2.0 * math.pi * self.mesh_phase
-        h = np.arange(1, self.harmonics + 1)
-        self._obs[k::2] = np.sin(h * phi)
-        self._obs[k + 1::2] = np.cos(h * phi)
+            plant.noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=plant.noise.shape[0])
+        plant_measure(plant)
+        return plant.obs.copy(), self._info()
 
     def step(self, action):
+        plant = self.plant
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != self._delay_buf.shape[1:]:
+        if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
             raise ValueError(f"action contains NaN or inf: {a!r}; the state is unchanged")
-        if self._diverged:
+        if plant.clock[CLOCK_DIVERGED]:
             raise RuntimeError("the episode has ended (the response diverged): call reset()")
-        if self.actuator_delay:
-            self._delay_buf[1:] = self._delay_buf[:-1]
-            self._delay_buf[0] = a
-            a = self._delay_buf[-1]
         if self.sensor_noise > 0.0:
-            self._noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=self._noise.shape[0])
-        self.step_count, div, mse, self._te = _env_step(
-            self.state, self.step_count, self.system.substeps, a, self._act_idx, self.force_limit,
-            self.system.p, self.system.grid, self._codes, self._zero, self._scale, self._noise,
-            self.harmonics, self._work, self._sensors, self._u4, self._obs)
-        self.sample_index += 1
+            plant.noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=plant.noise.shape[0])
+        div, mse, effort = plant_step(plant, a)
         w_e, w_u = self.reward_weights
-        if div:
-            self._diverged = True
-            reward = -OBS_BOUND**2 * w_e
-        else:
-            reward = -w_e * mse
+        reward = -OBS_BOUND**2 * w_e if div else -w_e * mse
         if w_u:
-            act = np.clip(a, -1.0, 1.0)
-            reward -= w_u * float(np.mean(act * act))
+            reward -= w_u * effort
         if self.render_mode is not None:
-            self._history.append(self._obs[: len(self.sensors)].copy())
+            self._history.append(plant.obs[: len(self.sensors)].copy())
             del self._history[:-400]
-        return self._obs.copy(), float(reward), bool(div), False, self._info()
+        return plant.obs.copy(), float(reward), bool(div), False, self._info()
 
     def _info(self) -> dict[str, Any]:
+        plant = self.plant
         return {
             "mesh_phase": self.mesh_phase,
-            "transmission_error": self._te,
-            "forces": self._u4[self._act_idx].copy(),
-            "sensors": self._sensors.copy(),
-            "diverged": self._diverged,
+            "transmission_error": float(plant.te[0]),
+            "forces": plant.u4[plant.act_idx],  # fancy indexing: a copy
+            "sensors": plant.sensors.copy(),
+            "diverged": bool(plant.clock[CLOCK_DIVERGED]),
         }
 
     def render(self):

@@ -47,14 +47,14 @@ def render_frame(rd: Renderer, env) -> np.ndarray:
     ax.set_aspect("equal")
     ax.axis("off")
     x = env.state.copy()
-    x[[1, 2, 4, 5]] -= env._zero[:4]  # vibration about the loaded rest position
+    x[[1, 2, 4, 5]] -= env.plant.zero[:4]  # vibration about the loaded rest position
     mag = 2e3  # exaggeration of the bearing displacements (drawn in mm: 1 um -> 2 mm)
     phase = 2.0 * math.pi * env.mesh_phase
     c1 = (-rd.a / 2 + x[1] * 1e3 * mag, x[2] * 1e3 * mag)
     c2 = (rd.a / 2 + x[4] * 1e3 * mag, x[5] * 1e3 * mag)
     ax.plot(*_gear_outline(*c1, rd.r1, rd.z1, phase / rd.z1), color="tab:blue", lw=0.8)
     ax.plot(*_gear_outline(*c2, rd.r2, rd.z2, -phase / rd.z2 + math.pi / rd.z2), color="tab:orange", lw=0.8)
-    for (cx, cy), f in zip((c1, c2), (env._u4[1], env._u4[3]), strict=True):
+    for (cx, cy), f in zip((c1, c2), (env.plant.u4[1], env.plant.u4[3]), strict=True):
         ax.plot([cx], [cy], "k+", ms=8)
         if f:
             ax.annotate("", xy=(cx, cy + 20 * f / env.force_limit), xytext=(cx, cy),

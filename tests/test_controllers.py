@@ -7,7 +7,7 @@ import pytest
 
 import controllers
 from controllers.adaptive import FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS
-from controllers.kernels import F_UMAX, versiera_step
+from controllers.kernel import versiera_step
 from controllers.secondary_path import SecondaryPath, default_force_unit
 from gear_env.env import GearVibrationEnv
 
@@ -34,7 +34,7 @@ def obs_vector(e, Phi, H=3):
 
 def simulate(ctrl, s, d_fn, n):
     """Linear plant e = d + S * u (taps at delays 1..L); returns errors (n, K)."""
-    umax = ctrl._fcfg[F_UMAX]
+    umax = ctrl._cfg.umax
     L = s.shape[2]
     u_hist = np.zeros((s.shape[1], L))
     E = np.empty((n, s.shape[0]))
@@ -57,7 +57,7 @@ def test_fxlms_matches_lms_when_secondary_path_is_identity(env):
     ctrl = FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=mu,
                  filter_length=L)
     ctrl.reset()
-    umax = ctrl._fcfg[F_UMAX]
+    umax = ctrl._cfg.umax
     rng = np.random.default_rng(1)
     e_seq = rng.normal(size=(300, 2)).astype(np.float32).astype(np.float64)
     w = np.zeros((2, 2, L))  # (j, r, t)
@@ -291,7 +291,7 @@ def _osm_tone(i, Phi):
 
 def simulate_switching(ctrl, s_of, d_fn, n):
     """Linear plant whose path ``s_of(i)`` may change during the run; returns errors (n, K)."""
-    umax = ctrl._fcfg[F_UMAX]
+    umax = ctrl._cfg.umax
     s0 = s_of(0)
     u_hist = np.zeros((s0.shape[1], s0.shape[2]))
     E = np.empty((n, s0.shape[0]))
@@ -316,7 +316,8 @@ def tone_amplitude(E, orders=(1, 2)):
 
 
 def _osm_fxlms(env, init, **kw):
-    kw = {"modelling_noise_rms": 0.2 * default_force_unit(env), "modelling_step_size": 0.02, **kw}
+    if kw.get("online_modelling"):  # the modelling settings apply only with online modelling on
+        kw = {"modelling_noise_rms": 0.2 * default_force_unit(env), "modelling_step_size": 0.02, **kw}
     return FxLMS(env, secondary_path=path_from_taps(env, init), step_size=0.01, normalised=True,
                  filter_length=4, **kw)
 

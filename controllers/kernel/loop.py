@@ -1,0 +1,201 @@
+r"""The per-sample controller (the paper's Fig. 3), the compiled closed loop and the replay loop.
+
+:func:`controller_sample` is one control sample of every filter controller; it reads like
+the block diagram: errors and mesh phase in, references, filtered references, adaptation,
+outputs, feedback, actuator command out. :func:`closed_loop` runs it with the plant
+(:func:`gear_env.plant.plant_step`, the step ``GearVibrationEnv.step`` runs) for a whole
+episode in compiled code; :func:`replay` runs it over recorded observations (``predict``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from gear_env.plant import CLOCK_STEP, plant_step
+
+from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
+from .records import REF_IMC
+from .references import (
+    FASTMATH,
+    broadband_filtered_references,
+    imc_disturbance,
+    notch_filtered_references,
+    notch_references,
+    push_reference,
+    unwrap_mesh_phase,
+)
+from .rules import broadband_update, notch_update
+
+__all__ = ["controller_sample", "closed_loop", "replay", "run_updates"]
+
+
+@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _read_errors(cfg, st, ob):
+    """``e_k(n)`` from the observation; returns ``(all finite, sum_k e_k^2)``."""
+    finite = True
+    esum = 0.0
+    for k in range(cfg.n_err):
+        v = float(ob[cfg.err_idx[k]])
+        if not math.isfinite(v):
+            finite = False
+        esum += v * v
+        st.e[k] = v
+    return finite, esum
+
+
+@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _actuator_command(cfg, st, ob, vnoise, it, n):
+    """Sum of filters, feedback and modelling noise, clipped; the broadband model's own share.
+
+    ``out_j = clip(y_bj + y_nj + u_fb,j + v_j, +-umax) / umax``. The broadband / internal model
+    sees as its output the clipped total minus the notch part (modelled harmonically) minus
+    the feedback (part of the identified plant).
+    """
+    J, Ls = cfg.n_act, cfg.path_length
+    osm = cfg.modelling.on
+    pu = st.u.head[0]
+    pv = st.v.head[0]
+    if cfg.broadband.on:
+        pu = (pu - 1) % Ls
+        st.u.head[0] = pu
+    if osm:
+        pv = (pv - 1) % Ls
+        st.v.head[0] = pv
+    umax = cfg.umax
+    for j in range(J):
+        ufb = feedback_force(cfg, st, ob, j, n)
+        total = st.out[j] + st.notch_out[j] + ufb
+        if osm:
+            vj = vnoise[it, j] if it < vnoise.shape[0] else 0.0
+            st.v.buf[j, pv] = vj
+            st.v.buf[j, pv + Ls] = vj
+            total += vj
+        if total > umax:
+            total = umax
+        elif total < -umax:
+            total = -umax
+        if cfg.broadband.on:
+            ueff = total - st.notch_out[j] - ufb
+            st.u.buf[j, pu] = ueff
+            st.u.buf[j, pu + Ls] = ueff
+        st.out[j] = total / umax
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def controller_sample(cfg, st, ob, vnoise, it):
+    """One control sample: observation ``ob`` in, action ``st.out`` (units of the force limit) out.
+
+    ``vnoise[it]`` is the auxiliary modelling noise of the sample (force units; rows beyond
+    ``vnoise.shape[0]`` inject nothing).
+    """
+    n = st.n[0]
+    diverged = st.diverged[0]
+    bc, nc = cfg.broadband, cfg.notch
+    # errors e(n) and the unwrapped mesh phase Phi(n) (Eq. 9)
+    finite, esum = _read_errors(cfg, st, ob)
+    Phi = unwrap_mesh_phase(st, ob, cfg.phase_at)
+    if not finite:
+        diverged = True
+    if cfg.modelling.on and finite:  # f(n) = e(n) - Sh * v(n) replaces e(n) in every update
+        esum = modelling_error(cfg, st)
+    # references: notch (Eqs. 9, 13) and broadband filtered (Eqs. 11-12), error energy (Eq. 15)
+    if nc.on:
+        notch_references(nc, st, Phi)
+        notch_filtered_references(nc, st)
+    if bc.on:
+        broadband_filtered_references(cfg, st)
+    head = n % st.energy.shape[0]
+    st.energy[head] = esum if finite else 0.0
+    if bc.on and bc.reference == REF_IMC:
+        imc_disturbance(cfg, st, ob)
+    # adaptation (Eqs. 12-15, 22), then the online model (after its last use of the sample)
+    adapt = st.adapt[0]
+    if adapt and not diverged and n > 0:
+        if bc.on:
+            broadband_update(cfg, st, head)
+        if nc.on:
+            notch_update(cfg, st, head)
+    if cfg.modelling.on and adapt and finite and n > 0 and not st.model_diverged[0]:
+        modelling_update(cfg, st)
+    # new reference x(n) (Eq. 10), outputs and the divergence guard
+    if bc.on and not push_reference(bc, st, ob):
+        diverged = True
+    if not filter_outputs(cfg, st):
+        diverged = True
+    if diverged:
+        stop_filters(st)
+    # inner feedback, modelling noise, force limit
+    _actuator_command(cfg, st, ob, vnoise, it, n)
+    for k in range(cfg.n_err):
+        v = float(ob[cfg.err_idx[k]])
+        st.e_prev[k] = v if math.isfinite(v) else 0.0
+    st.n[0] = n + 1
+
+
+@nb.njit(cache=True)
+def replay(cfg, st, obs_seq, vnoise, actions):
+    """The controller over recorded observations ``obs_seq`` (n, obs): ``actions`` (n, J), before rounding."""
+    for it in range(obs_seq.shape[0]):
+        controller_sample(cfg, st, obs_seq[it], vnoise, it)
+        for j in range(cfg.n_act):
+            actions[it, j] = st.out[j]
+
+
+@nb.njit(cache=True)
+def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces):
+    """``n_samples`` samples of controller and plant (``gear_env.plant.plant_step``) in one compiled loop.
+
+    The action is rounded to float32 and clipped as ``Controller.predict`` does; ``inject``
+    ((n, J) or (0, J), identification signals, action units) is added; the pre-drawn sensor
+    noise row ``noise[i]`` ((n, K) or (0, K)) is the plant's noise of sample ``i``. Records
+    states (if ``rec_states`` has rows), phases, observations and forces. Returns the number of
+    samples done (fewer when the plant diverged).
+    """
+    J = cfg.n_act
+    K = plant.codes.shape[0]
+    act = np.empty(J)
+    grid = plant.grid
+    n_grid = grid.shape[0] - 1
+    for it in range(n_samples):
+        controller_sample(cfg, st, plant.obs, vnoise, it)
+        for j in range(J):
+            v = float(np.float32(st.out[j]))
+            if v > 1.0:
+                v = 1.0
+            elif v < -1.0:
+                v = -1.0
+            if inject.shape[0] > 0:
+                v += inject[it, j]
+            act[j] = v
+        if noise.shape[0] > 0:
+            for k in range(K):
+                plant.noise[k] = noise[it, k]
+        div, _, _ = plant_step(plant, act)
+        if rec_states.shape[0] > 0:
+            for c in range(plant.x.shape[0]):
+                rec_states[it, c] = plant.x[c]
+        rec_phase[it] = grid[plant.clock[CLOCK_STEP] % n_grid]
+        for k in range(K):
+            rec_obs[it, k] = plant.obs[k]
+        for j in range(J):
+            rec_forces[it, j] = plant.u4[plant.act_idx[j]]
+        if div:
+            return it + 1
+    return n_samples
+
+
+def run_updates(obs_seq, cfg, st, vnoise=None, actions=None):
+    """Run the controller (config ``cfg``, state ``st``) over recorded observations -> actions (n, J).
+
+    Offline filtering of recorded data, and the update-alone benchmark (no Python per sample).
+    """
+    obs_seq = np.ascontiguousarray(obs_seq, dtype=np.float32)
+    if actions is None:
+        actions = np.empty((obs_seq.shape[0], cfg.n_act))
+    if vnoise is None:
+        vnoise = np.zeros((0, cfg.n_act))
+    replay(cfg, st, obs_seq, vnoise, actions)
+    return actions

@@ -1,0 +1,321 @@
+"""Configuration of the filter controllers: small dataclasses that say what they accept.
+
+A :class:`ControllerSettings` holds the structure (which parts act) and one dataclass per
+part: :class:`BroadbandSettings` (Eqs. 10-12), :class:`NotchSettings` (Eqs. 9, 13),
+:class:`StepRuleSettings` (fixed or versiera step, Eqs. 14-15, momentum Eq. 22, leakage,
+normalisation), :class:`FeedbackSettings` (inner collocated feedback),
+:class:`ModellingSettings` (online secondary-path modelling) and
+:class:`IdentificationSettings` (the secondary path, identified or given). A part that does
+not act is ``None``.
+
+``controllers.make(name, env=env, **kw)`` and the presets use flat keywords (``step_size``,
+``notch_beta``, ...): :meth:`ControllerSettings.from_flat` maps each onto its field
+(:data:`FLAT_KEYS`) and raises ``ValueError`` for a keyword that does not apply to the chosen
+controller, saying why (``step_size`` under ``step_rule='versiera'``, ``alpha``/``beta``
+under the fixed rule, ``notch_*`` without a notch, ``filter_length`` without broadband,
+``modelling_*`` without ``online_modelling``).
+
+>>> s = ControllerSettings.from_flat(broadband=True, step_size=1e-3)
+>>> s.broadband.filter_length, s.step.step_size, s.notch is None
+(16, 0.001, True)
+>>> ControllerSettings.from_flat(broadband=True, step_rule="versiera", step_size=1e-3)
+Traceback (most recent call last):
+...
+ValueError: step_size = 0.001 does not apply: under step_rule='versiera' the step is beta (1 - 1 / ...
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from os import PathLike
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BroadbandSettings", "NotchSettings", "StepRuleSettings", "FeedbackSettings", "ModellingSettings",
+           "IdentificationSettings", "ControllerSettings", "FLAT_KEYS", "check_number", "check_integer"]
+
+
+def check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
+    """``float(v)`` for a finite real number in the interval, else ``ValueError`` naming ``name``."""
+    ok = not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v)
+    if ok:
+        ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if not ok:
+        lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
+        raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in {lb}{lo:g}, {hi:g}{rb}")
+    return float(v)
+
+
+def check_integer(name: str, v: Any, lo: int, hi: int) -> int:
+    """``int(v)`` for an integer in ``[lo, hi]``, else ``ValueError`` naming ``name``."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+def _flag(name: str, v: Any) -> bool:
+    if not isinstance(v, (bool, np.bool_)):
+        raise ValueError(f"{name} = {v!r} is invalid: it must be True or False")
+    return bool(v)
+
+
+@dataclass(frozen=True)
+class BroadbandSettings:
+    """Broadband FxLMS: ``filter_length`` taps on reference ``"imc"`` (internal model), ``"sensor"`` or ``"te"``."""
+
+    filter_length: int = 16
+    reference: str = "imc"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "filter_length", check_integer("filter_length", self.filter_length, 1, 4096))
+        if self.reference not in ("imc", "sensor", "te"):
+            raise ValueError(f"reference = {self.reference!r} is invalid: choose 'imc', 'sensor' or 'te'")
+
+
+@dataclass(frozen=True)
+class NotchSettings:
+    """Notch FxLMS on mesh orders ``m / M`` (``harmonics`` H, ``subharmonic_denominator`` M) or ``orders``.
+
+    ``normalisation``: None (as the step rule's ``normalised``), False, True / ``"order"``
+    (per-order NLMS) or ``"matrix"`` (Newton-like); ``effort`` rho; ``harmonic_model``:
+    ``"measured"`` harmonic transfer matrix or the LTI ``"fir"`` fallback.
+    """
+
+    harmonics: int = 5
+    subharmonic_denominator: int = 4
+    orders: tuple[float, ...] | None = None
+    normalisation: bool | str | None = None
+    effort: float = 0.0
+    harmonic_model: str = "measured"
+    harmonic_tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "harmonics", check_integer("harmonics", self.harmonics, 1, 64))
+        s(self, "subharmonic_denominator",
+          check_integer("subharmonic_denominator", self.subharmonic_denominator, 1, 64))
+        if self.orders is not None:
+            o = np.asarray(self.orders, dtype=np.float64).reshape(-1)
+            if o.size == 0 or not np.all(np.isfinite(o)) or np.any(o <= 0):
+                raise ValueError(f"orders = {self.orders!r} is invalid: give positive mesh orders")
+            s(self, "orders", tuple(float(v) for v in o))
+        if self.normalisation not in (None, True, False, "order", "matrix"):
+            raise ValueError(f"notch_normalised = {self.normalisation!r} is invalid: choose False, True / 'order' "
+                             "(per-order NLMS) or 'matrix' (Newton-like, P = (C^T C / 2 + eps I)^-1)")
+        s(self, "effort", check_number("notch_effort", self.effort, 0.0, 1e12))
+        if self.harmonic_model not in ("measured", "fir"):
+            raise ValueError(f"harmonic_model = {self.harmonic_model!r} is invalid: choose 'measured' or 'fir'")
+        s(self, "harmonic_tolerance", check_number("harmonic_tolerance", self.harmonic_tolerance, 0.0, 1.0,
+                                                   hi_open=True))
+
+
+@dataclass(frozen=True)
+class StepRuleSettings:
+    """Step rule of the weight sets: ``"fixed"`` (``step_size``) or ``"versiera"`` (``alpha``, ``beta``, Eq. 15).
+
+    ``notch_*`` values default to the broadband ones; ``momentum`` eta (Eq. 22), ``leakage``
+    lambda, ``normalised`` (NLMS), ``regularisation`` eps, ``max_weight`` (divergence guard).
+    """
+
+    rule: str = "fixed"
+    step_size: float = 0.0
+    notch_step_size: float | None = None
+    alpha: float = 1.0
+    beta: float = 0.0
+    notch_beta: float | None = None
+    block_length: int = 20
+    momentum: float = 0.0
+    notch_momentum: float | None = None
+    normalised: bool = False
+    leakage: float = 0.0
+    regularisation: float = 1e-6
+    max_weight: float = 1e9
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        if self.rule not in ("fixed", "versiera"):
+            raise ValueError(f"step_rule = {self.rule!r} is invalid: choose 'fixed' or 'versiera' (Eq. 14/15)")
+        s(self, "step_size", check_number("step_size", self.step_size, 0.0, 1e6))
+        s(self, "notch_step_size", self.step_size if self.notch_step_size is None else check_number(
+            "notch_step_size", self.notch_step_size, 0.0, 1e6))
+        s(self, "alpha", check_number("alpha", self.alpha, 0.0, 1e12))
+        s(self, "beta", check_number("beta", self.beta, 0.0, 1e6))
+        s(self, "notch_beta", self.beta if self.notch_beta is None else check_number(
+            "notch_beta", self.notch_beta, 0.0, 1e6))
+        s(self, "block_length", check_integer("block_length", self.block_length, 1, 100000))
+        s(self, "momentum", check_number("momentum", self.momentum, 0.0, 1.0, hi_open=True))
+        s(self, "notch_momentum", self.momentum if self.notch_momentum is None else check_number(
+            "notch_momentum", self.notch_momentum, 0.0, 1.0, hi_open=True))
+        s(self, "normalised", bool(self.normalised))
+        s(self, "leakage", check_number("leakage", self.leakage, 0.0, 1.0, hi_open=True))
+        s(self, "regularisation", check_number("regularisation", self.regularisation, 0.0, 1e12, lo_open=True))
+        s(self, "max_weight", check_number("max_weight", self.max_weight, 0.0, 1e300, lo_open=True))
+
+
+@dataclass(frozen=True)
+class FeedbackSettings:
+    """Collocated feedback ``F_j = -(velocity_gain v + displacement_gain y)`` (N s/m, N/m), velocity smoothing."""
+
+    velocity_gain: float | Sequence[float] = 0.0
+    displacement_gain: float | Sequence[float] = 0.0
+    velocity_filter: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "velocity_filter", check_number("velocity_filter", self.velocity_filter, 0.0, 1.0))
+
+    def gains(self, n_act: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per-actuator ``(velocity_gain, displacement_gain)`` arrays."""
+        vg = np.broadcast_to(np.asarray(self.velocity_gain, dtype=np.float64), (n_act,)).copy()
+        pg = np.broadcast_to(np.asarray(self.displacement_gain, dtype=np.float64), (n_act,)).copy()
+        if not (np.all(np.isfinite(vg)) and np.all(np.isfinite(pg))):
+            raise ValueError("velocity_gain and displacement_gain must be finite (N s/m, N/m)")
+        return vg, pg
+
+
+@dataclass(frozen=True)
+class ModellingSettings:
+    """Online secondary-path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step."""
+
+    noise_rms: float | None = None
+    step_size: float = 0.01
+    normalised: bool = True
+    length: int | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "normalised", bool(self.normalised))
+        s(self, "step_size", check_number("modelling_step_size", self.step_size, 0.0,
+                                          2.0 if self.normalised else 1e6, hi_open=self.normalised))
+        if self.noise_rms is not None:
+            s(self, "noise_rms", check_number("modelling_noise_rms", self.noise_rms, 0.0, 1e9))
+        if self.length is not None:
+            s(self, "length", check_integer("modelling_length", self.length, 1, 4096))
+        s(self, "seed", check_integer("modelling_seed", self.seed, 0, 2**63 - 1))
+
+
+@dataclass(frozen=True)
+class IdentificationSettings:
+    """The secondary path: given (``path``: a ``SecondaryPath`` or file) or identified with ``options``."""
+
+    path: Any = None
+    options: dict[str, Any] | None = None
+    seed: int = 12345
+    cache: str | PathLike | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "seed", check_integer("identification_seed", self.seed, 0, 2**63 - 1))
+        if self.cache is not None and not isinstance(self.cache, (str, PathLike)):
+            raise ValueError(f"identification_cache must be a directory name or None, got {self.cache!r}")
+        if self.options is not None and not isinstance(self.options, dict):
+            raise ValueError(f"identification must be a dict of identify_secondary_path options, got {self.options!r}")
+
+
+# flat keyword -> (part, field); the parts' dataclasses
+FLAT_KEYS: dict[str, tuple[str, str]] = {
+    "filter_length": ("broadband", "filter_length"), "reference": ("broadband", "reference"),
+    "harmonics": ("notch", "harmonics"), "subharmonic_denominator": ("notch", "subharmonic_denominator"),
+    "orders": ("notch", "orders"), "notch_normalised": ("notch", "normalisation"),
+    "notch_effort": ("notch", "effort"), "harmonic_model": ("notch", "harmonic_model"),
+    "harmonic_tolerance": ("notch", "harmonic_tolerance"),
+    "step_rule": ("step", "rule"), "step_size": ("step", "step_size"), "notch_step_size": ("step", "notch_step_size"),
+    "alpha": ("step", "alpha"), "beta": ("step", "beta"), "notch_beta": ("step", "notch_beta"),
+    "block_length": ("step", "block_length"), "momentum": ("step", "momentum"),
+    "notch_momentum": ("step", "notch_momentum"), "normalised": ("step", "normalised"),
+    "leakage": ("step", "leakage"), "regularisation": ("step", "regularisation"),
+    "max_weight": ("step", "max_weight"),
+    "velocity_gain": ("feedback", "velocity_gain"), "displacement_gain": ("feedback", "displacement_gain"),
+    "velocity_filter": ("feedback", "velocity_filter"),
+    "modelling_noise_rms": ("modelling", "noise_rms"), "modelling_step_size": ("modelling", "step_size"),
+    "modelling_normalised": ("modelling", "normalised"), "modelling_length": ("modelling", "length"),
+    "modelling_seed": ("modelling", "seed"),
+    "secondary_path": ("identification", "path"), "identification": ("identification", "options"),
+    "identification_seed": ("identification", "seed"), "identification_cache": ("identification", "cache"),
+}
+_STRUCTURE = ("broadband", "notch", "online_modelling", "force_unit")
+_PARTS = {"broadband": BroadbandSettings, "notch": NotchSettings, "step": StepRuleSettings,
+          "feedback": FeedbackSettings, "modelling": ModellingSettings, "identification": IdentificationSettings}
+_NOTCH_STEP = {"notch_step_size": "fixed", "notch_beta": "versiera"}
+
+
+def _why_not(key: str, broadband: bool, notch: bool, modelling: bool, rule: str) -> str | None:
+    """Why flat keyword ``key`` does not apply to the structure (None if it does)."""
+    part = FLAT_KEYS[key][0]
+    if part == "broadband" and not broadband:
+        return f"{key} configures the broadband filter and this controller has none (broadband=False)"
+    if (part == "notch" or key in ("notch_step_size", "notch_beta", "notch_momentum")) and not notch:
+        return f"{key} configures the notch filter and this controller has none (notch=False)"
+    if part in ("step", "identification") and not (broadband or notch):
+        return f"{key} configures an adaptive filter and this controller has none (broadband=False, notch=False)"
+    if part == "modelling" and not modelling:
+        return f"{key} configures online secondary-path modelling, which is off (online_modelling=False)"
+    if key in ("step_size", "notch_step_size") and rule == "versiera":
+        return ("under step_rule='versiera' the step is beta (1 - 1 / (1 + alpha E)) (Eq. 15); "
+                "give beta (and notch_beta), or step_rule='fixed'")
+    if key in ("alpha", "beta", "notch_beta", "block_length") and rule == "fixed":
+        return f"{key} belongs to the versiera step (Eqs. 14-15) and step_rule='fixed' uses step_size"
+    return None
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """The whole configuration of a filter controller; a part that does not act is None."""
+
+    broadband: BroadbandSettings | None = None
+    notch: NotchSettings | None = None
+    step: StepRuleSettings | None = None
+    feedback: FeedbackSettings = dataclasses.field(default_factory=FeedbackSettings)
+    modelling: ModellingSettings | None = None
+    identification: IdentificationSettings = dataclasses.field(default_factory=IdentificationSettings)
+    force_unit: float | None = None  # N per force unit; None: m_1 b_c omega_n^2
+
+    def __post_init__(self) -> None:
+        if self.modelling is not None and self.broadband is None and self.notch is None:
+            raise ValueError("online_modelling needs an adaptive filter (broadband and/or notch)")
+        if (self.broadband is not None or self.notch is not None) and self.step is None:
+            object.__setattr__(self, "step", StepRuleSettings())
+        if self.force_unit is not None:
+            object.__setattr__(self, "force_unit", check_number("force_unit", self.force_unit, 0.0, 1e9,
+                                                                lo_open=True))
+
+    @classmethod
+    def from_flat(cls, defaults: dict[str, Any] | None = None, **given: Any) -> ControllerSettings:
+        """Settings from flat keywords ``given`` over a controller's ``defaults``.
+
+        A keyword in ``given`` that does not apply to the structure (``broadband``, ``notch``,
+        ``step_rule``, ``online_modelling``) raises ``ValueError`` saying why; a default that
+        does not apply is dropped.
+        """
+        defaults = dict(defaults or {})
+        unknown = sorted(set(given) - set(FLAT_KEYS) - set(_STRUCTURE))
+        if unknown:
+            raise ValueError(f"unknown controller setting(s) {unknown}: allowed are "
+                             f"{sorted(set(FLAT_KEYS) | set(_STRUCTURE))}")
+        merged = {**defaults, **given}
+        broadband = _flag("broadband", merged.get("broadband", False))
+        notch = _flag("notch", merged.get("notch", False))
+        modelling = _flag("online_modelling", merged.get("online_modelling", False))
+        rule = merged.get("step_rule", "fixed")
+        parts: dict[str, dict[str, Any]] = {p: {} for p in _PARTS}
+        for key, v in merged.items():
+            if key in _STRUCTURE:
+                continue
+            why = _why_not(key, broadband, notch, modelling, rule)
+            if why is not None:
+                if key in given:
+                    raise ValueError(f"{key} = {v!r} does not apply: {why}")
+                continue
+            part, name = FLAT_KEYS[key]
+            parts[part][name] = v
+        adaptive = broadband or notch
+        return cls(broadband=BroadbandSettings(**parts["broadband"]) if broadband else None,
+                   notch=NotchSettings(**parts["notch"]) if notch else None,
+                   step=StepRuleSettings(**parts["step"]) if adaptive else None,
+                   feedback=FeedbackSettings(**parts["feedback"]),
+                   modelling=ModellingSettings(**parts["modelling"]) if modelling else None,
+                   identification=IdentificationSettings(**parts["identification"]),
+                   force_unit=merged.get("force_unit"))
