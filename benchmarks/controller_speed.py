@@ -72,7 +72,8 @@ def closed_loop_ratios(repeats: int) -> None:
         for name, c in ctrls.items():
             desc = ""
             if name != "none":
-                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={c.settings.broadband.filter_length if c.broadband else 0}, ref={c.reference}, "
+                lw = c.settings.broadband.filter_length if c.broadband else 0
+                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={lw}, ref={c.reference}, "
                         f"orders={len(c.orders)}, notch entries={c.info['notch_table_entries']}]")
             print(f"  {name:32s} {r[name]:>10,.0f} samples/s  ratio to plant {r[name] / r['plant']:.2f}, "
                   f"to 'none' loop {r[name] / r['none']:.2f}{desc}")

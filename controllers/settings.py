@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from gear_env.config import check_integer
+
 __all__ = ["BroadbandSettings", "NotchSettings", "StepRuleSettings", "FeedbackSettings", "ModellingSettings",
            "IdentificationSettings", "ControllerSettings", "FLAT_KEYS", "check_number", "check_integer"]
 
@@ -48,13 +50,6 @@ def check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = Fal
         lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
         raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in {lb}{lo:g}, {hi:g}{rb}")
     return float(v)
-
-
-def check_integer(name: str, v: Any, lo: int, hi: int) -> int:
-    """``int(v)`` for an integer in ``[lo, hi]``, else ``ValueError`` naming ``name``."""
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ValueError(f"{name} = {v!r} is invalid: it must be an integer in [{lo}, {hi}]")
-    return int(v)
 
 
 def _flag(name: str, v: Any) -> bool:

@@ -1,4 +1,7 @@
-"""The ``GearVibration-v0`` Gymnasium environment: active control of a spur gear pair."""
+"""The ``GearVibration-v0`` Gymnasium environment: active control of a spur gear pair.
+
+The sample step itself is :func:`gear_env.plant.plant_step` on the record ``env.plant``.
+"""
 
 from __future__ import annotations
 
@@ -110,7 +113,16 @@ class GearVibrationEnv(gym.Env):
     ## Info
 
     ``mesh_phase`` (mesh periods, 0..1), ``transmission_error`` (m, dynamic ``Y``),
-    ``forces`` (applied, clipped, N), ``sensors`` (SI), ``diverged``.
+    ``forces`` (applied, clipped, N; zero after ``reset``), ``sensors`` (SI, of this sample,
+    also on the sample that diverges), ``diverged``.
+
+    ## State
+
+    The environment's state is one record, ``env.plant`` (:class:`gear_env.plant.PlantState`:
+    the SI state, counters, delay line, noise, forces, sensors, observation), advanced by the
+    compiled :func:`gear_env.plant.plant_step`. ``step`` calls it, and so does the
+    controllers' compiled closed loop, which borrows the record; ``state``, ``step_count``,
+    ``sample_index`` and ``diverged`` read it.
 
     ## Arguments
 

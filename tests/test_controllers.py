@@ -405,3 +405,70 @@ def test_online_modelling_bad_input(env):
         FxLMS(env, secondary_path=path_from_taps(env, s), online_modelling=True, modelling_noise_rms=-1.0)
     with pytest.raises(ValueError, match="online_modelling"):
         FxLMS(env, secondary_path=path_from_taps(env, s), online_modelling="yes")
+
+
+# -- configuration: what each controller accepts ----------------------------------------------------
+
+@pytest.mark.parametrize("name,kw,why", [
+    ("vsmfxlms", {"step_size": 1e-3}, "step_rule='versiera'"),
+    ("vsmfxlms", {"notch_step_size": 1e-3}, "step_rule='versiera'"),
+    ("fxlms", {"alpha": 2.0}, "versiera"),
+    ("fxlms+notch", {"beta": 1e-3}, "versiera"),
+    ("fxlms", {"notch_beta": 1e-3}, "notch=False"),
+    ("fxlms", {"harmonics": 3}, "notch=False"),
+    ("fxlms", {"notch_normalised": "matrix"}, "notch=False"),
+    ("notch-fxlms", {"filter_length": 8}, "broadband=False"),
+    ("notch-fxlms", {"reference": "sensor"}, "broadband=False"),
+    ("fxlms", {"modelling_step_size": 0.1}, "online_modelling=False"),
+    ("none", {}, None),
+])
+def test_keywords_that_do_not_apply_raise_and_say_why(env, name, kw, why):
+    if why is None:
+        controllers.make(name, env=env)
+        with pytest.raises(ValueError, match="takes no options"):
+            controllers.make(name, env=env, step_size=1e-3)
+        return
+    key = next(iter(kw))
+    with pytest.raises(ValueError, match=f"{key} = .* does not apply: .*{why}".replace("(", r"\(").replace(")", r"\)")):
+        controllers.make(name, env=env, **kw)
+
+
+def test_settings_dataclasses_map_the_flat_keywords():
+    from controllers.settings import ControllerSettings
+
+    s = ControllerSettings.from_flat({"broadband": True, "notch": True, "step_rule": "versiera", "beta": 2e-3},
+                                     notch_beta=1e-3, momentum=0.5, filter_length=8, harmonics=2)
+    assert s.broadband.filter_length == 8 and s.notch.harmonics == 2
+    assert (s.step.rule, s.step.beta, s.step.notch_beta, s.step.momentum) == ("versiera", 2e-3, 1e-3, 0.5)
+    assert s.feedback.velocity_gain == 0.0 and s.modelling is None
+    # a default that does not apply is dropped: the fixed rule of FxLMS under an explicit versiera rule
+    c = FxLMS(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=10), step_rule="versiera", beta=1e-3)
+    assert c.settings.step.rule == "versiera" and c.settings.step.step_size == 0.0
+    with pytest.raises(ValueError, match="unknown controller setting"):
+        ControllerSettings.from_flat(step_sise=1.0)
+
+
+def test_every_standard_preset_builds():
+    from controllers.presets import PRESETS
+
+    for name, table in PRESETS["standard"].items():
+        for f in table:
+            e = GearVibrationEnv(excitation_frequency=f, burn_in_periods=10)
+            c = controllers.make(name, env=e, preset="standard")
+            assert c.n_actions == 2, (name, f)
+
+
+def test_no_module_outside_gear_env_touches_env_privates():
+    import pathlib
+    import re
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    private = re.compile(r"\.(_obs|_u4|_delay_buf|_te|_act_idx|_codes|_zero|_scale|_work|_sensors|_noise|_diverged"
+                         r"|_fill_observation|_env_step)\b")
+    hits = []
+    for pkg in ("controllers", "gear_bench", "benchmarks"):
+        for f in (root / pkg).rglob("*.py"):
+            for i, line in enumerate(f.read_text().splitlines(), 1):
+                if private.search(line):
+                    hits.append(f"{f.relative_to(root)}:{i}: {line.strip()}")
+    assert not hits, "\n".join(hits)

@@ -250,3 +250,49 @@ def test_rgb_array_frames_and_record_video(tmp_path):
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     env.close()
     assert list((tmp_path / "video").glob("*.mp4"))
+
+
+def test_reset_clears_the_forces_of_the_last_episode():
+    env = make()
+    env.reset(seed=0)
+    for _ in range(5):
+        *_, info = env.step(np.array([0.5, -0.8], dtype=np.float32))
+    assert np.all(info["forces"] != 0.0)
+    _, info = env.reset(seed=1)
+    np.testing.assert_array_equal(info["forces"], [0.0, 0.0])
+    np.testing.assert_array_equal(env.unwrapped.plant.u4, np.zeros(4))
+
+
+def test_the_diverging_step_reports_its_own_sensors():
+    env = make(force_limit=1e6)
+    env.reset(seed=0)
+    u = env.unwrapped
+    prev = None
+    for _ in range(200):
+        obs, _, term, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+        if term:
+            break
+        prev = info["sensors"]
+    assert term and info["diverged"] and u.diverged
+    # y1, y2 sensors: bearing displacement of the diverged state about the loaded rest position
+    expected = u.state[[2, 5]] - u.plant.zero[[1, 3]]
+    np.testing.assert_array_equal(info["sensors"], expected)
+    assert not np.array_equal(info["sensors"], prev)
+    np.testing.assert_array_equal(obs[:2], [0.0, 0.0])
+
+
+def test_env_step_is_the_public_plant_step():
+    from gear_env.plant import plant_step
+
+    env = make(sensor_noise=0.0, actuator_delay=2).unwrapped
+    env.reset(seed=3)
+    clone = pickle.loads(pickle.dumps(env))
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.uniform(-1.5, 1.5, size=2)
+        obs, r, term, _, info = env.step(a)
+        div, mse, _ = plant_step(clone.plant, a)
+        np.testing.assert_array_equal(obs, clone.plant.obs)
+        assert r == -mse and bool(div) == term
+        np.testing.assert_array_equal(info["forces"], clone.plant.u4[clone.plant.act_idx])
+    assert clone.step_count == env.step_count and clone.sample_index == env.sample_index == 20

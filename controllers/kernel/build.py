@@ -4,20 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .records import (
-    NORM_MATRIX,
-    NORM_NONE,
-    NORM_ORDER,
-    REF_CHANNELS,
-    REF_IMC,
-    REF_SENSOR,
-    BroadbandConfig,
-    FeedbackConfig,
-    KernelConfig,
-    ModellingConfig,
-    NotchConfig,
-    StepRule,
-)
+from . import records as kr
+from .records import BroadbandConfig, FeedbackConfig, KernelConfig, ModellingConfig, NotchConfig, StepRule
 
 __all__ = ["order_multiples", "notch_config", "kernel_config"]
 
@@ -65,10 +53,10 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     nn = None if ns is None else ns.normalisation
     if nn is None:
         nn = bool(step.normalised) if step is not None else False
-    mode = NORM_MATRIX if nn == "matrix" else NORM_ORDER if nn in (True, "order") else NORM_NONE
+    mode = kr.NORM_MATRIX if nn == "matrix" else kr.NORM_ORDER if nn in (True, "order") else kr.NORM_NONE
     effort = ns.effort if ns is not None else 0.0
     nW = J * No * 2
-    if mode == NORM_MATRIX:  # C as a real matrix, rows (k, m, ab), columns (j, o, c) = the weight layout
+    if mode == kr.NORM_MATRIX:  # C as a real matrix, rows (k, m, ab), columns (j, o, c) = the weight layout
         Cm = harm.transpose(1, 0, 5, 2, 3, 4).reshape(K * No * 2, nW)
         hess = 0.5 * Cm.T @ Cm + (effort + step.regularisation) * np.eye(nW)
         newton = np.ascontiguousarray(np.linalg.inv(hess))
@@ -89,7 +77,8 @@ def kernel_config(settings, *, err_idx, ref_idx, phase_at: int, path_length: int
     reference = bs.reference if bs is not None else "imc"
     broadband = BroadbandConfig(
         bs is not None, int(len(ref_idx)), int(Lw), int(max(path_length, Lw)),
-        {"imc": REF_IMC, "sensor": REF_SENSOR, "te": REF_CHANNELS}[reference], np.asarray(ref_idx, dtype=_I64),
+        {"imc": kr.REF_IMC, "sensor": kr.REF_SENSOR, "te": kr.REF_CHANNELS}[reference],
+        np.asarray(ref_idx, dtype=_I64),
         _rule(step, False), bool(step.normalised) if step else False, float(step.momentum if step else 0.0),
         float(step.leakage if step else 0.0))
     use_fb = bool(np.any(fb_gain != 0.0) or np.any(fb_pgain != 0.0))
