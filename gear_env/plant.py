@@ -74,7 +74,7 @@ class PlantState(NamedTuple):
                    np.empty((5, N_STATE)))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, _nrt=False)
 def _apply_action(plant, action):
     """Clip, delay and apply ``action`` as bearing forces; returns ``mean_j a_j^2`` of the acting actions."""
     dl = plant.delay.shape[0] - 1
@@ -99,7 +99,7 @@ def _apply_action(plant, action):
     return effort / J
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def plant_observe(plant, diverged):
     """Observation and transmission error of the current sample from ``plant.sensors``.
 
@@ -133,7 +133,7 @@ def plant_observe(plant, diverged):
     return mse
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def plant_measure(plant):
     """Measure the current state (no forces, no step) and fill the observation: ``reset``'s first sample."""
     grid = plant.grid
@@ -144,7 +144,7 @@ def plant_measure(plant):
     plant_observe(plant, False)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def plant_step(plant, action):
     """One control sample (module docstring). Returns ``(diverged, mse, effort)``.
 

@@ -19,7 +19,7 @@ from gear_env.plant import CLOCK_STEP, plant_step
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .records import REF_IMC
 from .references import (
-    FASTMATH,
+    KERNEL,
     broadband_filtered_references,
     imc_disturbance,
     notch_filtered_references,
@@ -32,7 +32,7 @@ from .rules import broadband_update, notch_update
 __all__ = ["controller_sample", "closed_loop", "replay", "run_updates"]
 
 
-@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def _read_errors(cfg, st, ob):
     """``e_k(n)`` from the observation; returns ``(all finite, sum_k e_k^2)``."""
     finite = True
@@ -46,7 +46,7 @@ def _read_errors(cfg, st, ob):
     return finite, esum
 
 
-@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def _actuator_command(cfg, st, ob, vnoise, it, n):
     """Sum of filters, feedback and modelling noise, clipped; the broadband model's own share.
 
@@ -84,7 +84,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
         st.out[j] = total / umax
 
 
-@nb.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**{**KERNEL, "inline": "never"})  # compiled once, called by both loops
 def controller_sample(cfg, st, ob, vnoise, it):
     """One control sample: observation ``ob`` in, action ``st.out`` (units of the force limit) out.
 
@@ -135,7 +135,7 @@ def controller_sample(cfg, st, ob, vnoise, it):
     st.n[0] = n + 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def replay(cfg, st, obs_seq, vnoise, actions):
     """The controller over recorded observations ``obs_seq`` (n, obs): ``actions`` (n, J), before rounding."""
     for it in range(obs_seq.shape[0]):
@@ -144,7 +144,7 @@ def replay(cfg, st, obs_seq, vnoise, actions):
             actions[it, j] = st.out[j]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces):
     """``n_samples`` samples of controller and plant (``gear_env.plant.plant_step``) in one compiled loop.
 
@@ -156,13 +156,13 @@ def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, re
     """
     J = cfg.n_act
     K = plant.codes.shape[0]
-    act = np.empty(J)
+    act = st.out  # the action of the sample, rounded and clipped in place
     grid = plant.grid
     n_grid = grid.shape[0] - 1
     for it in range(n_samples):
         controller_sample(cfg, st, plant.obs, vnoise, it)
         for j in range(J):
-            v = float(np.float32(st.out[j]))
+            v = float(np.float32(act[j]))
             if v > 1.0:
                 v = 1.0
             elif v < -1.0:

@@ -16,10 +16,13 @@ from .records import REF_IMC
 
 FASTMATH = {"reassoc", "contract", "nsz"}  # reassociation lets LLVM vectorise; no no-NaN/no-inf assumption
 TWO_PI = 2.0 * math.pi
-INLINE = "always"
+# Options of every kernel part: inlined into the per-sample function (numba IR), and without
+# reference counting (``_nrt=False``: the kernel allocates nothing and only borrows the records'
+# arrays; with counting, every inlined call would count every array of the records it copies).
+KERNEL = {"cache": True, "inline": "always", "fastmath": FASTMATH, "error_model": "numpy", "_nrt": False}
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def unwrap_mesh_phase(st, ob, phase_at):
     """Eq. 9's mesh phase, unwrapped: ``Phi(n) = Phi(n-1) + mod(phi(n) - phi(n-1), 2 pi)``.
 
@@ -40,7 +43,7 @@ def unwrap_mesh_phase(st, ob, phase_at):
     return st.phase[0]
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def notch_references(nc, st, Phi):
     """Eq. 9's references of the notch filter: ``sin(o Phi), cos(o Phi)`` of every order ``o``.
 
@@ -69,7 +72,7 @@ def notch_references(nc, st, Phi):
             trig[m, 1] = math.cos(a)
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def notch_filtered_references(nc, st):
     """Eq. 13's filtered references through the harmonic transfer matrix ``C``::
 
@@ -85,7 +88,7 @@ def notch_filtered_references(nc, st):
         rn[nc.dst[q]] += nc.val[q] * st.trig[s >> 1, s & 1]
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def broadband_filtered_references(cfg, st):
     """Eq. 11-12's filtered reference ``r_kjr(n) = sum_i Sh_kj[i] x_r(n - 1 - i)``, pushed onto its line."""
     bc = cfg.broadband
@@ -106,7 +109,7 @@ def broadband_filtered_references(cfg, st):
     st.r.head[0] = pf
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def imc_disturbance(cfg, st, ob):
     """The internal-model reference ``d_hat_k = e_k - sum_j (Sh_kj * u_j) - (notch part via C)``.
 
@@ -129,7 +132,7 @@ def imc_disturbance(cfg, st, ob):
         st.dhat[k] = acc
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def push_reference(bc, st, ob):
     """Eq. 10's reference ``x_r(n)`` onto its line: ``d_hat`` (IMC) or observation channels.
 

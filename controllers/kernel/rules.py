@@ -11,10 +11,10 @@ from __future__ import annotations
 import numba as nb
 
 from .records import NORM_MATRIX, NORM_ORDER
-from .references import FASTMATH, INLINE
+from .references import KERNEL
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def versiera_step(beta, alpha, eh, head, L):
     """Eq. 15: ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) E(n-L+l)))``, ``E`` = error energy.
 
@@ -29,7 +29,7 @@ def versiera_step(beta, alpha, eh, head, L):
     return beta * (1.0 - 1.0 / (1.0 + alpha * s))
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def step_size(rule, st, head, L):
     """The set's step before normalisation: fixed ``mu`` or versiera (Eqs. 14-15)."""
     if rule.versiera:
@@ -37,13 +37,13 @@ def step_size(rule, st, head, L):
     return rule.mu
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def momentum_step(w, g, mu, keep, eta, w_prev):
     """Eq. 22 with leakage: ``(1 - lambda) w - 2 mu g + eta (w - w_prev)``."""
     return keep * w - 2.0 * mu * g + eta * (w - w_prev)
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def filtered_reference_power(cfg, st):
     """NLMS normaliser of the broadband set: ``sum_kjrt r_kjr(n - t)^2``."""
     bc = cfg.broadband
@@ -59,7 +59,7 @@ def filtered_reference_power(cfg, st):
     return pw
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def broadband_update(cfg, st, head):
     """Eq. 12: ``w_jrt <- (1 - lambda) w_jrt - 2 mu(n) sum_k e_k(n) r_kjr(n - t) + eta (w - w_prev)``."""
     bc = cfg.broadband
@@ -86,7 +86,7 @@ def broadband_update(cfg, st, head):
                 st.wb_prev[j, r, t] = w
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def notch_gradient(cfg, st):
     """Gradient of ``mean(e^2) + rho |w|^2``: ``g_joc = sum_k e_k r'_kjoc + rho w_joc`` (Eq. 13, effort)."""
     nc = cfg.notch
@@ -105,7 +105,7 @@ def notch_gradient(cfg, st):
             st.gv[q + 1] = gc + nc.effort * st.wn[j, o, 1]
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def newton_direction(nc, st):
     """Matrix normalisation: ``d = P g``, ``P = (C^T C / 2 + (rho + eps) I)^-1`` (else ``d = g``)."""
     nW = st.gv.shape[0]
@@ -120,7 +120,7 @@ def newton_direction(nc, st):
             st.dv[q] = st.gv[q]
 
 
-@nb.njit(cache=True, inline=INLINE, fastmath=FASTMATH, error_model="numpy")
+@nb.njit(**KERNEL)
 def notch_update(cfg, st, head):
     """Eq. 13: ``a_jo <- a_jo - 2 mu(n) d_jo,s``, ``b_jo <- b_jo - 2 mu(n) d_jo,c`` with leakage and momentum.
 
