@@ -2,9 +2,10 @@ r"""The per-sample controller (the paper's Fig. 3), the compiled closed loop and
 
 :func:`controller_sample` is one control sample of every filter controller; it reads like
 the block diagram: errors and mesh phase in, references, filtered references, adaptation,
-outputs, feedback, actuator command out. :func:`closed_loop` runs it with the plant
+outputs, feedback, actuator command out. :func:`run_samples` runs it, inlined, either with the plant
 (:func:`gear_env.plant.plant_step`, the step ``GearVibrationEnv.step`` runs) for a whole
-episode in compiled code; :func:`replay` runs it over recorded observations (``predict``).
+episode in compiled code (:func:`closed_loop`) or over recorded observations (:func:`replay`,
+which ``predict`` uses): one compiled function, so the controller is compiled once.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import math
 import numba as nb
 import numpy as np
 
-from gear_env.plant import CLOCK_STEP, plant_step
+from gear_env.plant import CLOCK_STEP, PlantState, plant_step
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .records import REF_IMC
@@ -29,7 +30,7 @@ from .references import (
 )
 from .rules import broadband_update, notch_update
 
-__all__ = ["controller_sample", "closed_loop", "replay", "run_updates"]
+__all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "run_updates"]
 
 
 @nb.njit(**KERNEL)
@@ -84,7 +85,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
         st.out[j] = total / umax
 
 
-@nb.njit(**{**KERNEL, "inline": "never"})  # compiled once, called by both loops
+@nb.njit(**{**KERNEL, "inline": "never"})
 def controller_sample(cfg, st, ob, vnoise, it):
     """One control sample: observation ``ob`` in, action ``st.out`` (units of the force limit) out.
 
@@ -136,31 +137,33 @@ def controller_sample(cfg, st, ob, vnoise, it):
 
 
 @nb.njit(cache=True, _nrt=False)
-def replay(cfg, st, obs_seq, vnoise, actions):
-    """The controller over recorded observations ``obs_seq`` (n, obs): ``actions`` (n, J), before rounding."""
-    for it in range(obs_seq.shape[0]):
-        controller_sample(cfg, st, obs_seq[it], vnoise, it)
-        for j in range(cfg.n_act):
-            actions[it, j] = st.out[j]
+def run_samples(plant, cfg, st, n_samples, obs_seq, actions, inject, noise, vnoise, rec_states, rec_phase, rec_obs,
+                rec_forces):
+    """``n_samples`` control samples: replay when ``obs_seq`` has rows, else the closed loop with ``plant``.
 
-
-@nb.njit(cache=True, _nrt=False)
-def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces):
-    """``n_samples`` samples of controller and plant (``gear_env.plant.plant_step``) in one compiled loop.
-
-    The action is rounded to float32 and clipped as ``Controller.predict`` does; ``inject``
-    ((n, J) or (0, J), identification signals, action units) is added; the pre-drawn sensor
-    noise row ``noise[i]`` ((n, K) or (0, K)) is the plant's noise of sample ``i``. Records
-    states (if ``rec_states`` has rows), phases, observations and forces. Returns the number of
-    samples done (fewer when the plant diverged).
+    Replay: the controller reads ``obs_seq[i]`` and writes its action (units of the force
+    limit, before rounding) into ``actions[i]``; ``plant`` is not touched. Closed loop: the
+    controller reads ``plant.obs``, its action is rounded to float32 and clipped as
+    ``Controller.predict`` does, ``inject`` ((n, J) or (0, J), identification signals, action
+    units) is added, the pre-drawn sensor noise row ``noise[i]`` ((n, K) or (0, K)) is the
+    plant's noise of sample ``i``, and :func:`gear_env.plant.plant_step` (the step
+    ``GearVibrationEnv.step`` runs) advances the plant; states (if ``rec_states`` has rows),
+    phases, observations and forces are recorded. One function for both, so the controller is
+    compiled once. Returns the number of samples done (fewer when the plant diverged).
     """
     J = cfg.n_act
     K = plant.codes.shape[0]
     act = st.out  # the action of the sample, rounded and clipped in place
     grid = plant.grid
     n_grid = grid.shape[0] - 1
+    replaying = obs_seq.shape[0] > 0
     for it in range(n_samples):
-        controller_sample(cfg, st, plant.obs, vnoise, it)
+        ob = obs_seq[it] if replaying else plant.obs
+        controller_sample(cfg, st, ob, vnoise, it)
+        if replaying:
+            for j in range(J):
+                actions[it, j] = act[j]
+            continue
         for j in range(J):
             v = float(np.float32(act[j]))
             if v > 1.0:
@@ -185,6 +188,28 @@ def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, re
         if div:
             return it + 1
     return n_samples
+
+
+_NO_OBS = np.zeros((0, 1), dtype=np.float32)
+_NO_ROWS = np.zeros((0, 1))
+_NO_STATES = np.zeros((0, 16))
+_DUMMY_PLANT: list[PlantState] = []
+
+
+def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces):
+    """The closed loop of :func:`run_samples`: controller and plant, ``n_samples`` samples in compiled code."""
+    return run_samples(plant, cfg, st, n_samples, _NO_OBS, _NO_ROWS, inject, noise, vnoise, rec_states, rec_phase,
+                       rec_obs, rec_forces)
+
+
+def replay(cfg, st, obs_seq, vnoise, actions):
+    """The replay of :func:`run_samples`: the controller over recorded observations (n, obs) -> ``actions``."""
+    if not _DUMMY_PLANT:  # never read; the same types as an env's plant record
+        _DUMMY_PLANT.append(PlantState.build(np.zeros(1), np.zeros(2), 1, [0], 1.0, [0], np.zeros(5), np.ones(1), 1, 0))
+    n = obs_seq.shape[0]
+    if n:
+        run_samples(_DUMMY_PLANT[0], cfg, st, n, obs_seq, actions, _NO_ROWS, _NO_ROWS, vnoise, _NO_STATES,
+                    np.zeros(0), _NO_ROWS, _NO_ROWS)
 
 
 def run_updates(obs_seq, cfg, st, vnoise=None, actions=None):
