@@ -181,7 +181,7 @@ def test_smoke_training_writes_a_loadable_model(tmp_path):
     # the deployed policy with the model's own features gives the model's actions
     wrapped = GearFeatureWrapper(_env(n=300), policy.feature_config)
     x, _ = wrapped.reset(seed=0)
-    raw = wrapped.unwrapped._obs.copy()
+    raw = wrapped.unwrapped.observation
     policy.reset()
     for _ in range(20):
         a_ctrl, _ = policy.predict(raw)

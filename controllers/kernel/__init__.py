@@ -3,7 +3,10 @@ r"""The compiled filter kernel shared by every filter controller, made of small 
 One per-sample function, :func:`~controllers.kernel.loop.controller_sample`, runs a control
 sample of every controller built on :class:`controllers.adaptive.KernelController` (FxLMS,
 notch FxLMS, the combined structure, VSMFxLMS, velocity feedback, no control): which parts
-act is configuration. It is assembled from small inlined functions, one equation each:
+act is configuration. It is assembled from small functions, one equation each, inlined into
+it (numba IR, no reference counting: ``controllers.kernel.references.KERNEL``). Configuration
+and state are typed records (:mod:`~controllers.kernel.records`); the Python-side settings
+are :mod:`controllers.settings`, turned into records by :mod:`~controllers.kernel.build`:
 
 =================================  =====================================================
 :mod:`~controllers.kernel.records`     typed configuration and state records (named tuples)
@@ -14,8 +17,9 @@ act is configuration. It is assembled from small inlined functions, one equation
                                        leakage and momentum (Eq. 22) updates
 :mod:`~controllers.kernel.parts`       outputs and the divergence guard, inner feedback,
                                        online secondary-path modelling
-:mod:`~controllers.kernel.loop`        the sample (Fig. 3), the compiled closed loop with
-                                       the plant step ``gear_env.plant.plant_step``, replay
+:mod:`~controllers.kernel.loop`        the sample (Fig. 3); one compiled loop for the closed
+                                       loop with the plant step ``gear_env.plant.plant_step``
+                                       and for the replay of recorded observations
 =================================  =====================================================
 
 :func:`~controllers.kernel.loop.closed_loop` calls it and the environment's compiled plant

@@ -2,10 +2,11 @@ r"""The per-sample controller (the paper's Fig. 3), the compiled closed loop and
 
 :func:`controller_sample` is one control sample of every filter controller; it reads like
 the block diagram: errors and mesh phase in, references, filtered references, adaptation,
-outputs, feedback, actuator command out. :func:`run_samples` runs it, inlined, either with the plant
+outputs, feedback, actuator command out. :func:`run_samples` runs it either with the plant
 (:func:`gear_env.plant.plant_step`, the step ``GearVibrationEnv.step`` runs) for a whole
 episode in compiled code (:func:`closed_loop`) or over recorded observations (:func:`replay`,
-which ``predict`` uses): one compiled function, so the controller is compiled once.
+which ``predict`` uses): one compiled loop, so the controller is compiled (and optimised
+by LLVM) once.
 """
 
 from __future__ import annotations
