@@ -40,6 +40,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from gear_env.analysis import classify
+from gear_env.analysis.sections import BURN_IN_PERIODS
 from gear_env.params import DEFAULT_PARAMS
 
 # The sampling spaces, all inside the plausible ranges of the physics design notes (not shipped):
@@ -99,7 +100,7 @@ def sample(rng: np.random.Generator, n: int, around: float | None = None,
     return out
 
 
-def evaluate(overrides: dict[str, float], burn_in_periods: int = 1500, n_points: int = 2048,
+def evaluate(overrides: dict[str, float], burn_in_periods: int = BURN_IN_PERIODS, n_points: int = 2048,
              stages: list | None = None, stop: bool = True) -> dict:
     """Classify the stage frequencies; stop at the first failure unless ``stop`` is False."""
     params = DEFAULT_PARAMS.replace(**overrides) if overrides else DEFAULT_PARAMS

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .config import EnvConfig
 from .params import DEFAULT_PARAMS, GearParams
 
 
@@ -71,9 +72,9 @@ def _common(ap: argparse.ArgumentParser) -> None:
                     help="parameter file (JSON or TOML, partial allowed); default: the calibrated defaults")
     ap.add_argument("--set", metavar="GROUP.FIELD=VALUE", action="append", default=[],
                     help="override one parameter, e.g. --set bearing.stiffness=6e8 (repeatable)")
-    ap.add_argument("--substeps", type=_positive_int("--substeps"), default=10,
-                    help="RK4 steps per control sample (20 samples per mesh period); 10 = the environment's "
-                         "200 steps per mesh period, 20 doubles them (default 10)")
+    ap.add_argument("--substeps", type=_positive_int("--substeps"), default=EnvConfig().substeps,
+                    help="RK4 steps per control sample (20 samples per mesh period); the default is the "
+                         "environment's (%(default)s: 200 steps per mesh period), twice that doubles them")
 
 
 def _burn_in(ap: argparse.ArgumentParser, default: int, help_start: str) -> None:

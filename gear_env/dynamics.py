@@ -356,8 +356,8 @@ class GearSystem:
         Control samples per mesh period and RK4 steps per sample.
     """
 
-    def __init__(self, params: GearParams | None = None, excitation_frequency: float = 0.52,
-                 samples_per_mesh: int = 20, substeps: int = 10) -> None:
+    def __init__(self, params: GearParams | None, excitation_frequency: float, samples_per_mesh: int,
+                 substeps: int) -> None:
         self.params = params if params is not None else GearParams()
         if not isinstance(self.params, GearParams):
             raise ValueError(f"params must be a GearParams, got {type(params).__name__}")

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .dynamics import N_STATE, transmission_error_at, measure, sample_step
+from .dynamics import N_STATE, measure, sample_step, transmission_error_at
 
 __all__ = ["PlantState", "OBS_BOUND", "plant_step", "plant_observe", "CLOCK_STEP", "CLOCK_SAMPLE", "CLOCK_DIVERGED"]
 

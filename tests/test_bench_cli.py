@@ -372,8 +372,8 @@ def test_set_overrides_single_keys_of_the_preset():
     env = make_env(task.spec)
     built = controllers.make("fxlms", env=env, preset=None, **kwargs)
     by_make = controllers.make("fxlms", env=env, preset="standard", step_size=1e-4)
-    assert built.reference == by_make.reference == "sensor" and built.step_size == by_make.step_size == 1e-4
-    assert built.normalised == by_make.normalised
+    assert built.settings == by_make.settings
+    assert built.reference == "sensor" and built.settings.step.step_size == 1e-4
     entry = next(t for t in manifest["tasks"] if t["controller"] == "fxlms")
     assert entry["label"] == "fxlms(preset=standard, step_size=0.0001)" and entry["kwargs"] == {"step_size": 1e-4}
 

@@ -24,20 +24,16 @@ FIELDS = frozenset(EnvConfig.field_names()) | {"frequency"}  # the results' name
 
 # (enclosing scope, name): the same word names another setting there (any file: modules get split)
 OTHER_SETTING = {
-    ("KernelController.__init__", "harmonics"): "controllers/adaptive.py: the notch reference's mesh harmonics",
-    ("identify_main", "harmonics"): "controllers/cli.py: orders of the measured harmonic transfer matrix",
+    ("NotchSettings", "harmonics"): "controllers/settings.py: the notch reference's mesh harmonics",
+    ("build_parser", "harmonics"): "controllers/cli.py: orders of the measured harmonic transfer matrix",
     ("FeatureConfig", "harmonics"): "controllers/rl/wrappers.py: the policy features' phase harmonics",
-    ("Classification", "substeps"): "gear_env/analysis.py: a result record's field (0 = not recorded)",
+    ("Classification", "substeps"): "gear_env/analysis/classifier.py: a result record's field (0 = not recorded)",
+    ("Classification", "burn_in_periods"): "gear_env/analysis/classifier.py: a result record's field",
+    ("main", "burn_in_periods"): "benchmarks/bifurcation_timing.py: the sweep's discard at each frequency",
 }
 
 # files of other parts of issue 9, fixed on their branches; strict: the mark must go once they are fixed
-KNOWN = {
-    "controllers/cli.py": "controllers/cli.py: gear-identify re-lists env defaults (--force-limit 2000 N, ...)",
-    "gear_env/dynamics.py": "gear_env/dynamics.py: GearSystem defaults excitation_frequency, samples_per_mesh, "
-                            "substeps",
-    "gear_env/analysis.py": "gear_env/analysis.py: substeps=10 defaults of the analysis functions",
-    "gear_env/cli.py": "gear_env/cli.py: gear-dynamics --substeps default 10",
-}
+KNOWN: dict[str, str] = {}
 
 
 def _literal(node: ast.AST) -> bool:

@@ -84,7 +84,7 @@ def test_static_equilibrium_mean_mesh_force_and_twists(profile):
 
 def test_static_equilibrium_state_is_at_rest_in_linear_limit():
     params = _linear_params()
-    sys = GearSystem(params, 0.52)
+    sys = GearSystem(params, 0.52, 20, 10)
     x = sys.static_equilibrium()
     dx = np.zeros(16)
     rhs(x, 0.0, 0.0, np.zeros(4), sys.p, dx)
@@ -113,7 +113,7 @@ def _jacobian(sys: GearSystem, x: np.ndarray) -> np.ndarray:
 def test_linear_limit_natural_frequencies_match_mass_stiffness_matrices():
     params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0,
                                "shaft.damping_ratio": 0.0})
-    sys = GearSystem(params, 0.52)
+    sys = GearSystem(params, 0.52, 20, 10)
     M, K = _mass_stiffness(params)
     w2 = np.sort(np.real(eig(K, M, right=False)))
     w_expected = np.sqrt(np.clip(w2, 0.0, None))[1:]  # drop the rigid rotation
@@ -222,7 +222,7 @@ def test_transmission_error_is_one_definition_seen_everywhere():
 
 
 def test_divergence_is_read_on_the_geometric_transmission_error():
-    p = GearSystem(GearParams(), 0.52).p
+    p = GearSystem(GearParams(), 0.52, 20, 10).p
     x = np.zeros(16)
     x[3] = 0.9 * DIVERGENCE_DISPLACEMENT / p[P.rb1]  # only the mesh coordinate is large
     assert not is_diverged(x, p)

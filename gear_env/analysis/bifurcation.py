@@ -20,6 +20,7 @@ from .sections import (
     PERIOD_MAX,
     POINT_TOL,
     SAMPLES_PER_MESH,
+    SUBSTEPS,
     check_counts,
     count_distinct,
     detect_period,
@@ -125,7 +126,7 @@ def _check_sweep(frequencies: np.ndarray, directions: tuple[str, ...], checks: t
 
 def bifurcation_sweep(params: GearParams | None, excitation_frequencies: np.ndarray, *,
                       directions: tuple[str, ...] = ("up",), burn_in_periods: int = SWEEP_BURN_IN_PERIODS,
-                      record: int = 200, substeps: int = 10, jobs: int = 1,
+                      record: int = 200, substeps: int = SUBSTEPS, jobs: int = 1,
                       first_burn_in_periods: int | None = None, progress: bool = False,
                       transient: int | None = None, first_transient: int | None = None,
                       ) -> dict[str, BifurcationResult]:

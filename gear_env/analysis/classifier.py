@@ -63,7 +63,7 @@ import numpy as np
 
 from ..params import GearParams
 from . import sections
-from .sections import POINT_TOL, count_distinct, detect_period
+from .sections import POINT_TOL, SUBSTEPS, count_distinct, detect_period
 from .spectra import line_fraction, rational_distance, sequence_spectrum, spectral_peaks, zero_one_test
 
 __all__ = [
@@ -236,7 +236,7 @@ def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float
 
 def classify(params: GearParams | None, excitation_frequency: float, *,
              burn_in_periods: int = sections.BURN_IN_PERIODS,
-             n_points: int = 2048, substeps: int = 10, x0: np.ndarray | None = None, seed: int = 0,
+             n_points: int = 2048, substeps: int = SUBSTEPS, x0: np.ndarray | None = None, seed: int = 0,
              return_data: bool = False, transient: int | None = None,
              ) -> Classification | tuple[Classification, dict[str, Any]]:
     """Classify the motion at ``Omega = excitation_frequency`` (the module docstring gives the criteria).

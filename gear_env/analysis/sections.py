@@ -36,10 +36,12 @@ from ..dynamics import (
     remove_rigid_rotation,
     transmission_error,
 )
+from ..config import EnvConfig
 from ..params import GearParams
 
 __all__ = [
     "SAMPLES_PER_MESH",
+    "SUBSTEPS",
     "POINT_TOL",
     "PERIOD_MAX",
     "LYAP_D0",
@@ -55,12 +57,14 @@ __all__ = [
     "count_distinct",
 ]
 
-SAMPLES_PER_MESH = 20  # the environment's sampling; substeps set the RK4 steps per mesh period
+_ENV = EnvConfig()  # the environment's defaults: the analysis samples and starts as the environment does
+SAMPLES_PER_MESH = _ENV.samples_per_mesh  # substeps set the RK4 steps per mesh period
+SUBSTEPS = _ENV.substeps
 POINT_TOL = 1e-3  # distinct-point / period tolerance in static deflections (see the classifier)
 PERIOD_MAX = 32  # longest period tracked in bifurcation sweeps (classify searches up to N/4)
 LYAP_D0 = 1e-7  # twin-trajectory separation, scaled elastic norm
 N_ELASTIC = 14
-BURN_IN_PERIODS = 1500  # the environment's burn-in: the default start of a classification
+BURN_IN_PERIODS = _ENV.burn_in_periods  # the default start of a classification
 
 
 def resolve_burn_in(burn_in_periods: int, transient: int | None, default: int, *,
@@ -116,7 +120,7 @@ def elastic_coordinates(states: np.ndarray, params: GearParams, p: np.ndarray) -
     return np.asarray(states) @ elastic_matrix(params, p).T
 
 
-def make_system(params: GearParams | None, excitation_frequency: float, substeps: int = 10) -> GearSystem:
+def make_system(params: GearParams | None, excitation_frequency: float, substeps: int = SUBSTEPS) -> GearSystem:
     """The gear pair on the environment's phase grid (20 samples x ``substeps`` per mesh period)."""
     return GearSystem(params, excitation_frequency, SAMPLES_PER_MESH, substeps)
 
@@ -232,7 +236,7 @@ def burn_in_state(system: GearSystem, burn_in_periods: int, x0: np.ndarray | Non
 
 
 def poincare_section(params: GearParams | None, excitation_frequency: float, n_points: int = 2048,
-                     burn_in_periods: int = BURN_IN_PERIODS, substeps: int = 10, x0: np.ndarray | None = None,
+                     burn_in_periods: int = BURN_IN_PERIODS, substeps: int = SUBSTEPS, x0: np.ndarray | None = None,
                      *, transient: int | None = None) -> np.ndarray:
     """Scaled elastic coordinates (n_points, 14) at mesh phase 0 after ``burn_in_periods`` mesh periods.
 
@@ -246,7 +250,7 @@ def poincare_section(params: GearParams | None, excitation_frequency: float, n_p
 
 
 def lyapunov_exponent(params: GearParams | None, excitation_frequency: float, n_periods: int = 2048,
-                      burn_in_periods: int = BURN_IN_PERIODS, substeps: int = 10, seed: int = 0,
+                      burn_in_periods: int = BURN_IN_PERIODS, substeps: int = SUBSTEPS, seed: int = 0,
                       *, transient: int | None = None) -> float:
     """Largest Lyapunov exponent per mesh period (twin trajectories on the elastic coordinates).
 
