@@ -36,8 +36,10 @@ def main() -> None:
     s = (np.arange(1, ref.shape[0] + 1) % spm) / spm
     y_ref = transmission_error(ref, s, start.p)
     ac = np.sqrt(np.mean((y_ref - y_ref.mean()) ** 2))
-    print(f"Omega = {args.omega}, {args.periods} mesh periods, DOP853 reference in {t_ref:.1f} s; "
-          f"TE AC RMS = {ac * 1e6:.4f} um")
+    print(
+        f"Omega = {args.omega}, {args.periods} mesh periods, DOP853 reference in {t_ref:.1f} s; "
+        f"TE AC RMS = {ac * 1e6:.4f} um"
+    )
     print(f"{'RK4 steps/mesh':>15} {'rel. RMS err (AC)':>18} {'err / static defl.':>19}")
     for substeps in (3, 5, 10, 20, 40):
         sys = GearSystem(params, args.omega, spm, substeps)

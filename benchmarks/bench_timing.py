@@ -49,9 +49,15 @@ def one_run(jobs: int, backend: str) -> dict[str, float]:
         write_report(tmp, progress=False, figures=True)
         report = time.perf_counter() - t1
     ok = [r for r in results.values() if r["status"] == "ok"]
-    return {"wall_s": wall, "report_s": report, "episodes": len(results), "ok": len(ok),
-            "prepare_cpu_s": sum(r.get("prepare_wall_s", 0.0) for r in ok),
-            "episode_cpu_s": sum(r.get("wall_s", 0.0) for r in ok), "missing": ",".join(missing) or "-"}
+    return {
+        "wall_s": wall,
+        "report_s": report,
+        "episodes": len(results),
+        "ok": len(ok),
+        "prepare_cpu_s": sum(r.get("prepare_wall_s", 0.0) for r in ok),
+        "episode_cpu_s": sum(r.get("wall_s", 0.0) for r in ok),
+        "missing": ",".join(missing) or "-",
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,12 +70,17 @@ def main(argv: list[str] | None = None) -> int:
     for i in range(a.repeats):
         r = one_run(a.jobs, a.backend)
         runs.append(r)
-        print(f"run {i + 1}: wall {r['wall_s']:.1f} s for {r['episodes']} episodes ({r['ok']} ok); "
-              f"prepare {r['prepare_cpu_s']:.1f} CPU-s, episodes {r['episode_cpu_s']:.1f} CPU-s; "
-              f"report + figures {r['report_s']:.1f} s; controllers not registered: {r['missing']}", flush=True)
+        print(
+            f"run {i + 1}: wall {r['wall_s']:.1f} s for {r['episodes']} episodes ({r['ok']} ok); "
+            f"prepare {r['prepare_cpu_s']:.1f} CPU-s, episodes {r['episode_cpu_s']:.1f} CPU-s; "
+            f"report + figures {r['report_s']:.1f} s; controllers not registered: {r['missing']}",
+            flush=True,
+        )
     med = statistics.median(r["wall_s"] for r in runs)
-    print(f"median wall over {len(runs)} run(s): {med:.1f} s with {a.jobs} worker(s), backend {a.backend}, "
-          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (target <= 60 s on 2 cores)")
+    print(
+        f"median wall over {len(runs)} run(s): {med:.1f} s with {a.jobs} worker(s), backend {a.backend}, "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (target <= 60 s on 2 cores)"
+    )
     return 0
 
 

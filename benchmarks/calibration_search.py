@@ -62,12 +62,19 @@ _SPACE_TABLE = [
     ("friction.coefficient", False, (0.05, 0.095), (0.03, 0.09), (0.03, 0.09), (0.05, 0.09)),
 ]
 # (name, low, high, log-scale) per space
-SPACES = {space: [(name, *row[k], log) for name, log, *row in _SPACE_TABLE]
-          for k, space in enumerate(SPACE_NAMES)}
+SPACES = {space: [(name, *row[k], log) for name, log, *row in _SPACE_TABLE] for k, space in enumerate(SPACE_NAMES)}
 RANGES = SPACES["setc"]
-EXPECTED = {0.51: "period-1", 0.52: "period-1", 0.53: "period-1",
-            1.04: "quasi-periodic", 1.05: "quasi-periodic", 1.06: "quasi-periodic",
-            2.48: "chaotic", 2.49: "chaotic", 2.50: "chaotic"}
+EXPECTED = {
+    0.51: "period-1",
+    0.52: "period-1",
+    0.53: "period-1",
+    1.04: "quasi-periodic",
+    1.05: "quasi-periodic",
+    1.06: "quasi-periodic",
+    2.48: "chaotic",
+    2.49: "chaotic",
+    2.50: "chaotic",
+}
 STAGES = [
     [(2.49, 10), (1.05, 10), (1.06, 10)],
     [(2.48, 10), (2.50, 10), (1.04, 10), (0.52, 10), (0.51, 10), (0.53, 10)],
@@ -82,14 +89,19 @@ def _current(name: str, base: dict[str, float]) -> float:
     return float(getattr(getattr(DEFAULT_PARAMS, group), fld))
 
 
-def sample(rng: np.random.Generator, n: int, around: float | None = None,
-           base: dict[str, float] | None = None, ranges: list | None = None) -> list[dict[str, float]]:
+def sample(
+    rng: np.random.Generator,
+    n: int,
+    around: float | None = None,
+    base: dict[str, float] | None = None,
+    ranges: list | None = None,
+) -> list[dict[str, float]]:
     """Random candidates in RANGES, or within +-``around`` (relative) of ``base``/the defaults."""
     base = {} if base is None else base
     out = []
     for _ in range(n):
         c = dict(base)
-        for name, lo, hi, log in (RANGES if ranges is None else ranges):
+        for name, lo, hi, log in RANGES if ranges is None else ranges:
             if around is not None:
                 v0 = _current(name, base)
                 lo, hi = max(lo, v0 * (1 - around)), min(hi, v0 * (1 + around))
@@ -100,8 +112,13 @@ def sample(rng: np.random.Generator, n: int, around: float | None = None,
     return out
 
 
-def evaluate(overrides: dict[str, float], burn_in_periods: int = BURN_IN_PERIODS, n_points: int = 2048,
-             stages: list | None = None, stop: bool = True) -> dict:
+def evaluate(
+    overrides: dict[str, float],
+    burn_in_periods: int = BURN_IN_PERIODS,
+    n_points: int = 2048,
+    stages: list | None = None,
+    stop: bool = True,
+) -> dict:
     """Classify the stage frequencies; stop at the first failure unless ``stop`` is False."""
     params = DEFAULT_PARAMS.replace(**overrides) if overrides else DEFAULT_PARAMS
     stages = STAGES if stages is None else stages
@@ -149,23 +166,39 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="parallel processes (the machine has 2 cores)")
     ap.add_argument("--out", type=Path, default=Path("bench_out/calibration.csv"))
     ap.add_argument("--baseline", action="store_true", help="evaluate only the current defaults")
-    ap.add_argument("--base", action="append", default=[],
-                    help="group.field=value applied to every candidate (repeatable)")
-    ap.add_argument("--grid", action="append", default=[],
-                    help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
-                         "random sample (repeatable)")
-    ap.add_argument("--space", choices=SPACE_NAMES, default="setc",
-                    help="sampling ranges: around set C (default), the whole plausible ranges (wide), "
-                         "around set A (seta, seta2); the sets are those of the physics design notes")
-    ap.add_argument("--around", type=float, default=None,
-                    help="sample within +-AROUND (relative) of the --base values / defaults, "
-                         "clipped to the ranges")
-    ap.add_argument("--long", action="store_true",
-                    help="with --baseline: classify 1.04-1.06 and 2.48-2.50 after 10000 burn-in periods "
-                         "with 4096 points (both step sizes)")
+    ap.add_argument(
+        "--base", action="append", default=[], help="group.field=value applied to every candidate (repeatable)"
+    )
+    ap.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        help="group.field=v1,v2,... : evaluate the Cartesian product of the grids instead of a "
+        "random sample (repeatable)",
+    )
+    ap.add_argument(
+        "--space",
+        choices=SPACE_NAMES,
+        default="setc",
+        help="sampling ranges: around set C (default), the whole plausible ranges (wide), "
+        "around set A (seta, seta2); the sets are those of the physics design notes",
+    )
+    ap.add_argument(
+        "--around",
+        type=float,
+        default=None,
+        help="sample within +-AROUND (relative) of the --base values / defaults, clipped to the ranges",
+    )
+    ap.add_argument(
+        "--long",
+        action="store_true",
+        help="with --baseline: classify 1.04-1.06 and 2.48-2.50 after 10000 burn-in periods "
+        "with 4096 points (both step sizes)",
+    )
     ap.add_argument("--all", action="store_true", help="classify every stage frequency (no early stop)")
-    ap.add_argument("--first", type=float, action="append", default=[],
-                    help="check this frequency (200 steps) first (repeatable)")
+    ap.add_argument(
+        "--first", type=float, action="append", default=[], help="check this frequency (200 steps) first (repeatable)"
+    )
     ap.add_argument("--stages", type=int, default=len(STAGES), help="number of stages to run (1-3)")
     args = ap.parse_args(argv)
     base = {kv.split("=")[0]: _value(kv.split("=")[1]) for kv in args.base}
@@ -189,8 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     if args.all:  # every frequency of every candidate: parallel over (candidate, frequency)
         tasks = [(ci, [[pt]]) for ci in range(len(cands)) for stage in stages for pt in stage]
-        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[ci], stages=st, stop=False)
-                                           for ci, st in tasks)
+        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[ci], stages=st, stop=False) for ci, st in tasks)
         for ci, c in enumerate(cands):
             row: dict = dict(c)
             mine = [p for (cj, _), p in zip(tasks, parts, strict=True) if cj == ci]
@@ -204,19 +236,22 @@ def main(argv: list[str] | None = None) -> int:
             _print_points(mine)
     if args.long:  # long burn-in / long-record check of the non-periodic states
         pts = [(om, sub) for om in (1.04, 1.05, 1.06, 2.48, 2.49, 2.50) for sub in (10, 20)]
-        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[0], 10000, 4096, [[pt]], False)
-                                           for pt in pts)
+        parts = Parallel(n_jobs=args.jobs)(delayed(evaluate)(cands[0], 10000, 4096, [[pt]], False) for pt in pts)
         print(f"long check (10000 burn-in + 4096 recorded mesh periods) of {cands[0]}:")
         _print_points(parts)
         return 0
-    gen = [] if args.all else Parallel(n_jobs=args.jobs, return_as="generator")(
-        delayed(evaluate)(c, stages=stages) for c in cands)
+    gen = (
+        []
+        if args.all
+        else Parallel(n_jobs=args.jobs, return_as="generator")(delayed(evaluate)(c, stages=stages) for c in cands)
+    )
     for row in gen:
         rows.append(row)
         short = {k: v for k, v in row.items() if "@" not in k and k not in ("passed", "failed", "seconds")}
-        print(f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} "
-              f"{row['failed']:28s} {short}",
-              flush=True)
+        print(
+            f"[{time.perf_counter() - t0:6.0f}s] passed {row['passed']:2d}/{total} {row['failed']:28s} {short}",
+            flush=True,
+        )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))
     with args.out.open("w", newline="") as fh:

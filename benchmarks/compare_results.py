@@ -71,8 +71,10 @@ def main(argv: list[str] | None = None) -> int:
             if not rel <= a.rtol:
                 failures.append(f"{key} {col}: {xo!r} -> {xn!r} (rel {rel:.3g})")
     top = sorted(worst.items(), key=lambda kv: -kv[1])[:5]
-    print(f"{len(set(old) & set(new))} rows compared; largest differences: "
-          + ", ".join(f"{c} {k}={v:.2g}" for (k, c), v in top))
+    print(
+        f"{len(set(old) & set(new))} rows compared; largest differences: "
+        + ", ".join(f"{c} {k}={v:.2g}" for (k, c), v in top)
+    )
     for f in failures:
         print("FAIL", f)
     print("OK" if not failures else f"{len(failures)} failures")

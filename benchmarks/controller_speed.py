@@ -50,10 +50,12 @@ def closed_loop_ratios(repeats: int) -> None:
     rows = []
     for omega in (0.52, 1.05, 2.49):
         env = GearVibrationEnv(excitation_frequency=omega)
-        ctrls = {"none": controllers.make("none", env=env),
-                 "vsmfxlms (standard preset)": controllers.make("vsmfxlms", env=env, preset="standard"),
-                 "vsmfxlms+vfb (standard preset)": controllers.make("vsmfxlms+vfb", env=env, preset="standard"),
-                 "fxlms+notch (standard preset)": controllers.make("fxlms+notch", env=env, preset="standard")}
+        ctrls = {
+            "none": controllers.make("none", env=env),
+            "vsmfxlms (standard preset)": controllers.make("vsmfxlms", env=env, preset="standard"),
+            "vsmfxlms+vfb (standard preset)": controllers.make("vsmfxlms+vfb", env=env, preset="standard"),
+            "fxlms+notch (standard preset)": controllers.make("fxlms+notch", env=env, preset="standard"),
+        }
         for c in ctrls.values():
             c.prepare(env, 0)
             controllers.run_episode(c, env, 200, seed=0)  # compile
@@ -65,7 +67,7 @@ def closed_loop_ratios(repeats: int) -> None:
 
         fns = {"plant": plant}
         for name, c in ctrls.items():
-            fns[name] = (lambda c=c: controllers.run_episode(c, env, n, seed=0))
+            fns[name] = lambda c=c: controllers.run_episode(c, env, n, seed=0)
         plant()
         r = medians(fns, n, repeats)
         print(f"Omega={omega}: plant alone (GearSystem.run, zero force) {r['plant']:,.0f} samples/s")
@@ -73,10 +75,14 @@ def closed_loop_ratios(repeats: int) -> None:
             desc = ""
             if name != "none":
                 lw = c.settings.broadband.filter_length if c.broadband else 0
-                desc = (f" [L_S={c.info['secondary_path_length']}, L_W={lw}, ref={c.reference}, "
-                        f"orders={len(c.orders)}, notch entries={c.info['notch_table_entries']}]")
-            print(f"  {name:32s} {r[name]:>10,.0f} samples/s  ratio to plant {r[name] / r['plant']:.2f}, "
-                  f"to 'none' loop {r[name] / r['none']:.2f}{desc}")
+                desc = (
+                    f" [L_S={c.info['secondary_path_length']}, L_W={lw}, ref={c.reference}, "
+                    f"orders={len(c.orders)}, notch entries={c.info['notch_table_entries']}]"
+                )
+            print(
+                f"  {name:32s} {r[name]:>10,.0f} samples/s  ratio to plant {r[name] / r['plant']:.2f}, "
+                f"to 'none' loop {r[name] / r['none']:.2f}{desc}"
+            )
             rows.append((omega, name, r[name] / r["plant"]))
     print("target: closed loop >= 0.6x the plant alone")
 
@@ -97,8 +103,9 @@ def update_ratios(repeats: int) -> None:
             for c in range(chans):
                 s[c, c, 0] = 1.0
             sp = SecondaryPath(s, s, 20, env.sample_time, default_force_unit(env), 1, 0.0)
-            f = controllers.make("fxlms", env=env, secondary_path=sp, filter_length=L, step_size=1e-4,
-                                 reference="sensor")
+            f = controllers.make(
+                "fxlms", env=env, secondary_path=sp, filter_length=L, step_size=1e-4, reference="sensor"
+            )
             obs = np.zeros((m, chans + 6), dtype=np.float32)
             obs[:, :chans] = rng.normal(size=(m, chans)) * 0.1
             obs[:, chans + 1] = 1.0
@@ -159,11 +166,15 @@ def update_ratios(repeats: int) -> None:
             except ImportError:
                 pass
             r = medians(fns, m, repeats)
-            line = (f"{chans}x{chans} FxLMS L={L}: compiled update (run_updates) {r['kernel']:,.0f}/s; "
-                    f"NumPy LMS {r['numpy']:,.0f}/s -> {r['kernel'] / r['numpy']:.1f}x")
+            line = (
+                f"{chans}x{chans} FxLMS L={L}: compiled update (run_updates) {r['kernel']:,.0f}/s; "
+                f"NumPy LMS {r['numpy']:,.0f}/s -> {r['kernel'] / r['numpy']:.1f}x"
+            )
             if "numpy_mc" in r:
-                line += (f"; NumPy {chans}x{chans} FxLMS (same update) {r['numpy_mc']:,.0f}/s -> "
-                         f"{r['kernel'] / r['numpy_mc']:.1f}x")
+                line += (
+                    f"; NumPy {chans}x{chans} FxLMS (same update) {r['numpy_mc']:,.0f}/s -> "
+                    f"{r['kernel'] / r['numpy_mc']:.1f}x"
+                )
             if "padasip" in r:
                 line += f"; padasip adapt {r['padasip']:,.0f}/s -> {r['kernel'] / r['padasip']:.1f}x"
             else:

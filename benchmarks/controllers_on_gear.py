@@ -63,11 +63,13 @@ def metrics(rec, rec0, params) -> dict:
     te, te0 = (transmission_error(r.states, r.phases, params) for r in (rec, rec0))
     groups = group_rms(rec.observations[:, 0], N_GROUPS, SAMPLES)
     gi = convergence_index(groups)
-    return {"error_dB": all_sensors_rms_change_db(rec.observations, rec0.observations, w),
-            "error_y1_dB": first_sensor_rms_change_db(rec.observations, rec0.observations, w),
-            "te_dB": rms_change_db(final_window(te, w), final_window(te0, w)),
-            "force_rms_N": rms_per_channel(final_window(rec.forces, w), ac=False).round(0).tolist(),
-            "convergence_mesh_periods": None if gi is None else gi * (SAMPLES // N_GROUPS) / rec.samples_per_mesh}
+    return {
+        "error_dB": all_sensors_rms_change_db(rec.observations, rec0.observations, w),
+        "error_y1_dB": first_sensor_rms_change_db(rec.observations, rec0.observations, w),
+        "te_dB": rms_change_db(final_window(te, w), final_window(te0, w)),
+        "force_rms_N": rms_per_channel(final_window(rec.forces, w), ac=False).round(0).tolist(),
+        "convergence_mesh_periods": None if gi is None else gi * (SAMPLES // N_GROUPS) / rec.samples_per_mesh,
+    }
 
 
 def run_frequency(omega: float) -> list[dict]:
@@ -82,14 +84,25 @@ def run_frequency(omega: float) -> list[dict]:
         c = controllers.make(name, env=env, **kw)
         t_id = time.perf_counter() - t0
         rec = controllers.run_episode(c, env, SAMPLES, seed=0)
-        row = {"omega": omega, "label": label, "name": name, "kwargs": kw, "plant_diverged": rec.diverged,
-               "filter_diverged": bool(getattr(c, "diverged", False)), "episode_s": rec.wall_s,
-               "prepare_s": t_id, "identification_cost": getattr(c, "prepared_cost", {})}
+        row = {
+            "omega": omega,
+            "label": label,
+            "name": name,
+            "kwargs": kw,
+            "plant_diverged": rec.diverged,
+            "filter_diverged": bool(getattr(c, "diverged", False)),
+            "episode_s": rec.wall_s,
+            "prepare_s": t_id,
+            "identification_cost": getattr(c, "prepared_cost", {}),
+        }
         row.update(metrics(rec, rec0, env.system.p))
         rows.append(row)
-        print(f"{omega:5.2f} {label:32s} err {row.get('error_dB', float('nan')):6.1f} dB  "
-              f"TE {row.get('te_dB', float('nan')):6.1f} dB  F {row.get('force_rms_N')}  "
-              f"conv {row.get('convergence_mesh_periods')}  div {row['filter_diverged']}", flush=True)
+        print(
+            f"{omega:5.2f} {label:32s} err {row.get('error_dB', float('nan')):6.1f} dB  "
+            f"TE {row.get('te_dB', float('nan')):6.1f} dB  F {row.get('force_rms_N')}  "
+            f"conv {row.get('convergence_mesh_periods')}  div {row['filter_diverged']}",
+            flush=True,
+        )
     return rows
 
 

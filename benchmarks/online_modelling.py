@@ -63,23 +63,35 @@ def main() -> None:
         return float(np.std(te))
 
     r0, te0 = rms(base), te_rms(base)
-    print(f"{a.name} at Omega {a.omega}, offline model identified at Omega {a.model_omega} "
-          f"(relative FIR distance from the model at {a.omega}: {dist(s_poor.fir):.2f}); {a.samples} samples, "
-          f"seed {a.seed}, final quarter; no control: error RMS {r0:.4f} b_c")
-    rows = [("model at operating point, no online modelling", s_true, {}),
-            ("poor model, no online modelling", s_poor, {}),
-            ("poor model + online modelling", s_poor, {"online_modelling": True, "modelling_noise_rms": a.noise,
-                                                       "modelling_step_size": a.modelling_step}),
-            ("model at operating point + online modelling", s_true,
-             {"online_modelling": True, "modelling_noise_rms": a.noise, "modelling_step_size": a.modelling_step})]
+    print(
+        f"{a.name} at Omega {a.omega}, offline model identified at Omega {a.model_omega} "
+        f"(relative FIR distance from the model at {a.omega}: {dist(s_poor.fir):.2f}); {a.samples} samples, "
+        f"seed {a.seed}, final quarter; no control: error RMS {r0:.4f} b_c"
+    )
+    rows = [
+        ("model at operating point, no online modelling", s_true, {}),
+        ("poor model, no online modelling", s_poor, {}),
+        (
+            "poor model + online modelling",
+            s_poor,
+            {"online_modelling": True, "modelling_noise_rms": a.noise, "modelling_step_size": a.modelling_step},
+        ),
+        (
+            "model at operating point + online modelling",
+            s_true,
+            {"online_modelling": True, "modelling_noise_rms": a.noise, "modelling_step_size": a.modelling_step},
+        ),
+    ]
     for label, sp, extra in rows:
         c = controllers.make(a.name, env=env, secondary_path=sp, **kw, **extra)
         rec = controllers.run_episode(c, env, a.samples, seed=a.seed)
         f = rec.forces[q]
         de, dte = 20 * np.log10(rms(rec) / r0), 20 * np.log10(te_rms(rec) / te0)
-        print(f"  {label:48s} error {de:+6.1f} dB  TE {dte:+6.1f} dB"
-              f"  force RMS {np.sqrt(np.mean(f ** 2)):6.0f} N  noise RMS {c.info['modelling_noise_rms_N']:5.0f} N"
-              f"  model dist {dist(c.secondary_path_model):.2f}  diverged {c.diverged}")
+        print(
+            f"  {label:48s} error {de:+6.1f} dB  TE {dte:+6.1f} dB"
+            f"  force RMS {np.sqrt(np.mean(f**2)):6.0f} N  noise RMS {c.info['modelling_noise_rms_N']:5.0f} N"
+            f"  model dist {dist(c.secondary_path_model):.2f}  diverged {c.diverged}"
+        )
 
 
 if __name__ == "__main__":

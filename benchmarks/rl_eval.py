@@ -35,8 +35,10 @@ def main(argv: list[str] | None = None) -> int:
     from controllers.rl.evaluate import error_rms_reduction
 
     rows = []
-    print(f"{'Omega':>6} {'seeds':>5} {'rms unctrl':>10} {'rms ctrl':>9} {'all dB':>8} "
-          f"{'y1 dB':>7} {'y2 dB':>7} {'force rms N':>14} {'s/episode':>9}")
+    print(
+        f"{'Omega':>6} {'seeds':>5} {'rms unctrl':>10} {'rms ctrl':>9} {'all dB':>8} "
+        f"{'y1 dB':>7} {'y2 dB':>7} {'force rms N':>14} {'s/episode':>9}"
+    )
     for f in args.frequencies:
         res = []
         for s in args.seeds:
@@ -55,10 +57,12 @@ def main(argv: list[str] | None = None) -> int:
         med = lambda key, res=res: float(np.median([r[key] for r in res]))  # noqa: E731
         per = np.median(np.array([r["per_sensor_rms_change_db"] for r in res]), axis=0)
         force = np.median(np.array([r["force_rms_N"] for r in res], dtype=float), axis=0)
-        print(f"{f:6.2f} {len(res):5d} {med('rms_uncontrolled'):10.3f} {med('rms_controlled'):9.3f} "
-              f"{med('all_sensors_rms_change_db'):+8.2f} {per[0]:+7.2f} {per[-1]:+7.2f} "
-              f"{' '.join(f'{x:6.0f}' for x in force):>14} {med('eval_wall_s'):9.1f}"
-              + ("  DIVERGED" if any(r["diverged"] for r in res) else ""))
+        print(
+            f"{f:6.2f} {len(res):5d} {med('rms_uncontrolled'):10.3f} {med('rms_controlled'):9.3f} "
+            f"{med('all_sensors_rms_change_db'):+8.2f} {per[0]:+7.2f} {per[-1]:+7.2f} "
+            f"{' '.join(f'{x:6.0f}' for x in force):>14} {med('eval_wall_s'):9.1f}"
+            + ("  DIVERGED" if any(r["diverged"] for r in res) else "")
+        )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))

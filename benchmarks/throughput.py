@@ -4,7 +4,7 @@ Run: ``python benchmarks/throughput.py [--steps 20000] [--repeats 5]``
 
 Prints, from one run and side by side, the median ``env.step`` rate of ``gym.make``-built
 ``GearVibration-v0`` (default arguments: 20 samples x 10 RK4 steps per mesh period, two
-actuators, two sensors) and of ``CartPole-v1``, their ratio (target >= 0.5), and the
+actuators, two sensors) and of ``CartPole-v1``, their ratio (target >= 0.65, issue 9; >= 0.5 before), and the
 compiled whole-episode rollout's RK4 steps per second on one core (target >= 2 million).
 """
 
@@ -49,7 +49,7 @@ def main() -> None:
     ratios = [g / c for g, c in zip(g_rates, c_rates, strict=True)]
     print(f"GearVibration-v0 step rate : {statistics.median(g_rates):10.0f} steps/s (median of {args.repeats})")
     print(f"CartPole-v1 step rate      : {statistics.median(c_rates):10.0f} steps/s")
-    print(f"ratio gear / cartpole      : {statistics.median(ratios):10.2f}   (target >= 0.5)")
+    print(f"ratio gear / cartpole      : {statistics.median(ratios):10.2f}   (target >= 0.65)")
 
     sys = GearSystem(excitation_frequency=0.52, samples_per_mesh=20, substeps=10)
     x0 = sys.static_equilibrium()
@@ -60,8 +60,7 @@ def main() -> None:
         t = time.perf_counter()
         sys.run(x0, n_samples, record=False)
         rk.append(n_samples * sys.substeps / (time.perf_counter() - t))
-    print(f"compiled rollout           : {statistics.median(rk) / 1e6:10.2f} M RK4 steps/s on one core "
-          "(target >= 2)")
+    print(f"compiled rollout           : {statistics.median(rk) / 1e6:10.2f} M RK4 steps/s on one core (target >= 2)")
 
 
 if __name__ == "__main__":

@@ -19,40 +19,61 @@ import json
 import math
 import time
 
-NOTCH = {0.52: {"harmonics": 4, "subharmonic_denominator": 1},
-         1.05: {"harmonics": 3, "subharmonic_denominator": 2},
-         2.49: {"harmonics": 2, "subharmonic_denominator": 4}}
+NOTCH = {
+    0.52: {"harmonics": 4, "subharmonic_denominator": 1},
+    1.05: {"harmonics": 3, "subharmonic_denominator": 2},
+    2.49: {"harmonics": 2, "subharmonic_denominator": 4},
+}
 VFB_GAINS = (1e4, 3e4, 1e5, 2e5, 3e5, 6e5, 1e6)
 
 
 def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     notch = NOTCH[omega]
     g: dict[str, list[dict]] = {"velocity-feedback": [{"gain": v} for v in VFB_GAINS]}
-    g["fxlms"] = ([{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (1e-6, 1e-5, 1e-4)]
-                  + [{"reference": r, "step_size": m, "normalised": True} for r in ("imc", "sensor")
-                     for m in (3e-3, 1e-2, 3e-2)])
-    g["notch-fxlms"] = [dict(n, step_size=m, normalised=True)
-                        for n in (notch, {"harmonics": 4, "subharmonic_denominator": 1})
-                        for m in (1e-3, 3e-3, 1e-2, 3e-2)]
-    g["fxlms+notch"] = [dict(notch, reference=r, step_size=m, normalised=True)
-                        for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)]
-    g["vsmfxlms"] = [dict(notch, reference=r, beta=b, momentum=eta, normalised=True)
-                     for r, b, eta in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), (0.3, 0.5, 0.7))]
+    g["fxlms"] = [{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (1e-6, 1e-5, 1e-4)] + [
+        {"reference": r, "step_size": m, "normalised": True} for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)
+    ]
+    g["notch-fxlms"] = [
+        dict(n, step_size=m, normalised=True)
+        for n in (notch, {"harmonics": 4, "subharmonic_denominator": 1})
+        for m in (1e-3, 3e-3, 1e-2, 3e-2)
+    ]
+    g["fxlms+notch"] = [
+        dict(notch, reference=r, step_size=m, normalised=True) for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)
+    ]
+    g["vsmfxlms"] = [
+        dict(notch, reference=r, beta=b, momentum=eta, normalised=True)
+        for r, b, eta in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), (0.3, 0.5, 0.7))
+    ]
     # broadband on the measured vibration with a small raw step (an adaptive damper), notch NLMS
     harm_only = {"harmonics": 4, "subharmonic_denominator": 1}
-    g["vsmfxlms"] += [dict(n, reference="sensor", beta=b, notch_beta=nb_, momentum=eta, notch_normalised=True,
-                           filter_length=fl)
-                      for n, b, nb_, eta, fl in itertools.product((notch, harm_only), (1e-6, 1e-5, 1e-4),
-                                                                  (1e-3, 3e-3), (0.3, 0.5), (16,))]
+    g["vsmfxlms"] += [
+        dict(n, reference="sensor", beta=b, notch_beta=nb_, momentum=eta, notch_normalised=True, filter_length=fl)
+        for n, b, nb_, eta, fl in itertools.product(
+            (notch, harm_only), (1e-6, 1e-5, 1e-4), (1e-3, 3e-3), (0.3, 0.5), (16,)
+        )
+    ]
     # matrix-normalised (Newton) notch with effort weight rho: the steady state is the Tikhonov point
     # min mean(e^2) + rho |w|^2; rho trades error against force and transmission error
-    g["vsmfxlms"] += [dict(harm_only, reference=r, beta=3e-3, notch_beta=nb_, momentum=0.3, normalised=True,
-                           notch_normalised="matrix", notch_effort=rho, identification={"max_length": 128})
-                      for r, nb_, rho in itertools.product(("imc", "sensor"), (3e-4, 1e-3),
-                                                           (0.0035, 0.01, 0.014, 0.02, 0.035))]
+    g["vsmfxlms"] += [
+        dict(
+            harm_only,
+            reference=r,
+            beta=3e-3,
+            notch_beta=nb_,
+            momentum=0.3,
+            normalised=True,
+            notch_normalised="matrix",
+            notch_effort=rho,
+            identification={"max_length": 128},
+        )
+        for r, nb_, rho in itertools.product(("imc", "sensor"), (3e-4, 1e-3), (0.0035, 0.01, 0.014, 0.02, 0.035))
+    ]
     gains = sorted({vfb_gain, vfb_gain / 3}) if vfb_gain else [3e4]
-    g["vsmfxlms+vfb"] = [dict(notch, reference=r, beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
-                         for r, b, vg in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), gains)]
+    g["vsmfxlms+vfb"] = [
+        dict(notch, reference=r, beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
+        for r, b, vg in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), gains)
+    ]
     return g
 
 
@@ -66,10 +87,19 @@ def score(name: str, kw: dict, env, spec, ref_stats) -> dict:
     st = metrics.episode_stats(rec, env, spec)
     cmp = metrics.compare(st, ref_stats)
     fdiv = bool(getattr(c, "diverged", False))
-    return {"controller": name, "kwargs": kw, "error_db": cmp["rms_reduction_db"], "te_db": cmp["dte_rms_change_db"],
-            "control_rms_N": st["control_rms"], "saturation": st["saturation_fraction"],
-            "convergence_periods": st["convergence_periods"], "unstable": bool(st["unstable"] or fdiv),
-            "filter_diverged": fdiv, "plant_diverged": bool(rec.diverged), "identification": cost}
+    return {
+        "controller": name,
+        "kwargs": kw,
+        "error_db": cmp["rms_reduction_db"],
+        "te_db": cmp["dte_rms_change_db"],
+        "control_rms_N": st["control_rms"],
+        "saturation": st["saturation_fraction"],
+        "convergence_periods": st["convergence_periods"],
+        "unstable": bool(st["unstable"] or fdiv),
+        "filter_diverged": fdiv,
+        "plant_diverged": bool(rec.diverged),
+        "identification": cost,
+    }
 
 
 def tune_frequency(omega: float, te_tol: float) -> list[dict]:
@@ -112,8 +142,9 @@ def main() -> None:
     if args.jobs > 1 and len(args.frequencies) > 1:
         from joblib import Parallel, delayed
 
-        out = Parallel(n_jobs=min(args.jobs, 2))(delayed(tune_frequency)(o, args.te_tolerance)
-                                                 for o in args.frequencies)
+        out = Parallel(n_jobs=min(args.jobs, 2))(
+            delayed(tune_frequency)(o, args.te_tolerance) for o in args.frequencies
+        )
     else:
         out = [tune_frequency(o, args.te_tolerance) for o in args.frequencies]
     rows = [r for rr in out for r in rr]
@@ -125,11 +156,15 @@ def main() -> None:
                 print(f"{omega:5.2f} {name:18s} no admissible setting")
                 continue
             table.setdefault(name, {})[omega] = best["kwargs"]
-            print(f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
-                  f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
-                  f"conv {best['convergence_periods']:5.0f}  {best['kwargs']}")
-    print("PRESETS['standard'] =", json.dumps({n: {str(f): kw for f, kw in t.items()} for n, t in table.items()},
-                                               indent=1))
+            print(
+                f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
+                f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
+                f"conv {best['convergence_periods']:5.0f}  {best['kwargs']}"
+            )
+    print(
+        "PRESETS['standard'] =",
+        json.dumps({n: {str(f): kw for f, kw in t.items()} for n, t in table.items()}, indent=1),
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1, default=str)

@@ -22,8 +22,22 @@ for _cls in (NoControl, VelocityFeedback, FxLMS, NotchFxLMS, FxLMSNotch, VSMFxLM
 del _cls
 
 __all__ = [
-    "Controller", "make", "register", "available", "run_episode", "EpisodeRecord",
-    "KernelController", "AdaptiveFilterController", "FxLMS", "NotchFxLMS", "FxLMSNotch", "VSMFxLMS",
-    "VSMFxLMSVelocityFeedback", "VelocityFeedback", "NoControl", "SecondaryPath",
-    "identify_secondary_path", "mesh_orders",
+    "Controller",
+    "make",
+    "register",
+    "available",
+    "run_episode",
+    "EpisodeRecord",
+    "KernelController",
+    "AdaptiveFilterController",
+    "FxLMS",
+    "NotchFxLMS",
+    "FxLMSNotch",
+    "VSMFxLMS",
+    "VSMFxLMSVelocityFeedback",
+    "VelocityFeedback",
+    "NoControl",
+    "SecondaryPath",
+    "identify_secondary_path",
+    "mesh_orders",
 ]

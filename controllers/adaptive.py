@@ -46,8 +46,16 @@ from .secondary_path import SecondaryPath, default_force_unit, identify_secondar
 from .settings import ControllerSettings, check_integer
 
 __all__ = [
-    "KernelController", "AdaptiveFilterController", "FxLMS", "NotchFxLMS", "FxLMSNotch", "VSMFxLMS",
-    "VSMFxLMSVelocityFeedback", "VelocityFeedback", "NoControl", "mesh_orders",
+    "KernelController",
+    "AdaptiveFilterController",
+    "FxLMS",
+    "NotchFxLMS",
+    "FxLMSNotch",
+    "VSMFxLMS",
+    "VSMFxLMSVelocityFeedback",
+    "VelocityFeedback",
+    "NoControl",
+    "mesh_orders",
 ]
 
 _DISPLACEMENT_SENSORS = ("x1", "y1", "x2", "y2")
@@ -85,8 +93,9 @@ class KernelController(Controller):
             raise ValueError(f"give settings or keywords, not both (got {sorted(flat)})")
         super().__init__(len(base.actuators))
         if base.harmonics < 1:
-            raise ValueError("the controllers read the mesh phase from the observation: "
-                             "build the environment with harmonics >= 1")
+            raise ValueError(
+                "the controllers read the mesh phase from the observation: build the environment with harmonics >= 1"
+            )
         if base.system.samples_per_mesh < 3:
             raise ValueError("samples_per_mesh must be >= 3 for the mesh phase to be unwrapped")
         self.env_unwrapped = base
@@ -156,23 +165,31 @@ class KernelController(Controller):
                 if a in self.error_sensors and a in _DISPLACEMENT_SENSORS:
                     fb_sensor[j] = self.error_sensors.index(a)
                 elif vg[j] != 0.0 or pg[j] != 0.0:
-                    raise ValueError(f"feedback on actuator {a!r} needs the collocated displacement sensor "
-                                     f"{a!r} among the sensors {list(base.sensors)}")
+                    raise ValueError(
+                        f"feedback on actuator {a!r} needs the collocated displacement sensor "
+                        f"{a!r} among the sensors {list(base.sensors)}"
+                    )
         bc = base.params.displacement_scale
         self._fb = (fb_sensor, vg * bc / base.sample_time / self.force_unit, pg * bc / self.force_unit)
 
     # -- configuration ---------------------------------------------------------------------
     def config_key(self) -> str:
-        return (f"{type(self).__name__}(fb={self.velocity_gain.tolist()},{self.displacement_gain.tolist()},"
-                f"{self.velocity_filter},fu={self.force_unit})")
+        return (
+            f"{type(self).__name__}(fb={self.velocity_gain.tolist()},{self.displacement_gain.tolist()},"
+            f"{self.velocity_filter},fu={self.force_unit})"
+        )
 
     def _operating_controller(self) -> Controller | None:
         """The fixed loop present while controlling (identified with it): feedback, if any."""
         if not self._use_fb:
             return None
-        return VelocityFeedback(self.env_unwrapped, gain=self.velocity_gain.tolist(),
-                                displacement_gain=self.displacement_gain.tolist(),
-                                velocity_filter=self.velocity_filter, force_unit=self.force_unit)
+        return VelocityFeedback(
+            self.env_unwrapped,
+            gain=self.velocity_gain.tolist(),
+            displacement_gain=self.displacement_gain.tolist(),
+            velocity_filter=self.velocity_filter,
+            force_unit=self.force_unit,
+        )
 
     def _prepare(self, env, seed: int | None) -> dict[str, Any]:
         """Identify the secondary path of the operating point (once: cached in-process and on disk).
@@ -228,10 +245,18 @@ class KernelController(Controller):
         self._sh0 = np.ascontiguousarray(sh)  # the initial model (online modelling adapts the state's copy)
         self._harm = np.ascontiguousarray(harm)
         nc = notch_config(self.settings, self.orders, self._harm, K, J)
-        self._cfg = kernel_config(self.settings, err_idx=self._err_idx, ref_idx=self._ref_idx,
-                                  phase_at=len(base.sensors), path_length=self._sh0.shape[2], notch=nc,
-                                  umax=base.force_limit / self.force_unit, fb_sensor=self._fb[0],
-                                  fb_gain=self._fb[1], fb_pgain=self._fb[2])
+        self._cfg = kernel_config(
+            self.settings,
+            err_idx=self._err_idx,
+            ref_idx=self._ref_idx,
+            phase_at=len(base.sensors),
+            path_length=self._sh0.shape[2],
+            notch=nc,
+            umax=base.force_limit / self.force_unit,
+            fb_sensor=self._fb[0],
+            fb_gain=self._fb[1],
+            fb_pgain=self._fb[2],
+        )
         self._nnz = int(nc.val.shape[0])
         self._alloc()
 
@@ -259,9 +284,9 @@ class KernelController(Controller):
         while self._vblock.shape[0] - self._vpos < n:
             sig = self.modelling_noise_rms / self.force_unit
             new = sig * self._vrng.standard_normal((self._NOISE_BLOCK, self._J))
-            self._vblock = np.concatenate([self._vblock[self._vpos:], new])
+            self._vblock = np.concatenate([self._vblock[self._vpos :], new])
             self._vpos = 0
-        return np.ascontiguousarray(self._vblock[self._vpos:self._vpos + n])
+        return np.ascontiguousarray(self._vblock[self._vpos : self._vpos + n])
 
     # -- policy protocol ---------------------------------------------------------------------
     def _reset(self) -> None:
@@ -296,15 +321,19 @@ class KernelController(Controller):
     @property
     def info(self) -> dict[str, Any]:
         st = self._state
-        return {"diverged": bool(st.diverged[0]), "samples": int(st.n[0]),
-                "step_size_broadband": float(st.mu[0]), "step_size_notch": float(st.mu[1]),
-                "secondary_path_length": int(st.sh.shape[2]),
-                "notch_table_entries": self._nnz,
-                "identification_cost": dict(self.prepared_cost),
-                "online_modelling": self.online_modelling,
-                "modelling_noise_rms_N": self.modelling_noise_rms,
-                "modelling_error_energy": float(st.modelling_error[0]),
-                "modelling_diverged": bool(st.model_diverged[0])}
+        return {
+            "diverged": bool(st.diverged[0]),
+            "samples": int(st.n[0]),
+            "step_size_broadband": float(st.mu[0]),
+            "step_size_notch": float(st.mu[1]),
+            "secondary_path_length": int(st.sh.shape[2]),
+            "notch_table_entries": self._nnz,
+            "identification_cost": dict(self.prepared_cost),
+            "online_modelling": self.online_modelling,
+            "modelling_noise_rms_N": self.modelling_noise_rms,
+            "modelling_error_energy": float(st.modelling_error[0]),
+            "modelling_diverged": bool(st.model_diverged[0]),
+        }
 
     @property
     def secondary_path_model(self) -> np.ndarray:
@@ -316,8 +345,15 @@ class KernelController(Controller):
         self._state.adapt[0] = bool(on)
 
     # -- compiled closed loop ------------------------------------------------------------------
-    def rollout_compiled(self, env, n_samples: int, first_obs: np.ndarray, *,
-                         inject: np.ndarray | None = None, record_states: bool = True) -> EpisodeRecord:
+    def rollout_compiled(
+        self,
+        env,
+        n_samples: int,
+        first_obs: np.ndarray,
+        *,
+        inject: np.ndarray | None = None,
+        record_states: bool = True,
+    ) -> EpisodeRecord:
         """Whole episode in compiled code from the state ``env`` was just reset to.
 
         Same record as ``run_episode``'s predict loop (tested); the controller and
@@ -351,15 +387,24 @@ class KernelController(Controller):
         phases = np.empty(n)
         observations = np.empty((n, K))
         forces = np.empty((n, self._J))
-        n_done = closed_loop(plant, self._cfg, self._state, n, inj, noise, self._noise_rows(n), states, phases,
-                             observations, forces)
+        n_done = closed_loop(
+            plant, self._cfg, self._state, n, inj, noise, self._noise_rows(n), states, phases, observations, forces
+        )
         if self.online_modelling:
             self._vpos += int(n_done)
         self.diverged = bool(self._state.diverged[0])
         self._started = True
-        return EpisodeRecord(states[:n_done], phases[:n_done], observations[:n_done], forces[:n_done],
-                             base.diverged, n, time.perf_counter() - t0, base.sample_time,
-                             base.system.samples_per_mesh)
+        return EpisodeRecord(
+            states[:n_done],
+            phases[:n_done],
+            observations[:n_done],
+            forces[:n_done],
+            base.diverged,
+            n,
+            time.perf_counter() - t0,
+            base.sample_time,
+            base.system.samples_per_mesh,
+        )
 
 
 class AdaptiveFilterController(KernelController):
@@ -379,8 +424,7 @@ class FxLMS(AdaptiveFilterController):
     """Broadband FxLMS (Eq. 12) on the internal-model reference, fixed step."""
 
     name = "fxlms"
-    _defaults = {"broadband": True, "notch": False, "step_rule": "fixed", "step_size": 1e-3,
-                 "filter_length": 16}
+    _defaults = {"broadband": True, "notch": False, "step_rule": "fixed", "step_size": 1e-3, "filter_length": 16}
 
 
 class NotchFxLMS(AdaptiveFilterController):
@@ -401,8 +445,15 @@ class VSMFxLMS(AdaptiveFilterController):
     """The paper's VSMFxLMS: combined structure, block-weighted versiera step (Eq. 15), momentum (Eq. 22)."""
 
     name = "vsmfxlms"
-    _defaults = {"broadband": True, "notch": True, "step_rule": "versiera", "alpha": 1.0, "beta": 2e-3,
-                 "block_length": 20, "momentum": 0.5}
+    _defaults = {
+        "broadband": True,
+        "notch": True,
+        "step_rule": "versiera",
+        "alpha": 1.0,
+        "beta": 2e-3,
+        "block_length": 20,
+        "momentum": 0.5,
+    }
 
 
 class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
@@ -424,14 +475,28 @@ class VelocityFeedback(KernelController):
 
     name = "velocity-feedback"
 
-    def __init__(self, env=None, gain: float | Sequence[float] = 3e4,
-                 displacement_gain: float | Sequence[float] = 0.0, velocity_filter: float = 0.0,
-                 force_unit: float | None = None) -> None:
-        if isinstance(gain, (int, float)) and not isinstance(gain, bool) and gain == 0.0 and not np.any(
-                np.asarray(displacement_gain) != 0.0):
+    def __init__(
+        self,
+        env=None,
+        gain: float | Sequence[float] = 3e4,
+        displacement_gain: float | Sequence[float] = 0.0,
+        velocity_filter: float = 0.0,
+        force_unit: float | None = None,
+    ) -> None:
+        if (
+            isinstance(gain, (int, float))
+            and not isinstance(gain, bool)
+            and gain == 0.0
+            and not np.any(np.asarray(displacement_gain) != 0.0)
+        ):
             raise ValueError("gain and displacement_gain are both 0: use the 'none' controller")
-        super().__init__(env, velocity_gain=gain, displacement_gain=displacement_gain,
-                         velocity_filter=velocity_filter, force_unit=force_unit)
+        super().__init__(
+            env,
+            velocity_gain=gain,
+            displacement_gain=displacement_gain,
+            velocity_filter=velocity_filter,
+            force_unit=force_unit,
+        )
 
 
 class NoControl(KernelController):

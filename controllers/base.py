@@ -41,8 +41,13 @@ class Controller:
         """Clear all state that depends on the episode (weights, buffers, histories)."""
         self._reset()
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
         obs = np.asarray(observation, dtype=np.float64)
         if obs.ndim != 1:
             raise ValueError(f"observation must be 1-D (one environment), got shape {obs.shape}")
@@ -51,8 +56,9 @@ class Controller:
         self._started = True
         action = np.asarray(self._predict(obs), dtype=np.float32)
         if action.shape != (self.n_actions,):
-            raise RuntimeError(f"{type(self).__name__}._predict returned shape {action.shape}, "
-                               f"expected ({self.n_actions},)")
+            raise RuntimeError(
+                f"{type(self).__name__}._predict returned shape {action.shape}, expected ({self.n_actions},)"
+            )
         return np.clip(action, -1.0, 1.0), state
 
     # -- hooks to override -------------------------------------------------------------------

@@ -78,5 +78,14 @@ def run_episode(policy, env, n_samples: int, seed: int | None = None, *, fast: b
             break
         if truncated:
             break
-    return EpisodeRecord(states[:n], phases[:n], observations[:n], forces[:n], diverged, int(n_samples),
-                         time.perf_counter() - t0, base.sample_time, base.system.samples_per_mesh)
+    return EpisodeRecord(
+        states[:n],
+        phases[:n],
+        observations[:n],
+        forces[:n],
+        diverged,
+        int(n_samples),
+        time.perf_counter() - t0,
+        base.sample_time,
+        base.system.samples_per_mesh,
+    )

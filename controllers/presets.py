@@ -159,13 +159,10 @@ def preset_kwargs(name: str, frequency: float, preset: str = "standard") -> dict
         raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
     table = PRESETS[preset]
     if name not in table:
-        raise ValueError(
-            f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}"
-        )
+        raise ValueError(f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}")
     for f, kw in table[name].items():
         if math.isclose(f, float(frequency), rel_tol=0.0, abs_tol=1e-6):
             return {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in kw.items()}
     raise ValueError(
-        f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; "
-        f"tuned at {sorted(table[name])}"
+        f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; tuned at {sorted(table[name])}"
     )

@@ -14,5 +14,11 @@ from .identification import (
     resolve_cache_dir,
 )
 
-__all__ = ["SecondaryPath", "identify_secondary_path", "identification_config", "clear_cache",
-           "resolve_cache_dir", "default_force_unit"]
+__all__ = [
+    "SecondaryPath",
+    "identify_secondary_path",
+    "identification_config",
+    "clear_cache",
+    "resolve_cache_dir",
+    "default_force_unit",
+]

@@ -37,8 +37,18 @@ import numpy as np
 
 from gear_env.config import check_integer
 
-__all__ = ["BroadbandSettings", "NotchSettings", "StepRuleSettings", "FeedbackSettings", "ModellingSettings",
-           "IdentificationSettings", "ControllerSettings", "FLAT_KEYS", "check_number", "check_integer"]
+__all__ = [
+    "BroadbandSettings",
+    "NotchSettings",
+    "StepRuleSettings",
+    "FeedbackSettings",
+    "ModellingSettings",
+    "IdentificationSettings",
+    "ControllerSettings",
+    "FLAT_KEYS",
+    "check_number",
+    "check_integer",
+]
 
 
 def check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
@@ -91,21 +101,29 @@ class NotchSettings:
     def __post_init__(self) -> None:
         s = object.__setattr__
         s(self, "harmonics", check_integer("harmonics", self.harmonics, 1, 64))
-        s(self, "subharmonic_denominator",
-          check_integer("subharmonic_denominator", self.subharmonic_denominator, 1, 64))
+        s(
+            self,
+            "subharmonic_denominator",
+            check_integer("subharmonic_denominator", self.subharmonic_denominator, 1, 64),
+        )
         if self.orders is not None:
             o = np.asarray(self.orders, dtype=np.float64).reshape(-1)
             if o.size == 0 or not np.all(np.isfinite(o)) or np.any(o <= 0):
                 raise ValueError(f"orders = {self.orders!r} is invalid: give positive mesh orders")
             s(self, "orders", tuple(float(v) for v in o))
         if self.normalisation not in (None, True, False, "order", "matrix"):
-            raise ValueError(f"notch_normalised = {self.normalisation!r} is invalid: choose False, True / 'order' "
-                             "(per-order NLMS) or 'matrix' (Newton-like, P = (C^T C / 2 + eps I)^-1)")
+            raise ValueError(
+                f"notch_normalised = {self.normalisation!r} is invalid: choose False, True / 'order' "
+                "(per-order NLMS) or 'matrix' (Newton-like, P = (C^T C / 2 + eps I)^-1)"
+            )
         s(self, "effort", check_number("notch_effort", self.effort, 0.0, 1e12))
         if self.harmonic_model not in ("measured", "fir"):
             raise ValueError(f"harmonic_model = {self.harmonic_model!r} is invalid: choose 'measured' or 'fir'")
-        s(self, "harmonic_tolerance", check_number("harmonic_tolerance", self.harmonic_tolerance, 0.0, 1.0,
-                                                   hi_open=True))
+        s(
+            self,
+            "harmonic_tolerance",
+            check_number("harmonic_tolerance", self.harmonic_tolerance, 0.0, 1.0, hi_open=True),
+        )
 
 
 @dataclass(frozen=True)
@@ -135,16 +153,29 @@ class StepRuleSettings:
         if self.rule not in ("fixed", "versiera"):
             raise ValueError(f"step_rule = {self.rule!r} is invalid: choose 'fixed' or 'versiera' (Eq. 14/15)")
         s(self, "step_size", check_number("step_size", self.step_size, 0.0, 1e6))
-        s(self, "notch_step_size", self.step_size if self.notch_step_size is None else check_number(
-            "notch_step_size", self.notch_step_size, 0.0, 1e6))
+        s(
+            self,
+            "notch_step_size",
+            self.step_size
+            if self.notch_step_size is None
+            else check_number("notch_step_size", self.notch_step_size, 0.0, 1e6),
+        )
         s(self, "alpha", check_number("alpha", self.alpha, 0.0, 1e12))
         s(self, "beta", check_number("beta", self.beta, 0.0, 1e6))
-        s(self, "notch_beta", self.beta if self.notch_beta is None else check_number(
-            "notch_beta", self.notch_beta, 0.0, 1e6))
+        s(
+            self,
+            "notch_beta",
+            self.beta if self.notch_beta is None else check_number("notch_beta", self.notch_beta, 0.0, 1e6),
+        )
         s(self, "block_length", check_integer("block_length", self.block_length, 1, 100000))
         s(self, "momentum", check_number("momentum", self.momentum, 0.0, 1.0, hi_open=True))
-        s(self, "notch_momentum", self.momentum if self.notch_momentum is None else check_number(
-            "notch_momentum", self.notch_momentum, 0.0, 1.0, hi_open=True))
+        s(
+            self,
+            "notch_momentum",
+            self.momentum
+            if self.notch_momentum is None
+            else check_number("notch_momentum", self.notch_momentum, 0.0, 1.0, hi_open=True),
+        )
         s(self, "normalised", bool(self.normalised))
         s(self, "leakage", check_number("leakage", self.leakage, 0.0, 1.0, hi_open=True))
         s(self, "regularisation", check_number("regularisation", self.regularisation, 0.0, 1e12, lo_open=True))
@@ -184,8 +215,13 @@ class ModellingSettings:
     def __post_init__(self) -> None:
         s = object.__setattr__
         s(self, "normalised", bool(self.normalised))
-        s(self, "step_size", check_number("modelling_step_size", self.step_size, 0.0,
-                                          2.0 if self.normalised else 1e6, hi_open=self.normalised))
+        s(
+            self,
+            "step_size",
+            check_number(
+                "modelling_step_size", self.step_size, 0.0, 2.0 if self.normalised else 1e6, hi_open=self.normalised
+            ),
+        )
         if self.noise_rms is not None:
             s(self, "noise_rms", check_number("modelling_noise_rms", self.noise_rms, 0.0, 1e9))
         if self.length is not None:
@@ -212,28 +248,50 @@ class IdentificationSettings:
 
 # flat keyword -> (part, field); the parts' dataclasses
 FLAT_KEYS: dict[str, tuple[str, str]] = {
-    "filter_length": ("broadband", "filter_length"), "reference": ("broadband", "reference"),
-    "harmonics": ("notch", "harmonics"), "subharmonic_denominator": ("notch", "subharmonic_denominator"),
-    "orders": ("notch", "orders"), "notch_normalised": ("notch", "normalisation"),
-    "notch_effort": ("notch", "effort"), "harmonic_model": ("notch", "harmonic_model"),
+    "filter_length": ("broadband", "filter_length"),
+    "reference": ("broadband", "reference"),
+    "harmonics": ("notch", "harmonics"),
+    "subharmonic_denominator": ("notch", "subharmonic_denominator"),
+    "orders": ("notch", "orders"),
+    "notch_normalised": ("notch", "normalisation"),
+    "notch_effort": ("notch", "effort"),
+    "harmonic_model": ("notch", "harmonic_model"),
     "harmonic_tolerance": ("notch", "harmonic_tolerance"),
-    "step_rule": ("step", "rule"), "step_size": ("step", "step_size"), "notch_step_size": ("step", "notch_step_size"),
-    "alpha": ("step", "alpha"), "beta": ("step", "beta"), "notch_beta": ("step", "notch_beta"),
-    "block_length": ("step", "block_length"), "momentum": ("step", "momentum"),
-    "notch_momentum": ("step", "notch_momentum"), "normalised": ("step", "normalised"),
-    "leakage": ("step", "leakage"), "regularisation": ("step", "regularisation"),
+    "step_rule": ("step", "rule"),
+    "step_size": ("step", "step_size"),
+    "notch_step_size": ("step", "notch_step_size"),
+    "alpha": ("step", "alpha"),
+    "beta": ("step", "beta"),
+    "notch_beta": ("step", "notch_beta"),
+    "block_length": ("step", "block_length"),
+    "momentum": ("step", "momentum"),
+    "notch_momentum": ("step", "notch_momentum"),
+    "normalised": ("step", "normalised"),
+    "leakage": ("step", "leakage"),
+    "regularisation": ("step", "regularisation"),
     "max_weight": ("step", "max_weight"),
-    "velocity_gain": ("feedback", "velocity_gain"), "displacement_gain": ("feedback", "displacement_gain"),
+    "velocity_gain": ("feedback", "velocity_gain"),
+    "displacement_gain": ("feedback", "displacement_gain"),
     "velocity_filter": ("feedback", "velocity_filter"),
-    "modelling_noise_rms": ("modelling", "noise_rms"), "modelling_step_size": ("modelling", "step_size"),
-    "modelling_normalised": ("modelling", "normalised"), "modelling_length": ("modelling", "length"),
+    "modelling_noise_rms": ("modelling", "noise_rms"),
+    "modelling_step_size": ("modelling", "step_size"),
+    "modelling_normalised": ("modelling", "normalised"),
+    "modelling_length": ("modelling", "length"),
     "modelling_seed": ("modelling", "seed"),
-    "secondary_path": ("identification", "path"), "identification": ("identification", "options"),
-    "identification_seed": ("identification", "seed"), "identification_cache": ("identification", "cache"),
+    "secondary_path": ("identification", "path"),
+    "identification": ("identification", "options"),
+    "identification_seed": ("identification", "seed"),
+    "identification_cache": ("identification", "cache"),
 }
 _STRUCTURE = ("broadband", "notch", "online_modelling", "force_unit")
-_PARTS = {"broadband": BroadbandSettings, "notch": NotchSettings, "step": StepRuleSettings,
-          "feedback": FeedbackSettings, "modelling": ModellingSettings, "identification": IdentificationSettings}
+_PARTS = {
+    "broadband": BroadbandSettings,
+    "notch": NotchSettings,
+    "step": StepRuleSettings,
+    "feedback": FeedbackSettings,
+    "modelling": ModellingSettings,
+    "identification": IdentificationSettings,
+}
 _NOTCH_STEP = {"notch_step_size": "fixed", "notch_beta": "versiera"}
 
 
@@ -249,8 +307,10 @@ def _why_not(key: str, broadband: bool, notch: bool, modelling: bool, rule: str)
     if part == "modelling" and not modelling:
         return f"{key} configures online secondary-path modelling, which is off (online_modelling=False)"
     if key in ("step_size", "notch_step_size") and rule == "versiera":
-        return ("under step_rule='versiera' the step is beta (1 - 1 / (1 + alpha E)) (Eq. 15); "
-                "give beta (and notch_beta), or step_rule='fixed'")
+        return (
+            "under step_rule='versiera' the step is beta (1 - 1 / (1 + alpha E)) (Eq. 15); "
+            "give beta (and notch_beta), or step_rule='fixed'"
+        )
     if key in ("alpha", "beta", "notch_beta", "block_length") and rule == "fixed":
         return f"{key} belongs to the versiera step (Eqs. 14-15) and step_rule='fixed' uses step_size"
     return None
@@ -274,8 +334,7 @@ class ControllerSettings:
         if (self.broadband is not None or self.notch is not None) and self.step is None:
             object.__setattr__(self, "step", StepRuleSettings())
         if self.force_unit is not None:
-            object.__setattr__(self, "force_unit", check_number("force_unit", self.force_unit, 0.0, 1e9,
-                                                                lo_open=True))
+            object.__setattr__(self, "force_unit", check_number("force_unit", self.force_unit, 0.0, 1e9, lo_open=True))
 
     @classmethod
     def from_flat(cls, defaults: dict[str, Any] | None = None, **given: Any) -> ControllerSettings:
@@ -288,8 +347,9 @@ class ControllerSettings:
         defaults = dict(defaults or {})
         unknown = sorted(set(given) - set(FLAT_KEYS) - set(_STRUCTURE))
         if unknown:
-            raise ValueError(f"unknown controller setting(s) {unknown}: allowed are "
-                             f"{sorted(set(FLAT_KEYS) | set(_STRUCTURE))}")
+            raise ValueError(
+                f"unknown controller setting(s) {unknown}: allowed are {sorted(set(FLAT_KEYS) | set(_STRUCTURE))}"
+            )
         merged = {**defaults, **given}
         broadband = _flag("broadband", merged.get("broadband", False))
         notch = _flag("notch", merged.get("notch", False))
@@ -307,10 +367,12 @@ class ControllerSettings:
             part, name = FLAT_KEYS[key]
             parts[part][name] = v
         adaptive = broadband or notch
-        return cls(broadband=BroadbandSettings(**parts["broadband"]) if broadband else None,
-                   notch=NotchSettings(**parts["notch"]) if notch else None,
-                   step=StepRuleSettings(**parts["step"]) if adaptive else None,
-                   feedback=FeedbackSettings(**parts["feedback"]),
-                   modelling=ModellingSettings(**parts["modelling"]) if modelling else None,
-                   identification=IdentificationSettings(**parts["identification"]),
-                   force_unit=merged.get("force_unit"))
+        return cls(
+            broadband=BroadbandSettings(**parts["broadband"]) if broadband else None,
+            notch=NotchSettings(**parts["notch"]) if notch else None,
+            step=StepRuleSettings(**parts["step"]) if adaptive else None,
+            feedback=FeedbackSettings(**parts["feedback"]),
+            modelling=ModellingSettings(**parts["modelling"]) if modelling else None,
+            identification=IdentificationSettings(**parts["identification"]),
+            force_unit=merged.get("force_unit"),
+        )

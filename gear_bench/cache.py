@@ -23,8 +23,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Entry", "check_entry", "load_result", "load_arrays", "save_result", "set_aside", "set_aside_damaged",
-           "short_message", "clean_tmp", "REQUIRED_STATS", "REQUIRED_ARRAYS"]
+__all__ = [
+    "Entry",
+    "check_entry",
+    "load_result",
+    "load_arrays",
+    "save_result",
+    "set_aside",
+    "set_aside_damaged",
+    "short_message",
+    "clean_tmp",
+    "REQUIRED_STATS",
+    "REQUIRED_ARRAYS",
+]
 
 
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")

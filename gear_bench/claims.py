@@ -44,10 +44,11 @@ CLAIM_RUNS: dict[str, ClaimRun] = {
     # VSMFxLMS's step is the versiera bound beta: mu(n) = beta (1 - 1 / (1 + alpha E(n))) < beta (Eq. 15)
     "vsm_1e-3": ClaimRun("vsmfxlms", (("beta", 1e-3),), (F1, F2)),
     "vsm_1e-6": ClaimRun("vsmfxlms", (("beta", 1e-6),), ALL),
-    **{f"fxlms_1e-6_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-6), ("momentum", eta)), ALL)
-       for eta in MOMENTA},
-    **{f"fxlms_1e-3_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-3), ("momentum", eta)), (F1,))
-       for eta in (0.0, 0.8)},
+    **{f"fxlms_1e-6_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-6), ("momentum", eta)), ALL) for eta in MOMENTA},
+    **{
+        f"fxlms_1e-3_eta{eta:g}": ClaimRun("fxlms", (("step_size", 1e-3), ("momentum", eta)), (F1,))
+        for eta in (0.0, 0.8)
+    },
 }
 
 THRESHOLDS: dict[str, float] = {
@@ -87,8 +88,10 @@ def _f(x: float, unit: str = " dB") -> str:
 
 
 def _div(m: Metrics) -> str:
-    return (f"diverged {m['diverged_n']}/{m['n']}, filter stopped {m.get('controller_diverged_n', 0)}/{m['n']}, "
-            f"unstable {m['unstable_n']}/{m['n']}")
+    return (
+        f"diverged {m['diverged_n']}/{m['n']}, filter stopped {m.get('controller_diverged_n', 0)}/{m['n']}, "
+        f"unstable {m['unstable_n']}/{m['n']}"
+    )
 
 
 def _stable(m: Metrics) -> bool:
@@ -146,8 +149,10 @@ def _c7(g: Getter):
     helps_first = m8["first_quarter_rms"] < m0["first_quarter_rms"]
     turns = m8["unstable_n"] > 0 and _stable(m0)
     ok = ok and helps_first and turns
-    parts.append(f"mu 1e-3 at 0.52, eta 0.8: unstable {m8['unstable_n']}/{m8['n']} (eta 0: {m0['unstable_n']}), "
-                 f"first-quarter RMS {m8['first_quarter_rms']:.3g} vs {m0['first_quarter_rms']:.3g}")
+    parts.append(
+        f"mu 1e-3 at 0.52, eta 0.8: unstable {m8['unstable_n']}/{m8['n']} (eta 0: {m0['unstable_n']}), "
+        f"first-quarter RMS {m8['first_quarter_rms']:.3g} vs {m0['first_quarter_rms']:.3g}"
+    )
     return ok, "; ".join(parts)
 
 
@@ -155,8 +160,9 @@ def _c8(g: Getter):
     v3, f3, v6, f6 = g("vsm_1e-3", F1), g("fxlms_1e-3", F1), g("vsm_1e-6", F1), g("fxlms_1e-6", F1)
     beats = _stable(v3) and (not _stable(f3) or _r(v3) <= _r(f3) - T["better_db"])
     hardly = abs(_r(v6) - _r(f6)) <= T["hardly_db"]
-    return beats and hardly, (f"1e-3: VSM {_f(_r(v3))} vs FxLMS {_f(_r(f3))}; "
-                              f"1e-6: VSM {_f(_r(v6))} vs FxLMS {_f(_r(f6))}")
+    return beats and hardly, (
+        f"1e-3: VSM {_f(_r(v3))} vs FxLMS {_f(_r(f3))}; 1e-6: VSM {_f(_r(v6))} vs FxLMS {_f(_r(f6))}"
+    )
 
 
 def _c9(g: Getter):
@@ -172,42 +178,96 @@ def _c10(g: Getter):
     sidebands = abs(v["off_harmonic_change_db"]) <= T["sideband_db"]
     return faster and lower and sidebands, (
         f"convergence {_f(v['convergence_periods'], ' mp')} vs {_f(f['convergence_periods'], ' mp')}; "
-        f"RMS {_f(_r(v))} vs {_f(_r(f))}; off-harmonic change {_f(v['off_harmonic_change_db'])}")
+        f"RMS {_f(_r(v))} vs {_f(_r(f))}; off-harmonic change {_f(v['off_harmonic_change_db'])}"
+    )
 
 
 CLAIMS: tuple[Claim, ...] = (
-    Claim("C1", "FxLMS mu = 1e-3 strongly reduces period-1 vibration at 0.52 and converges fast", "Fig. 5",
-          f"stable, RMS <= {T['strong_db']:g} dB, convergence <= {T['fast_periods']:g} mesh periods",
-          (("fxlms_1e-3", F1),), _c1),
-    Claim("C2", "with mu = 1e-6 at 0.52 the reduction is slight", "Fig. 6",
-          f"stable, {T['slight_min_db']:g} dB <= RMS <= {T['slight_max_db']:g} dB and less than at mu = 1e-3",
-          (("fxlms_1e-6", F1), ("fxlms_1e-3", F1)), _c2),
-    Claim("C3", "FxLMS mu = 1e-3 clearly reduces quasi-periodic vibration at 1.05", "Fig. 7",
-          f"stable, RMS <= {T['clear_db']:g} dB", (("fxlms_1e-3", F2),), _c3),
-    Claim("C4", "with mu = 1e-6 the reduction at 1.05 is better than at 0.52", "Figs. 8 vs 6",
-          f"RMS at 1.05 at least {T['better_db']:g} dB below RMS at 0.52",
-          (("fxlms_1e-6", F1), ("fxlms_1e-6", F2)), _c4),
-    Claim("C5", "FxLMS mu = 1e-3 diverges in the chaotic state at 2.49", "Fig. 10",
-          "diverged or unstable (late growth > 6 dB) in most seeds", (("fxlms_1e-3", F3),), _c5),
-    Claim("C6", "FxLMS mu = 1e-6 at 2.49 does not diverge and reduces the peak", "Fig. 11",
-          f"no seed diverged or unstable (filter not stopped), spectrum peak change <= {T['peak_db']:g} dB",
-          (("fxlms_1e-6", F3),), _c6),
-    Claim("C7", "larger momentum gives more damping; eta = 0.8 at mu = 1e-3, 0.52 turns unstable", "Figs. 12, 13",
-          f"at mu = 1e-6, eta = {MOMENTA[-1]:g} at least {T['better_db']:g} dB below eta = 0 at every "
-          "frequency; at mu = 1e-3, 0.52, eta = 0.8 has a lower first-quarter RMS than eta = 0 and turns "
-          "unstable while eta = 0 stays stable",
-          tuple((f"fxlms_1e-6_eta{e:g}", f) for e in (0.0, MOMENTA[-1]) for f in ALL)
-          + (("fxlms_1e-3_eta0", F1), ("fxlms_1e-3_eta0.8", F1)), _c7),
-    Claim("C8", "VSMFxLMS beats FxLMS at 0.52 with step 1e-3; hardly at 1e-6", "Fig. 14",
-          f"step 1e-3: VSM at least {T['better_db']:g} dB lower (or FxLMS unstable); step 1e-6: within "
-          f"{T['hardly_db']:g} dB", (("vsm_1e-3", F1), ("fxlms_1e-3", F1), ("vsm_1e-6", F1), ("fxlms_1e-6", F1)),
-          _c8),
-    Claim("C9", "VSMFxLMS beats FxLMS at 1.05", "Fig. 15",
-          f"at both steps VSM at least {T['better_db']:g} dB lower (or FxLMS unstable)",
-          (("vsm_1e-3", F2), ("fxlms_1e-3", F2), ("vsm_1e-6", F2), ("fxlms_1e-6", F2)), _c9),
-    Claim("C10", "at 2.49 (step 1e-6) VSMFxLMS converges faster to a lower amplitude; sidebands change little",
-          "Fig. 16", f"earlier convergence, RMS at least {T['better_db']:g} dB lower, off-harmonic content "
-          f"within {T['sideband_db']:g} dB of uncontrolled", (("vsm_1e-6", F3), ("fxlms_1e-6", F3)), _c10),
+    Claim(
+        "C1",
+        "FxLMS mu = 1e-3 strongly reduces period-1 vibration at 0.52 and converges fast",
+        "Fig. 5",
+        f"stable, RMS <= {T['strong_db']:g} dB, convergence <= {T['fast_periods']:g} mesh periods",
+        (("fxlms_1e-3", F1),),
+        _c1,
+    ),
+    Claim(
+        "C2",
+        "with mu = 1e-6 at 0.52 the reduction is slight",
+        "Fig. 6",
+        f"stable, {T['slight_min_db']:g} dB <= RMS <= {T['slight_max_db']:g} dB and less than at mu = 1e-3",
+        (("fxlms_1e-6", F1), ("fxlms_1e-3", F1)),
+        _c2,
+    ),
+    Claim(
+        "C3",
+        "FxLMS mu = 1e-3 clearly reduces quasi-periodic vibration at 1.05",
+        "Fig. 7",
+        f"stable, RMS <= {T['clear_db']:g} dB",
+        (("fxlms_1e-3", F2),),
+        _c3,
+    ),
+    Claim(
+        "C4",
+        "with mu = 1e-6 the reduction at 1.05 is better than at 0.52",
+        "Figs. 8 vs 6",
+        f"RMS at 1.05 at least {T['better_db']:g} dB below RMS at 0.52",
+        (("fxlms_1e-6", F1), ("fxlms_1e-6", F2)),
+        _c4,
+    ),
+    Claim(
+        "C5",
+        "FxLMS mu = 1e-3 diverges in the chaotic state at 2.49",
+        "Fig. 10",
+        "diverged or unstable (late growth > 6 dB) in most seeds",
+        (("fxlms_1e-3", F3),),
+        _c5,
+    ),
+    Claim(
+        "C6",
+        "FxLMS mu = 1e-6 at 2.49 does not diverge and reduces the peak",
+        "Fig. 11",
+        f"no seed diverged or unstable (filter not stopped), spectrum peak change <= {T['peak_db']:g} dB",
+        (("fxlms_1e-6", F3),),
+        _c6,
+    ),
+    Claim(
+        "C7",
+        "larger momentum gives more damping; eta = 0.8 at mu = 1e-3, 0.52 turns unstable",
+        "Figs. 12, 13",
+        f"at mu = 1e-6, eta = {MOMENTA[-1]:g} at least {T['better_db']:g} dB below eta = 0 at every "
+        "frequency; at mu = 1e-3, 0.52, eta = 0.8 has a lower first-quarter RMS than eta = 0 and turns "
+        "unstable while eta = 0 stays stable",
+        tuple((f"fxlms_1e-6_eta{e:g}", f) for e in (0.0, MOMENTA[-1]) for f in ALL)
+        + (("fxlms_1e-3_eta0", F1), ("fxlms_1e-3_eta0.8", F1)),
+        _c7,
+    ),
+    Claim(
+        "C8",
+        "VSMFxLMS beats FxLMS at 0.52 with step 1e-3; hardly at 1e-6",
+        "Fig. 14",
+        f"step 1e-3: VSM at least {T['better_db']:g} dB lower (or FxLMS unstable); step 1e-6: within "
+        f"{T['hardly_db']:g} dB",
+        (("vsm_1e-3", F1), ("fxlms_1e-3", F1), ("vsm_1e-6", F1), ("fxlms_1e-6", F1)),
+        _c8,
+    ),
+    Claim(
+        "C9",
+        "VSMFxLMS beats FxLMS at 1.05",
+        "Fig. 15",
+        f"at both steps VSM at least {T['better_db']:g} dB lower (or FxLMS unstable)",
+        (("vsm_1e-3", F2), ("fxlms_1e-3", F2), ("vsm_1e-6", F2), ("fxlms_1e-6", F2)),
+        _c9,
+    ),
+    Claim(
+        "C10",
+        "at 2.49 (step 1e-6) VSMFxLMS converges faster to a lower amplitude; sidebands change little",
+        "Fig. 16",
+        f"earlier convergence, RMS at least {T['better_db']:g} dB lower, off-harmonic content "
+        f"within {T['sideband_db']:g} dB of uncontrolled",
+        (("vsm_1e-6", F3), ("fxlms_1e-6", F3)),
+        _c10,
+    ),
 )
 
 

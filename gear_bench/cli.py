@@ -42,9 +42,11 @@ DEFAULT_SWEEP_OUT = "gear-bench-sweep"
 
 # -- planning ---------------------------------------------------------------------------------------
 EXIT_OK, EXIT_TASK_FAILED, EXIT_BAD_ARGUMENTS = 0, 1, 2
-EXIT_HELP = ("exit status: 0 = every task ran (or was skipped: an optional dependency is missing); "
-             "1 = a task failed (each failure is printed with its message; the report is still written); "
-             "2 = a bad argument or config file.")
+EXIT_HELP = (
+    "exit status: 0 = every task ran (or was skipped: an optional dependency is missing); "
+    "1 = a task failed (each failure is printed with its message; the report is still written); "
+    "2 = a bad argument or config file."
+)
 
 
 def _spec(base: EpisodeSpec, episode: dict[str, Any] | None) -> EpisodeSpec:
@@ -64,14 +66,31 @@ def _ref_task(spec: EpisodeSpec, seed: int, reference: str, plugins: tuple[str, 
 
 
 def _entry(t: Task, ref: Task, **extra: Any) -> dict[str, Any]:
-    return {"key": t.key, "reference_key": ref.key, "label": t.display, "group": t.group,
-            "controller": t.controller, "kwargs": t.kwargs, "frequency": t.spec.frequency, "seed": t.seed, **extra}
+    return {
+        "key": t.key,
+        "reference_key": ref.key,
+        "label": t.display,
+        "group": t.group,
+        "controller": t.controller,
+        "kwargs": t.kwargs,
+        "frequency": t.spec.frequency,
+        "seed": t.seed,
+        **extra,
+    }
 
 
-def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
-             frequencies: Any = None, seeds: Any = None, overrides: dict[str, dict[str, Any]] | None = None,
-             episode: dict[str, Any] | None = None, claims: bool = True, plugins: Sequence[str] = (),
-             reference: str = REFERENCE_CONTROLLER) -> tuple[list[Task], dict[str, Any]]:
+def plan_run(
+    *,
+    quick: bool = False,
+    controllers: Sequence[str] | None = None,
+    frequencies: Any = None,
+    seeds: Any = None,
+    overrides: dict[str, dict[str, Any]] | None = None,
+    episode: dict[str, Any] | None = None,
+    claims: bool = True,
+    plugins: Sequence[str] = (),
+    reference: str = REFERENCE_CONTROLLER,
+) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench run``; raises ``ValueError`` on bad arguments.
 
     A controller of the standard set runs its tuned settings (``controllers.presets``
@@ -85,8 +104,9 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
     load_plugins(plugins)
     registered = ctl.available()
     if reference not in registered:
-        raise ValueError(f"the uncontrolled reference controller {reference!r} is not registered; "
-                         f"registered: {registered}")
+        raise ValueError(
+            f"the uncontrolled reference controller {reference!r} is not registered; registered: {registered}"
+        )
     not_registered: list[str] = []
     if controllers is None:
         names = [c for c in preset.controllers if c in registered]
@@ -124,16 +144,34 @@ def plan_run(*, quick: bool = False, controllers: Sequence[str] | None = None,
                     t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
                     tasks.append(t)
                     entries.append(_entry(t, ref, claim_run=run_name))
-    manifest = {"kind": "run", "preset": preset.name, "reference": reference, "spec": base.to_dict(),
-                "frequencies": list(freqs), "seeds": list(seed_list), "controllers": names,
-                "not_registered": not_registered, "plugins": list(plugins), "tasks": entries}
+    manifest = {
+        "kind": "run",
+        "preset": preset.name,
+        "reference": reference,
+        "spec": base.to_dict(),
+        "frequencies": list(freqs),
+        "seeds": list(seed_list),
+        "controllers": names,
+        "not_registered": not_registered,
+        "plugins": list(plugins),
+        "tasks": entries,
+    }
     return tasks, manifest
 
 
-def plan_sweep(*, controller: str, grid: dict[str, list[Any]], fixed: dict[str, Any] | None = None,
-               quick: bool = False, frequencies: Any = None, seeds: Any = None,
-               episode: dict[str, Any] | None = None, plugins: Sequence[str] = (),
-               reference: str = REFERENCE_CONTROLLER, preset: str | None = None) -> tuple[list[Task], dict[str, Any]]:
+def plan_sweep(
+    *,
+    controller: str,
+    grid: dict[str, list[Any]],
+    fixed: dict[str, Any] | None = None,
+    quick: bool = False,
+    frequencies: Any = None,
+    seeds: Any = None,
+    episode: dict[str, Any] | None = None,
+    plugins: Sequence[str] = (),
+    reference: str = REFERENCE_CONTROLLER,
+    preset: str | None = None,
+) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench sweep``; raises ``ValueError`` on bad arguments.
 
     ``preset``: the tuned settings the fixed and swept keywords are merged onto (default
@@ -164,81 +202,159 @@ def plan_sweep(*, controller: str, grid: dict[str, list[Any]], fixed: dict[str, 
             entries.append(_entry(ref, ref, group="reference"))
             for pt in points:
                 kw = fixed | pt
-                t = Task(controller, spec, s, kw, plugins, label=label_of(controller, kw, preset), group="sweep",
-                         preset=preset)
+                t = Task(
+                    controller,
+                    spec,
+                    s,
+                    kw,
+                    plugins,
+                    label=label_of(controller, kw, preset),
+                    group="sweep",
+                    preset=preset,
+                )
                 tasks.append(t)
                 entries.append(_entry(t, ref, point=pt))
-    manifest = {"kind": "sweep", "preset": bench.name, "reference": reference, "controller": controller,
-                "controller_preset": preset, "grid": grid, "fixed": fixed, "spec": base.to_dict(),
-                "frequencies": list(freqs), "seeds": list(seed_list), "plugins": list(plugins), "tasks": entries}
+    manifest = {
+        "kind": "sweep",
+        "preset": bench.name,
+        "reference": reference,
+        "controller": controller,
+        "controller_preset": preset,
+        "grid": grid,
+        "fixed": fixed,
+        "spec": base.to_dict(),
+        "frequencies": list(freqs),
+        "seeds": list(seed_list),
+        "plugins": list(plugins),
+        "tasks": entries,
+    }
     return tasks, manifest
 
 
 # -- argument parsing ----------------------------------------------------------------------------------
 def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
-    p.add_argument("--quick", action="store_true",
-                   help="short episodes (60 mesh periods), one seed, a subset of controllers: a smoke run")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="short episodes (60 mesh periods), one seed, a subset of controllers: a smoke run",
+    )
     p.add_argument("--out", default=default_out, help=f"output folder (default: {default_out})")
     p.add_argument("--frequencies", help="comma-separated excitation frequencies Omega (default: 0.52,1.05,2.49)")
     p.add_argument("--seeds", help="a number N of seeds (0..N-1) or a list like 0,3,7 (default: 3; quick: 1)")
     p.add_argument("--jobs", type=int, default=None, help="parallel workers (default: all cores; 1 = in process)")
-    p.add_argument("--backend", choices=BACKENDS, default="joblib",
-                   help="joblib = local processes (default); ray = a Ray cluster (pip install gear-avc[ray])")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (e.g. auto or ray://host:10001); default: start a local Ray")
-    p.add_argument("--episode", action="append", default=[], metavar="KEY=VALUE",
-                   help="change a setting of the standard episode, e.g. n_mesh_periods=200 or sensor_noise=0.01")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="joblib",
+        help="joblib = local processes (default); ray = a Ray cluster (pip install gear-avc[ray])",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address (e.g. auto or ray://host:10001); default: start a local Ray",
+    )
+    p.add_argument(
+        "--episode",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a setting of the standard episode, e.g. n_mesh_periods=200 or sensor_noise=0.01",
+    )
     p.add_argument("--config", help="YAML or TOML file with the same settings (command-line flags win)")
-    p.add_argument("--plugin", action="append", default=[], metavar="FILE.py|MODULE",
-                   help="import a Python file or module that registers extra controllers (in every worker)")
-    p.add_argument("--reference", default=None,
-                   help=f"controller of the uncontrolled reference episode (default: {REFERENCE_CONTROLLER})")
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="FILE.py|MODULE",
+        help="import a Python file or module that registers extra controllers (in every worker)",
+    )
+    p.add_argument(
+        "--reference",
+        default=None,
+        help=f"controller of the uncontrolled reference episode (default: {REFERENCE_CONTROLLER})",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures in the report")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="gear-bench", epilog=EXIT_HELP,
+        prog="gear-bench",
+        epilog=EXIT_HELP,
         description="Benchmark vibration controllers of the gear pair on standard episodes "
-                    "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.")
+        "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,report}")
-    p = sub.add_parser("run", help="run the standard benchmark and write the report", epilog=EXIT_HELP,
-                       description="Run every (or the given) registered controller on the standard episodes, "
-                                   "plus the runs behind the paper's claims C1-C10; write results.csv, "
-                                   "results.json, report.md and figures/ into --out; print the summary table. "
-                                   "Finished episodes are cached in OUT/cache: a rerun computes only what is "
-                                   "missing (or damaged).")
-    p.add_argument("--controllers", help="comma-separated controller names (default: every registered "
-                                         "controller of the standard set)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME.KEY=VALUE",
-                   help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable); it overrides "
-                        "that key of the controller's tuned settings (controllers.presets 'standard'), "
-                        "the others stay")
-    p.add_argument("--claims", action=argparse.BooleanOptionalAction, default=None,
-                   help="run the extra episodes behind the claims table C1-C10 (default: on, off with --quick)")
+    p = sub.add_parser(
+        "run",
+        help="run the standard benchmark and write the report",
+        epilog=EXIT_HELP,
+        description="Run every (or the given) registered controller on the standard episodes, "
+        "plus the runs behind the paper's claims C1-C10; write results.csv, "
+        "results.json, report.md and figures/ into --out; print the summary table. "
+        "Finished episodes are cached in OUT/cache: a rerun computes only what is "
+        "missing (or damaged).",
+    )
+    p.add_argument(
+        "--controllers",
+        help="comma-separated controller names (default: every registered controller of the standard set)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME.KEY=VALUE",
+        help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable); it overrides "
+        "that key of the controller's tuned settings (controllers.presets 'standard'), "
+        "the others stay",
+    )
+    p.add_argument(
+        "--claims",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="run the extra episodes behind the claims table C1-C10 (default: on, off with --quick)",
+    )
     _add_common(p, DEFAULT_OUT)
-    p = sub.add_parser("sweep", help="sweep controller parameters over a grid per frequency (Figs. 12-13)",
-                       epilog=EXIT_HELP,
-                       description="Run a controller over the Cartesian product of parameter values at each "
-                                   "frequency; write sweep_results.csv/.json and sweep.md with heat maps and "
-                                   "40-group RMS figures. Default grid: the paper's step_size x momentum for "
-                                   "fxlms.")
+    p = sub.add_parser(
+        "sweep",
+        help="sweep controller parameters over a grid per frequency (Figs. 12-13)",
+        epilog=EXIT_HELP,
+        description="Run a controller over the Cartesian product of parameter values at each "
+        "frequency; write sweep_results.csv/.json and sweep.md with heat maps and "
+        "40-group RMS figures. Default grid: the paper's step_size x momentum for "
+        "fxlms.",
+    )
     p.add_argument("--controller", default=None, help="controller to sweep (default: fxlms)")
-    p.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
-                   help="a swept keyword argument and its values (repeatable; default: "
-                        f"{', '.join(f'{k}={v}' for k, v in PAPER_GRID.items())})")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="a fixed keyword argument of the swept controller (repeatable)")
-    p.add_argument("--preset", default=None,
-                   help="start the swept controller from these tuned settings (e.g. standard; default: "
-                        "none, the class defaults as in the paper's figures); --set and --grid override keys")
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2,...",
+        help="a swept keyword argument and its values (repeatable; default: "
+        f"{', '.join(f'{k}={v}' for k, v in PAPER_GRID.items())})",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a fixed keyword argument of the swept controller (repeatable)",
+    )
+    p.add_argument(
+        "--preset",
+        default=None,
+        help="start the swept controller from these tuned settings (e.g. standard; default: "
+        "none, the class defaults as in the paper's figures); --set and --grid override keys",
+    )
     _add_common(p, DEFAULT_SWEEP_OUT)
-    p = sub.add_parser("report", help="rebuild report.md / sweep.md and the tables from an output folder",
-                       epilog=EXIT_HELP,
-                       description="Rebuild results.csv, results.json, report.md (and sweep_*.csv/json, "
-                                   "sweep.md) from the cached runs of an output folder. A damaged cache "
-                                   "entry is reported and moved aside (rerun gear-bench run to recompute it).")
+    p = sub.add_parser(
+        "report",
+        help="rebuild report.md / sweep.md and the tables from an output folder",
+        epilog=EXIT_HELP,
+        description="Rebuild results.csv, results.json, report.md (and sweep_*.csv/json, "
+        "sweep.md) from the cached runs of an output folder. A damaged cache "
+        "entry is reported and moved aside (rerun gear-bench run to recompute it).",
+    )
     p.add_argument("dir", help="output folder of gear-bench run or sweep")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -252,10 +368,13 @@ def _pick(cli: Any, cfg: dict[str, Any], key: str, default: Any = None) -> Any:
 def _common(a: argparse.Namespace, cfg: dict[str, Any]) -> dict[str, Any]:
     """The settings shared by run and sweep: flags win over the config file."""
     seeds = opt.check_seeds(a.seeds, "--seeds") if a.seeds is not None else cfg.get("seeds")
-    return {"frequencies": _pick(a.frequencies, cfg, "frequencies"), "seeds": seeds,
-            "episode": dict(cfg.get("episode") or {}) | opt.episode_from_cli(a.episode),
-            "plugins": list(cfg.get("plugins") or []) + list(a.plugin),
-            "reference": _pick(a.reference, cfg, "reference", REFERENCE_CONTROLLER)}
+    return {
+        "frequencies": _pick(a.frequencies, cfg, "frequencies"),
+        "seeds": seeds,
+        "episode": dict(cfg.get("episode") or {}) | opt.episode_from_cli(a.episode),
+        "plugins": list(cfg.get("plugins") or []) + list(a.plugin),
+        "reference": _pick(a.reference, cfg, "reference", REFERENCE_CONTROLLER),
+    }
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
@@ -273,8 +392,9 @@ def _cmd_run(a: argparse.Namespace) -> int:
     controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers is not None else cfg_ctl
     out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
     claims = a.claims if a.claims is not None else cfg.get("claims", not quick)
-    tasks, manifest = plan_run(quick=quick, controllers=controllers, overrides=overrides, claims=claims,
-                               **_common(a, cfg))
+    tasks, manifest = plan_run(
+        quick=quick, controllers=controllers, overrides=overrides, claims=claims, **_common(a, cfg)
+    )
     return _execute(a, cfg, out, tasks, manifest, "run.json", write_report)
 
 
@@ -293,8 +413,14 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
     fixed = dict(cfg.get("fixed") or {}) | opt.kv_from_cli(a.set, "--set")
     out = Path(a.out if a.out != DEFAULT_SWEEP_OUT else cfg.get("out", a.out))
     preset = cfg.get("preset") if a.preset is None else opt.SWEEP_KEYS["preset"](a.preset, "--preset")
-    tasks, manifest = plan_sweep(controller=controller, grid=grid, fixed=fixed, preset=preset,
-                                 quick=a.quick or cfg.get("quick", False), **_common(a, cfg))
+    tasks, manifest = plan_sweep(
+        controller=controller,
+        grid=grid,
+        fixed=fixed,
+        preset=preset,
+        quick=a.quick or cfg.get("quick", False),
+        **_common(a, cfg),
+    )
     return _execute(a, cfg, out, tasks, manifest, "sweep.json", write_sweep_report)
 
 
@@ -315,15 +441,19 @@ def _execute(a, cfg, out: Path, tasks, manifest, manifest_name: str, writer) -> 
     cache = out / "cache"
     before = sum(load_result(cache, k) is not None for k in {t.key for t in tasks}) if cache.is_dir() else 0
     run_tasks(tasks, out, jobs=jobs, backend=backend, address=address, progress=not a.no_progress)
-    manifest.update(run_wall_s=time.perf_counter() - t0, jobs=jobs or "all cores", backend=backend,
-                    n_computed=n_unique - before)
+    manifest.update(
+        run_wall_s=time.perf_counter() - t0, jobs=jobs or "all cores", backend=backend, n_computed=n_unique - before
+    )
     _write_json(manifest_path, manifest)
     text = writer(out, progress=not a.no_progress, figures=not a.no_figures)
     print(text)
     if manifest_name == "run.json":
         _print_claims(out)
-    print(f"\nwall time {manifest['run_wall_s']:.1f} s ({manifest['n_computed']} episodes computed); "
-          f"written: {out}/{'report.md' if manifest_name == 'run.json' else 'sweep.md'}", file=sys.stderr)
+    print(
+        f"\nwall time {manifest['run_wall_s']:.1f} s ({manifest['n_computed']} episodes computed); "
+        f"written: {out}/{'report.md' if manifest_name == 'run.json' else 'sweep.md'}",
+        file=sys.stderr,
+    )
     return _report_failures(out, manifest, a.command)
 
 
@@ -348,8 +478,11 @@ def _report_failures(out: Path, manifest: dict[str, Any], command: str) -> int:
             print(f"gear-bench {command}: {kind} {line}", file=sys.stderr)
     n_bad = len(lines["FAILED"]) + len(lines["MISSING"])
     if n_bad:
-        print(f"gear-bench {command}: {n_bad} of {len(seen)} episodes failed or are missing (exit status "
-              f"{EXIT_TASK_FAILED}); a failed task's traceback is in {cache}/<key>.json", file=sys.stderr)
+        print(
+            f"gear-bench {command}: {n_bad} of {len(seen)} episodes failed or are missing (exit status "
+            f"{EXIT_TASK_FAILED}); a failed task's traceback is in {cache}/<key>.json",
+            file=sys.stderr,
+        )
         return EXIT_TASK_FAILED
     return EXIT_OK
 

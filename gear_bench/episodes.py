@@ -166,13 +166,15 @@ class EpisodeSpec:
 
     def describe(self) -> str:
         e = self.env
-        return (f"burn-in {e.burn_in_periods} mesh periods, then {self.n_mesh_periods} mesh periods "
-                f"({self.n_samples} samples, {e.samples_per_mesh} per mesh period) with control; "
-                f"final window = last {self.final_window_samples} samples "
-                f"({self.final_window_samples // e.samples_per_mesh} mesh periods); "
-                f"{self.n_groups} groups; force limit {e.force_limit:g} N; "
-                f"sensors {', '.join(e.sensors)}; actuators {', '.join(e.actuators)}; "
-                f"sensor noise {e.sensor_noise:g}")
+        return (
+            f"burn-in {e.burn_in_periods} mesh periods, then {self.n_mesh_periods} mesh periods "
+            f"({self.n_samples} samples, {e.samples_per_mesh} per mesh period) with control; "
+            f"final window = last {self.final_window_samples} samples "
+            f"({self.final_window_samples // e.samples_per_mesh} mesh periods); "
+            f"{self.n_groups} groups; force limit {e.force_limit:g} N; "
+            f"sensors {', '.join(e.sensors)}; actuators {', '.join(e.actuators)}; "
+            f"sensor noise {e.sensor_noise:g}"
+        )
 
 
 _OWN = ("n_mesh_periods", "final_fraction", "n_groups")  # EpisodeSpec's own fields
@@ -187,8 +189,9 @@ def _split_settings(d: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         env["excitation_frequency"] = env.pop("frequency")
     unknown = set(env) - set(EnvConfig.field_names())
     if unknown:
-        raise ValueError(f"unknown episode setting(s) {sorted(unknown)}: "
-                         f"allowed are {sorted(EpisodeSpec.setting_names())}")
+        raise ValueError(
+            f"unknown episode setting(s) {sorted(unknown)}: allowed are {sorted(EpisodeSpec.setting_names())}"
+        )
     return {k: d[k] for k in _OWN if k in d}, env
 
 
@@ -216,8 +219,7 @@ class BenchmarkPreset:
     controllers: tuple[str, ...]
 
 
-STANDARD = BenchmarkPreset("standard", EpisodeSpec(), STANDARD_FREQUENCIES, STANDARD_SEEDS,
-                           STANDARD_CONTROLLERS)
+STANDARD = BenchmarkPreset("standard", EpisodeSpec(), STANDARD_FREQUENCIES, STANDARD_SEEDS, STANDARD_CONTROLLERS)
 QUICK = BenchmarkPreset("quick", EpisodeSpec(n_mesh_periods=60), STANDARD_FREQUENCIES, (0,), QUICK_CONTROLLERS)
 
 

@@ -156,11 +156,18 @@ def make_figures(out: Path, rows: list[dict[str, Any]], manifest: dict[str, Any]
     fig_dir.mkdir(exist_ok=True)
     spec0 = EpisodeSpec.from_dict(manifest["spec"])
     std = [r for r in rows if r["group"] == "standard"]
-    ctx = {"plt": plt, "dir": fig_dir, "arrays": _first_seed_arrays(out, rows), "rows": rows, "std": std,
-           "reference": manifest["reference"], "agg": aggregate(std),
-           "labels": [lab for lab in dict.fromkeys(r["label"] for r in std) if lab != manifest["reference"]],
-           "claim_agg": aggregate(rows, by="claim_run"),
-           "claim_label": {r["claim_run"]: r["label"] for r in rows if r.get("claim_run")}}
+    ctx = {
+        "plt": plt,
+        "dir": fig_dir,
+        "arrays": _first_seed_arrays(out, rows),
+        "rows": rows,
+        "std": std,
+        "reference": manifest["reference"],
+        "agg": aggregate(std),
+        "labels": [lab for lab in dict.fromkeys(r["label"] for r in std) if lab != manifest["reference"]],
+        "claim_agg": aggregate(rows, by="claim_run"),
+        "claim_label": {r["claim_run"]: r["label"] for r in rows if r.get("claim_run")},
+    }
     jobs = [(_standard_figures, f) for f in sorted({float(r["frequency"]) for r in std})]
     jobs += [(_compare_figure, f) for f in claims_mod.ALL]
     jobs += [(_momentum_figures, f) for f in claims_mod.ALL]
@@ -187,15 +194,20 @@ def _standard_figures(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str
         return []
     lines = [f"### Omega = {f:g}\n"]
     name = f"time_{tag}.png"
-    _fig_time(plt, fig_dir / name, f"Omega = {f:g}: bearing displacement y1, seed "
-              f"{min(r['seed'] for r in ctx['std'])}", series, ref, spec.env.samples_per_mesh)
+    _fig_time(
+        plt,
+        fig_dir / name,
+        f"Omega = {f:g}: bearing displacement y1, seed {min(r['seed'] for r in ctx['std'])}",
+        series,
+        ref,
+        spec.env.samples_per_mesh,
+    )
     lines.append(f"![time history at {f:g}](figures/{name})\n")
     name = f"fft_{tag}.png"
     _fig_fft(plt, fig_dir / name, f"Omega = {f:g}: FFT spectrum of y1, final window", series, ref, spec)
     lines.append(f"![FFT spectrum at {f:g}](figures/{name})\n")
     gser = _reference_groups(ctx, f)
-    gser += [(lab, agg[(lab, f)]["group_rms"]) for lab in labels
-             if (lab, f) in agg and agg[(lab, f)].get("group_rms")]
+    gser += [(lab, agg[(lab, f)]["group_rms"]) for lab in labels if (lab, f) in agg and agg[(lab, f)].get("group_rms")]
     name = f"groups_{tag}.png"
     fig_groups(plt, fig_dir / name, f"Omega = {f:g}: 40-group RMS of y1 (seed mean)", gser)
     lines.append(f"![40-group RMS at {f:g}](figures/{name})\n")
@@ -209,14 +221,19 @@ def _compare_figure(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str) 
     for step in ("1e-3", "1e-6"):
         kf, kv = (claim_label.get(f"fxlms_{step}"), f), (claim_label.get(f"vsm_{step}"), f)
         if kf in arrays and kv in arrays:
-            panels.append((f"step size {step}", [("uncontrolled", arrays[kf][1]), ("FxLMS", arrays[kf][0]),
-                                                 ("VSMFxLMS", arrays[kv][0])]))
+            panels.append(
+                (
+                    f"step size {step}",
+                    [("uncontrolled", arrays[kf][1]), ("FxLMS", arrays[kf][0]), ("VSMFxLMS", arrays[kv][0])],
+                )
+            )
     if not panels:
         return []
     fig_no = {0.52: 14, 1.05: 15, 2.49: 16}[f]
     name = f"compare_{tag}.png"
-    _fig_compare(ctx["plt"], ctx["dir"] / name, f"FxLMS vs VSMFxLMS at Omega = {f:g} (paper Fig. {fig_no})",
-                 panels, spec)
+    _fig_compare(
+        ctx["plt"], ctx["dir"] / name, f"FxLMS vs VSMFxLMS at Omega = {f:g} (paper Fig. {fig_no})", panels, spec
+    )
     return [f"![FxLMS vs VSMFxLMS at {f:g} (paper Fig. {fig_no})](figures/{name})\n"]
 
 
@@ -233,7 +250,11 @@ def _momentum_figures(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str
         gser = _reference_groups(ctx, f) + [(lab, claim_agg[(n, f)]["group_rms"]) for lab, n in have]
         fig_no = 13 if step == "1e-3" else 12
         name = f"momentum_{step}_{tag}.png"
-        fig_groups(ctx["plt"], ctx["dir"] / name, f"FxLMS step {step} with momentum at Omega = {f:g} "
-                   f"(paper Fig. {fig_no}, seed mean)", gser)
+        fig_groups(
+            ctx["plt"],
+            ctx["dir"] / name,
+            f"FxLMS step {step} with momentum at Omega = {f:g} (paper Fig. {fig_no}, seed mean)",
+            gser,
+        )
         lines.append(f"![momentum, step {step}, {f:g} (paper Fig. {fig_no})](figures/{name})\n")
     return lines

@@ -55,8 +55,19 @@ from gear_env.metrics import (
     rms,
 )
 
-__all__ = ["METRICS", "episode_stats", "episode_arrays", "compare", "group_rms", "convergence_index",
-           "amplitude_spectrum", "db", "UNSTABLE_GROWTH_DB", "CONVERGENCE_BAND_DB", "N_HARMONICS"]
+__all__ = [
+    "METRICS",
+    "episode_stats",
+    "episode_arrays",
+    "compare",
+    "group_rms",
+    "convergence_index",
+    "amplitude_spectrum",
+    "db",
+    "UNSTABLE_GROWTH_DB",
+    "CONVERGENCE_BAND_DB",
+    "N_HARMONICS",
+]
 
 UNSTABLE_GROWTH_DB = 6.0  # instability: the last group's RMS this far above the episode's lowest group
 N_HARMONICS = 3  # mesh orders whose spectrum amplitude is a column
@@ -159,8 +170,13 @@ def _signals(rec, env) -> dict[str, np.ndarray]:
         mf = mesh_force(rec.states, rec.phases, p)
     else:
         dte = mf = np.zeros(0)
-    return {"e": obs[:, 0] if n else np.zeros(0), "e_all": obs, "dte": np.asarray(dte),
-            "mesh_force": np.asarray(mf), "forces": np.asarray(rec.forces, dtype=np.float64)}
+    return {
+        "e": obs[:, 0] if n else np.zeros(0),
+        "e_all": obs,
+        "dte": np.asarray(dte),
+        "mesh_force": np.asarray(mf),
+        "forces": np.asarray(rec.forces, dtype=np.float64),
+    }
 
 
 def _window_stats(sig: dict[str, np.ndarray], spec, complete: bool) -> dict[str, float]:
@@ -195,8 +211,9 @@ def episode_stats(rec, env, spec) -> dict[str, Any]:
         out["convergence_s"] = samples * env.unwrapped.sample_time
     finite = groups[np.isfinite(groups)]
     out["late_growth_db"] = db(groups[-1], finite.min()) if complete and finite.size else math.nan
-    out["unstable"] = bool(rec.diverged or (np.isfinite(out["late_growth_db"])
-                                            and out["late_growth_db"] > UNSTABLE_GROWTH_DB))
+    out["unstable"] = bool(
+        rec.diverged or (np.isfinite(out["late_growth_db"]) and out["late_growth_db"] > UNSTABLE_GROWTH_DB)
+    )
     f = sig["forces"]
     limit = spec.env.force_limit
     out["control_peak"] = float(np.abs(f).max()) if f.size else 0.0
@@ -208,9 +225,14 @@ def episode_stats(rec, env, spec) -> dict[str, Any]:
 def episode_arrays(rec, env) -> dict[str, np.ndarray]:
     """The time histories the report plots (float32): e (b_c), dte (um), mesh force (N), forces (N)."""
     sig = _signals(rec, env)
-    return {"e": sig["e"].astype(np.float32), "e_all": sig["e_all"].astype(np.float32),
-            "dte_um": (sig["dte"] * 1e6).astype(np.float32), "mesh_force": sig["mesh_force"].astype(np.float32),
-            "forces": sig["forces"].astype(np.float32), "phases": np.asarray(rec.phases, dtype=np.float32)}
+    return {
+        "e": sig["e"].astype(np.float32),
+        "e_all": sig["e_all"].astype(np.float32),
+        "dte_um": (sig["dte"] * 1e6).astype(np.float32),
+        "mesh_force": sig["mesh_force"].astype(np.float32),
+        "forces": sig["forces"].astype(np.float32),
+        "phases": np.asarray(rec.phases, dtype=np.float32),
+    }
 
 
 def compare(stats: dict[str, Any], ref: dict[str, Any]) -> dict[str, float]:

@@ -19,8 +19,20 @@ from typing import Any
 from .episodes import STANDARD, parse_frequencies, parse_seeds
 from .sweeps import check_finite, load_config, parse_value
 
-__all__ = ["MAX_SEEDS", "MAX_SEED", "as_bool", "check_seeds", "controller_names", "overrides_from_cli",
-           "kv_from_cli", "episode_from_cli", "episode_settings", "read_config", "RUN_KEYS", "SWEEP_KEYS"]
+__all__ = [
+    "MAX_SEEDS",
+    "MAX_SEED",
+    "as_bool",
+    "check_seeds",
+    "controller_names",
+    "overrides_from_cli",
+    "kv_from_cli",
+    "episode_from_cli",
+    "episode_settings",
+    "read_config",
+    "RUN_KEYS",
+    "SWEEP_KEYS",
+]
 
 MAX_SEEDS = 1000
 MAX_SEED = 2**32 - 1
@@ -278,14 +290,25 @@ def _preset(value: Any, where: str) -> str | None:
 
 Check = Callable[[Any, str], Any]
 _COMMON: dict[str, Check] = {
-    "frequencies": _frequencies, "seeds": lambda v, w: check_seeds(v, w) and v,
-    "episode": episode_settings, "plugins": lambda v, w: _name_list(v, w, "plugin files or modules"),
-    "reference": _as_str, "jobs": _jobs, "backend": _backend, "address": _as_str, "out": _as_str,
+    "frequencies": _frequencies,
+    "seeds": lambda v, w: check_seeds(v, w) and v,
+    "episode": episode_settings,
+    "plugins": lambda v, w: _name_list(v, w, "plugin files or modules"),
+    "reference": _as_str,
+    "jobs": _jobs,
+    "backend": _backend,
+    "address": _as_str,
+    "out": _as_str,
     "quick": as_bool,
 }
 RUN_KEYS: dict[str, Check] = {**_COMMON, "controllers": _run_controllers, "claims": as_bool}
-SWEEP_KEYS: dict[str, Check] = {**_COMMON, "controller": _as_str, "grid": _grid,
-                                "fixed": lambda v, w: _keyword_args(v, w), "preset": _preset}
+SWEEP_KEYS: dict[str, Check] = {
+    **_COMMON,
+    "controller": _as_str,
+    "grid": _grid,
+    "fixed": lambda v, w: _keyword_args(v, w),
+    "preset": _preset,
+}
 
 
 def read_config(path: str | None, keys: dict[str, Check]) -> dict[str, Any]:

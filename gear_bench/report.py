@@ -16,15 +16,11 @@ import numpy as np
 
 from . import claims as claims_mod
 from .episodes import EpisodeSpec
-from .figures import fig_groups, make_figures, pyplot
+from .figures import make_figures
 from .metrics import METRICS
 from .tables import aggregate, build_rows, load_manifest, load_rows, number, summary_table, write_tables
 
-__all__ = ["build_rows", "aggregate", "write_report", "summary_table", "load_manifest", "load_rows",
-           "claims_rows"]
-
-# the names gear_bench/sweeps.py imports from here (until it imports them from .tables / .figures)
-_plt, _fig_groups, _write_tables = pyplot, fig_groups, write_tables
+__all__ = ["build_rows", "aggregate", "write_report", "summary_table", "load_manifest", "load_rows", "claims_rows"]
 
 
 def _verdict(v: bool | None) -> str:
@@ -48,10 +44,12 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
     write_tables(out, rows, "results")
     spec = EpisodeSpec.from_dict(manifest["spec"])
     md = [f"# gear-bench report ({manifest['preset']})\n"]
-    md.append(f"Episodes: {spec.describe()}. Frequencies {', '.join(f'{f:g}' for f in manifest['frequencies'])}; "
-              f"seeds {', '.join(str(s) for s in manifest['seeds'])}. Uncontrolled reference: the same episode "
-              f"with controller `{manifest['reference']}`. Error signal: the first sensor "
-              f"(`{spec.env.sensors[0]}`, dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n")
+    md.append(
+        f"Episodes: {spec.describe()}. Frequencies {', '.join(f'{f:g}' for f in manifest['frequencies'])}; "
+        f"seeds {', '.join(str(s) for s in manifest['seeds'])}. Uncontrolled reference: the same episode "
+        f"with controller `{manifest['reference']}`. Error signal: the first sensor "
+        f"(`{spec.env.sensors[0]}`, dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n"
+    )
     if manifest.get("preset") == "quick":
         md.append("**Quick run**: short episodes and one seed, for smoke tests; do not draw conclusions.\n")
     md.append("## Summary (seed means)\n")
@@ -62,18 +60,23 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
         md += [f"- {n}" for n in notes]
         md.append("")
     md.append("## Paper claims C1-C10\n")
-    md.append("Judged from the claim runs below (standard episodes, all seeds, seed means); the criterion "
-              "of each verdict is stated. `diverged` = the plant left the physical range; `filter stopped` = "
-              "the controller reported its filter diverged (it then stops and outputs nothing); `unstable` = "
-              "either, or the last group's RMS > 6 dB above the episode's lowest.\n")
+    md.append(
+        "Judged from the claim runs below (standard episodes, all seeds, seed means); the criterion "
+        "of each verdict is stated. `diverged` = the plant left the physical range; `filter stopped` = "
+        "the controller reported its filter diverged (it then stops and outputs nothing); `unstable` = "
+        "either, or the last group's RMS > 6 dB above the episode's lowest.\n"
+    )
     if not any(t.get("claim_run") for t in manifest["tasks"]):
-        md.append("*The claim runs were not part of this run (`gear-bench run --claims`): every claim is "
-                  "not evaluated.*\n")
+        md.append(
+            "*The claim runs were not part of this run (`gear-bench run --claims`): every claim is not evaluated.*\n"
+        )
     md.append("| claim | paper | criterion | numbers | verdict |")
     md.append("|---|---|---|---|---|")
     for c in claims_rows(rows):
-        md.append(f"| **{c['id']}** {c['text']} | {c['figure']} | {c['criterion']} | {c['numbers']} | "
-                  f"**{_verdict(c['verdict'])}** |")
+        md.append(
+            f"| **{c['id']}** {c['text']} | {c['figure']} | {c['criterion']} | {c['numbers']} | "
+            f"**{_verdict(c['verdict'])}** |"
+        )
     md.append("")
     if figures:
         md.append("## Figures\n")
@@ -81,21 +84,27 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
     md.append("## Timing\n")
     ok = [r for r in rows if r["status"] == "ok"]
     if "run_wall_s" in manifest:
-        md.append(f"- last `gear-bench run` wall time: {manifest['run_wall_s']:.1f} s on "
-                  f"{manifest.get('jobs')} worker(s), backend {manifest.get('backend')} "
-                  f"({manifest.get('n_computed', 0)} episodes computed, the rest from the cache)")
+        md.append(
+            f"- last `gear-bench run` wall time: {manifest['run_wall_s']:.1f} s on "
+            f"{manifest.get('jobs')} worker(s), backend {manifest.get('backend')} "
+            f"({manifest.get('n_computed', 0)} episodes computed, the rest from the cache)"
+        )
     if ok:
-        md.append(f"- episode wall time (reset + control loop), sum over all rows: "
-                  f"{sum(number(r.get('wall_s')) for r in ok):.1f} s; median samples/s "
-                  f"{np.nanmedian([number(r.get('samples_per_s')) for r in ok]):.3g}")
+        md.append(
+            f"- episode wall time (reset + control loop), sum over all rows: "
+            f"{sum(number(r.get('wall_s')) for r in ok):.1f} s; median samples/s "
+            f"{np.nanmedian([number(r.get('samples_per_s')) for r in ok]):.3g}"
+        )
     md.append("")
     md.append("## Metric definitions (gear_bench/metrics.py)\n")
     md.append("| column | variant | unit | definition |")
     md.append("|---|---|---|---|")
     for k, (variant, unit, text) in METRICS.items():
         md.append(f"| `{k}` | {variant} | {unit} | {text} |")
-    md.append("\nColumns `prepare_*` are the cost the controller's `prepare` reported (e.g. identification "
-              "samples and injected force). Full rows: `results.csv`, `results.json`.\n")
+    md.append(
+        "\nColumns `prepare_*` are the cost the controller's `prepare` reported (e.g. identification "
+        "samples and injected force). Full rows: `results.csv`, `results.json`.\n"
+    )
     (out / "report.md").write_text("\n".join(md))
     return summary_table(rows, markdown=False)
 

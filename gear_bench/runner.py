@@ -49,9 +49,22 @@ import numpy as np
 from .cache import check_entry, clean_tmp, load_arrays, load_result, save_result, set_aside_damaged, short_message
 from .episodes import EpisodeSpec, make_env
 
-__all__ = ["Task", "run_tasks", "run_task", "load_result", "load_arrays", "check_entry", "task_key",
-           "effective_kwargs", "task_cost", "short_message", "FORMAT_VERSION", "BACKENDS", "load_plugins",
-           "check_controllers"]
+__all__ = [
+    "Task",
+    "run_tasks",
+    "run_task",
+    "load_result",
+    "load_arrays",
+    "check_entry",
+    "task_key",
+    "effective_kwargs",
+    "task_cost",
+    "short_message",
+    "FORMAT_VERSION",
+    "BACKENDS",
+    "load_plugins",
+    "check_controllers",
+]
 
 FORMAT_VERSION = 2  # 2: preset-merged kwargs, task-property identification cost
 BACKENDS = ("joblib", "ray")
@@ -218,12 +231,22 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
     from . import metrics
 
     key = task_key(config)
-    result: dict[str, Any] = {"key": key, "config": config, "status": "ok", "message": "",
-                              "host": os.uname().nodename if hasattr(os, "uname") else ""}
+    result: dict[str, Any] = {
+        "key": key,
+        "config": config,
+        "status": "ok",
+        "message": "",
+        "host": os.uname().nodename if hasattr(os, "uname") else "",
+    }
     try:
         load_plugins(config["plugins"])
-        spec = EpisodeSpec.from_dict({**config["episode"], "sensors": tuple(config["episode"]["sensors"]),
-                                      "actuators": tuple(config["episode"]["actuators"])})
+        spec = EpisodeSpec.from_dict(
+            {
+                **config["episode"],
+                "sensors": tuple(config["episode"]["sensors"]),
+                "actuators": tuple(config["episode"]["actuators"]),
+            }
+        )
         seed = int(config["seed"])
         env = make_env(spec)
         t0 = time.perf_counter()
@@ -268,8 +291,10 @@ def _make(controllers, name: str, env, kwargs: dict[str, Any], seed: int):
 
 # the parts of a secondary-path identification (controllers.secondary_path): samples run, samples
 # with injected force, RMS of that force
-_COST_PARTS = (("fir_samples", "fir_injected_samples", "fir_injection_rms_N"),
-               ("harmonic_samples", "harmonic_injected_samples", "harmonic_injection_rms_N"))
+_COST_PARTS = (
+    ("fir_samples", "fir_injected_samples", "fir_injection_rms_N"),
+    ("harmonic_samples", "harmonic_injected_samples", "harmonic_injection_rms_N"),
+)
 _REUSE_KEYS = ("reused", "fir_reused", "reused_from")
 
 
@@ -291,9 +316,12 @@ def task_cost(cost: dict[str, Any], sample_time: float) -> tuple[dict[str, Any],
         energy = 0.0
         for p in parts:
             energy += float(out[p[2]]) ** 2 * int(out[p[1]])
-        out.update(samples=samples, injected_samples=injected,
-                   injection_rms_N=float(math.sqrt(energy / injected)) if injected else 0.0,
-                   plant_time_s=float(samples * sample_time))
+        out.update(
+            samples=samples,
+            injected_samples=injected,
+            injection_rms_N=float(math.sqrt(energy / injected)) if injected else 0.0,
+            plant_time_s=float(samples * sample_time),
+        )
     return out, reuse
 
 
@@ -321,9 +349,17 @@ def _bundles(configs: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
 
 
 # -- many tasks -----------------------------------------------------------------------------------
-def run_tasks(tasks: Sequence[Task], out: str | os.PathLike, *, jobs: int | None = None,
-              backend: str = "joblib", address: str | None = None, progress: bool = True,
-              desc: str = "episodes", log=None) -> dict[str, dict[str, Any]]:
+def run_tasks(
+    tasks: Sequence[Task],
+    out: str | os.PathLike,
+    *,
+    jobs: int | None = None,
+    backend: str = "joblib",
+    address: str | None = None,
+    progress: bool = True,
+    desc: str = "episodes",
+    log=None,
+) -> dict[str, dict[str, Any]]:
     """Run the tasks not yet in ``<out>/cache``; return ``{key: result}`` for all of them.
 
     A damaged cache entry is reported (one line to ``log``, default stderr), set aside and
@@ -372,8 +408,9 @@ def _jobs(jobs: int | None) -> int:
 def _progress(total: int, done: int, desc: str, enabled: bool):
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, initial=done, desc=desc, unit="ep", disable=not enabled, file=sys.stderr,
-                dynamic_ncols=True)
+    return tqdm(
+        total=total, initial=done, desc=desc, unit="ep", disable=not enabled, file=sys.stderr, dynamic_ncols=True
+    )
 
 
 def _run_joblib(bundles: list[list[dict[str, Any]]], jobs: int, address: str | None):
@@ -385,8 +422,13 @@ def _run_joblib(bundles: list[list[dict[str, Any]]], jobs: int, address: str | N
         return
     from joblib import Parallel, delayed
 
-    par = Parallel(n_jobs=min(jobs, len(bundles)), backend="loky", return_as="generator_unordered",
-                   batch_size=1, pre_dispatch="all")
+    par = Parallel(
+        n_jobs=min(jobs, len(bundles)),
+        backend="loky",
+        return_as="generator_unordered",
+        batch_size=1,
+        pre_dispatch="all",
+    )
     yield from par(delayed(run_bundle)(b) for b in bundles)
 
 

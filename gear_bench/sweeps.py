@@ -34,8 +34,15 @@ import numpy as np
 
 from .episodes import EpisodeSpec
 
-__all__ = ["PAPER_GRID", "expand_grid", "parse_grid_item", "parse_value", "check_finite", "write_sweep_report",
-           "load_config"]
+__all__ = [
+    "PAPER_GRID",
+    "expand_grid",
+    "parse_grid_item",
+    "parse_value",
+    "check_finite",
+    "write_sweep_report",
+    "load_config",
+]
 
 PAPER_GRID: dict[str, list[Any]] = {"step_size": [1e-6, 1e-3], "momentum": [0.0, 0.3, 0.5, 0.8]}
 MAX_GRID_POINTS = 10_000
@@ -127,8 +134,7 @@ def load_config(path: str | Path) -> dict[str, Any]:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ValueError(f"config file {str(p)!r} must hold a mapping at the top level, "
-                         f"got a {type(data).__name__}")
+        raise ValueError(f"config file {str(p)!r} must hold a mapping at the top level, got a {type(data).__name__}")
     bad = [k for k in data if not isinstance(k, str)]
     if bad:
         raise ValueError(f"config file {str(p)!r}: the keys {bad!r} are not names")
@@ -148,18 +154,9 @@ def _parse_yaml(p: Path, text: str) -> Any:
 
 
 def _parse_toml(p: Path, text: str) -> Any:
-    try:
-        import tomllib
-    except ImportError:  # Python < 3.11
-        try:
-            import tomli as tomllib
-        except ImportError:
-            raise ValueError(f"config file {str(p)!r}: reading TOML needs Python >= 3.11 or "
-                             "`pip install tomli`; or use YAML") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"config file {str(p)!r} is not valid TOML: {' '.join(str(exc).split())}") from None
+    from gear_env.params import load_toml
+
+    return load_toml(text, f"config file {str(p)!r}")
 
 
 # -- report ------------------------------------------------------------------------------------------------
@@ -167,33 +164,38 @@ def write_sweep_report(out: str | Path, progress: bool = True, figures: bool = T
     """Write ``sweep_results.*`` and ``sweep.md`` for the sweep in ``out``; return a text table."""
     from tqdm.auto import tqdm
 
-    from .report import _plt, _write_tables, aggregate, build_rows, load_manifest
+    from .figures import fig_groups, pyplot
+    from .tables import aggregate, load_rows, write_tables
 
     out = Path(out)
-    manifest = load_manifest(out, "sweep.json")
-    if manifest is None:
-        raise ValueError(f"{out} holds no sweep.json: run `gear-bench sweep --out {out}` first")
-    rows = build_rows(out, manifest)
+    manifest, rows = load_rows(out, "sweep.json")
     sweep_rows = [r for r in rows if r["group"] == "sweep"]
     for r in sweep_rows:
         for k, v in json.loads(r["kwargs"]).items():
             if k in manifest["grid"]:
                 r["grid_" + k] = v
-    _write_tables(out, sweep_rows, "sweep_results")
+    write_tables(out, sweep_rows, "sweep_results")
     agg = aggregate(sweep_rows)
     grid: dict[str, list[Any]] = manifest["grid"]
     names = list(grid)
     points = expand_grid(grid)
     label_of_point = {json.dumps(t["point"], sort_keys=True): t["label"] for t in manifest["tasks"] if "point" in t}
-    spec = EpisodeSpec.from_dict({**manifest["spec"], "sensors": tuple(manifest["spec"]["sensors"]),
-                                  "actuators": tuple(manifest["spec"]["actuators"])})
-    md = [f"# gear-bench sweep: {manifest['controller']}\n",
-          f"Grid: {', '.join(f'`{k}` in {v}' for k, v in grid.items())}; fixed: `{manifest['fixed']}`. "
-          f"Episodes: {spec.describe()}. Seeds {manifest['seeds']}. Values are seed means of "
-          "`rms_reduction_db` (AC, first sensor, final window, vs the uncontrolled episode); "
-          "`unstable` marks a diverged or late-growing episode.\n"]
+    spec = EpisodeSpec.from_dict(
+        {
+            **manifest["spec"],
+            "sensors": tuple(manifest["spec"]["sensors"]),
+            "actuators": tuple(manifest["spec"]["actuators"]),
+        }
+    )
+    md = [
+        f"# gear-bench sweep: {manifest['controller']}\n",
+        f"Grid: {', '.join(f'`{k}` in {v}' for k, v in grid.items())}; fixed: `{manifest['fixed']}`. "
+        f"Episodes: {spec.describe()}. Seeds {manifest['seeds']}. Values are seed means of "
+        "`rms_reduction_db` (AC, first sensor, final window, vs the uncontrolled episode); "
+        "`unstable` marks a diverged or late-growing episode.\n",
+    ]
     text_lines = []
-    plt = _plt() if figures else None
+    plt = pyplot() if figures else None
     (out / "figures").mkdir(exist_ok=True)
     for f in tqdm(manifest["frequencies"], desc="sweep figures", disable=not progress, leave=False):
         f = float(f)
@@ -207,12 +209,20 @@ def write_sweep_report(out: str | Path, progress: bool = True, figures: bool = T
             if a is None or a["n_ok"] == 0:
                 cells = vals + ["n/a"] * 4 + [a["status"] if a else "missing"]
             else:
-                cells = vals + [_fmt(a.get("rms_reduction_db"), "{:+.1f}"), _fmt(a.get("dte_rms_change_db"), "{:+.1f}"),
-                                _fmt(a.get("control_rms"), "{:.0f}"), _fmt(a.get("convergence_periods"), "{:.0f}"),
-                                f"{a['unstable_n']}/{a['n_ok']}"]
+                cells = vals + [
+                    _fmt(a.get("rms_reduction_db"), "{:+.1f}"),
+                    _fmt(a.get("dte_rms_change_db"), "{:+.1f}"),
+                    _fmt(a.get("control_rms"), "{:.0f}"),
+                    _fmt(a.get("convergence_periods"), "{:.0f}"),
+                    f"{a['unstable_n']}/{a['n_ok']}",
+                ]
             md.append("| " + " | ".join(cells) + " |")
-            text_lines.append(f"{f:<5g} " + "  ".join(f"{k}={pt[k]}" for k in names) + f"  {cells[len(names)]} dB"
-                              + (f"  unstable {cells[-1]}" if a and a["n_ok"] else ""))
+            text_lines.append(
+                f"{f:<5g} "
+                + "  ".join(f"{k}={pt[k]}" for k in names)
+                + f"  {cells[len(names)]} dB"
+                + (f"  unstable {cells[-1]}" if a and a["n_ok"] else "")
+            )
         md.append("")
         if plt is None:
             continue
@@ -221,8 +231,6 @@ def write_sweep_report(out: str | Path, progress: bool = True, figures: bool = T
         _heatmap(plt, out / "figures" / name, grid, names, points, agg, label_of_point, f)
         md.append(f"![RMS change over the grid at {f:g}](figures/{name})\n")
         # Figs. 12-13: group RMS for each value of the last parameter, one figure per value of the others
-        from .report import _fig_groups
-
         last = names[-1]
         others = names[:-1]
         for combo in itertools.product(*(grid[k] for k in others)) if others else [()]:
@@ -236,7 +244,7 @@ def write_sweep_report(out: str | Path, progress: bool = True, figures: bool = T
                 continue
             title = ", ".join(f"{k} = {v}" for k, v in zip(others, combo, strict=False))
             name = f"sweep_groups_{tag}_{'_'.join(str(c) for c in combo) or 'all'}.png".replace("-", "m")
-            _fig_groups(plt, out / "figures" / name, f"Omega = {f:g} {title}: 40-group RMS (seed mean)", series)
+            fig_groups(plt, out / "figures" / name, f"Omega = {f:g} {title}: 40-group RMS (seed mean)", series)
             md.append(f"![group RMS at {f:g} {title}](figures/{name})\n")
     (out / "sweep.md").write_text("\n".join(md))
     return "\n".join(text_lines)
@@ -270,8 +278,15 @@ def _heatmap(plt, path, grid, names, points, agg, label_of_point, f) -> None:
     ax.set_ylabel(", ".join(names[:-1]))
     for i in range(z.shape[0]):
         for j in range(z.shape[1]):
-            ax.text(j, i, "unstable" if not np.isfinite(z[i, j]) else f"{z[i, j]:+.1f}", ha="center",
-                    va="center", fontsize=7, color="w")
+            ax.text(
+                j,
+                i,
+                "unstable" if not np.isfinite(z[i, j]) else f"{z[i, j]:+.1f}",
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="w",
+            )
     fig.colorbar(im, ax=ax, label="RMS change dB (AC)")
     ax.set_title(f"Omega = {f:g}", fontsize=10)
     fig.tight_layout()

@@ -19,8 +19,7 @@ import numpy as np
 from .metrics import compare, number
 from .runner import load_result
 
-__all__ = ["SUMMARY_COLUMNS", "load_manifest", "load_rows", "build_rows", "aggregate", "summary_table",
-           "write_tables"]
+__all__ = ["SUMMARY_COLUMNS", "load_manifest", "load_rows", "build_rows", "aggregate", "summary_table", "write_tables"]
 
 SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
     # (aggregate key, header, format)
@@ -37,12 +36,33 @@ SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("wall_s", "episode s", "{:.2f}"),
 )
 
-SCALAR_STATS = ("rms", "rms_full", "rms_all_sensors", "dte_rms", "dte_rms_full", "mesh_force_rms",
-                "mesh_force_rms_full", "control_rms", "control_rms_episode", "control_peak",
-                "saturation_fraction", "peak_amplitude", "peak_order", "off_harmonic_rms",
-                "harmonic1_amplitude", "harmonic2_amplitude", "harmonic3_amplitude", "convergence_periods",
-                "convergence_s", "late_growth_db", "unstable", "diverged", "controller_diverged", "n_done",
-                "n_requested")
+SCALAR_STATS = (
+    "rms",
+    "rms_full",
+    "rms_all_sensors",
+    "dte_rms",
+    "dte_rms_full",
+    "mesh_force_rms",
+    "mesh_force_rms_full",
+    "control_rms",
+    "control_rms_episode",
+    "control_peak",
+    "saturation_fraction",
+    "peak_amplitude",
+    "peak_order",
+    "off_harmonic_rms",
+    "harmonic1_amplitude",
+    "harmonic2_amplitude",
+    "harmonic3_amplitude",
+    "convergence_periods",
+    "convergence_s",
+    "late_growth_db",
+    "unstable",
+    "diverged",
+    "controller_diverged",
+    "n_done",
+    "n_requested",
+)
 
 
 def load_manifest(out: Path, name: str) -> dict[str, Any] | None:
@@ -81,9 +101,15 @@ def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
         res = get(t["key"])
         ref = get(t["reference_key"])
         row: dict[str, Any] = {
-            "label": t["label"], "group": t["group"], "controller": t["controller"],
-            "kwargs": json.dumps(t["kwargs"], sort_keys=True), "frequency": t["frequency"], "seed": t["seed"],
-            "claim_run": t.get("claim_run") or "", "key": t["key"], "reference_key": t["reference_key"],
+            "label": t["label"],
+            "group": t["group"],
+            "controller": t["controller"],
+            "kwargs": json.dumps(t["kwargs"], sort_keys=True),
+            "frequency": t["frequency"],
+            "seed": t["seed"],
+            "claim_run": t.get("claim_run") or "",
+            "key": t["key"],
+            "reference_key": t["reference_key"],
         }
         if res is None:
             row.update(status="missing", message="no result in the cache (run interrupted?)")
@@ -127,11 +153,15 @@ def aggregate(rows: list[dict[str, Any]], by: str = "label") -> dict[tuple[str, 
     out = {}
     for k, rs in groups.items():
         ok = [r for r in rs if r["status"] == "ok"]
-        agg: dict[str, Any] = {"n": len(rs), "n_ok": len(ok), "status": _status(rs),
-                               "diverged_n": sum(bool(r.get("diverged")) for r in ok),
-                               "unstable_n": sum(bool(r.get("unstable")) for r in ok),
-                               "controller_diverged_n": sum(bool(r.get("controller_diverged")) for r in ok),
-                               "message": "; ".join(sorted({r["message"] for r in rs if r.get("message")}))}
+        agg: dict[str, Any] = {
+            "n": len(rs),
+            "n_ok": len(ok),
+            "status": _status(rs),
+            "diverged_n": sum(bool(r.get("diverged")) for r in ok),
+            "unstable_n": sum(bool(r.get("unstable")) for r in ok),
+            "controller_diverged_n": sum(bool(r.get("controller_diverged")) for r in ok),
+            "message": "; ".join(sorted({r["message"] for r in rs if r.get("message")})),
+        }
         keys = set().union(*(r.keys() for r in ok)) if ok else set()
         for key in keys:
             vals = [number(r.get(key)) for r in ok]
@@ -177,9 +207,11 @@ def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown:
             if a["n_ok"] == 0:
                 cells = [lab, f"{f:g}", f"0/{a['n']}"] + ["-"] * len(SUMMARY_COLUMNS) + [a["status"], "-"]
             else:
-                cells = ([lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
-                         + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS]
-                         + [f"{a['diverged_n']}/{a['n_ok']}", f"{a['controller_diverged_n']}/{a['n_ok']}"])
+                cells = (
+                    [lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
+                    + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS]
+                    + [f"{a['diverged_n']}/{a['n_ok']}", f"{a['controller_diverged_n']}/{a['n_ok']}"]
+                )
             lines.append(cells)
     if markdown:
         out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -187,8 +219,9 @@ def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown:
         return "\n".join(out)
     widths = [max(len(str(x)) for x in col) for col in zip(header, *lines, strict=True)]
     fmt_line = "  ".join("{:<" + str(w) + "}" for w in widths)
-    return "\n".join([fmt_line.format(*header), fmt_line.format(*["-" * w for w in widths])]
-                     + [fmt_line.format(*c) for c in lines])
+    return "\n".join(
+        [fmt_line.format(*header), fmt_line.format(*["-" * w for w in widths])] + [fmt_line.format(*c) for c in lines]
+    )
 
 
 def write_tables(out: Path, rows: list[dict[str, Any]], stem: str) -> None:

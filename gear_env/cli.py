@@ -68,57 +68,95 @@ def build_params(params_file: str | None, sets: list[str]) -> GearParams:
 
 
 def _common(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument("--params", metavar="FILE", default=None,
-                    help="parameter file (JSON or TOML, partial allowed); default: the calibrated defaults")
-    ap.add_argument("--set", metavar="GROUP.FIELD=VALUE", action="append", default=[],
-                    help="override one parameter, e.g. --set bearing.stiffness=6e8 (repeatable)")
-    ap.add_argument("--substeps", type=_positive_int("--substeps"), default=EnvConfig().substeps,
-                    help="RK4 steps per control sample (20 samples per mesh period); the default is the "
-                         "environment's (%(default)s: 200 steps per mesh period), twice that doubles them")
+    ap.add_argument(
+        "--params",
+        metavar="FILE",
+        default=None,
+        help="parameter file (JSON or TOML, partial allowed); default: the calibrated defaults",
+    )
+    ap.add_argument(
+        "--set",
+        metavar="GROUP.FIELD=VALUE",
+        action="append",
+        default=[],
+        help="override one parameter, e.g. --set bearing.stiffness=6e8 (repeatable)",
+    )
+    ap.add_argument(
+        "--substeps",
+        type=_positive_int("--substeps"),
+        default=EnvConfig().substeps,
+        help="RK4 steps per control sample (20 samples per mesh period); the default is the "
+        "environment's (%(default)s: 200 steps per mesh period), twice that doubles them",
+    )
 
 
 def _burn_in(ap: argparse.ArgumentParser, default: int, help_start: str) -> None:
     """``--burn-in-periods N``; ``--transient`` (its old name) stays as a deprecated alias."""
-    ap.add_argument("--burn-in-periods", "--transient", dest="burn_in_periods", metavar="N",
-                    type=_positive_int("--burn-in-periods", 0), default=default,
-                    help=help_start + "; --transient is a deprecated alias)")
+    ap.add_argument(
+        "--burn-in-periods",
+        "--transient",
+        dest="burn_in_periods",
+        metavar="N",
+        type=_positive_int("--burn-in-periods", 0),
+        default=default,
+        help=help_start + "; --transient is a deprecated alias)",
+    )
 
 
 def make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="gear-dynamics",
         description="Nonlinear dynamics of the spur gear pair: bifurcation diagram, spectrum waterfall "
-                    "and motion-state classification (period-n / quasi-periodic / chaotic).")
+        "and motion-state classification (period-n / quasi-periodic / chaotic).",
+    )
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    b = sub.add_parser("bifurcation", help="bifurcation diagram and TE-spectrum waterfall over Omega",
-                       description="Sweep Omega up and down with continuation (each point starts from the "
-                                   "previous one's state); write bifurcation.png, waterfall.png, "
-                                   "bifurcation.npz and bifurcation.csv.")
-    b.add_argument("--omega", default="0.3:3.0:0.01",
-                   help="frequencies: start:stop:step (inclusive), a comma list or one value "
-                        "(default 0.3:3.0:0.01)")
+    b = sub.add_parser(
+        "bifurcation",
+        help="bifurcation diagram and TE-spectrum waterfall over Omega",
+        description="Sweep Omega up and down with continuation (each point starts from the "
+        "previous one's state); write bifurcation.png, waterfall.png, "
+        "bifurcation.npz and bifurcation.csv.",
+    )
+    b.add_argument(
+        "--omega",
+        default="0.3:3.0:0.01",
+        help="frequencies: start:stop:step (inclusive), a comma list or one value (default 0.3:3.0:0.01)",
+    )
     b.add_argument("--out", type=Path, required=True, help="output directory (created)")
-    b.add_argument("--jobs", type=_positive_int("--jobs"), default=2,
-                   help="parallel processes; the two sweep directions run in parallel (default 2)")
+    b.add_argument(
+        "--jobs",
+        type=_positive_int("--jobs"),
+        default=2,
+        help="parallel processes; the two sweep directions run in parallel (default 2)",
+    )
     _burn_in(b, 500, "mesh periods discarded at each frequency (default 500")
-    b.add_argument("--record", type=_positive_int("--record", 16), default=200,
-                   help="mesh periods recorded at each frequency (default 200)")
-    b.add_argument("--direction", choices=("both", "up", "down"), default="both",
-                   help="sweep direction(s) (default both)")
+    b.add_argument(
+        "--record",
+        type=_positive_int("--record", 16),
+        default=200,
+        help="mesh periods recorded at each frequency (default 200)",
+    )
+    b.add_argument(
+        "--direction", choices=("both", "up", "down"), default="both", help="sweep direction(s) (default both)"
+    )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     _common(b)
 
-    c = sub.add_parser("classify", help="classify the motion at one or more frequencies",
-                       description="Print the motion state and its numbers (Poincare point counts, "
-                                   "Lyapunov exponent, 0-1 test, Poincare-sequence spectrum); with --out, "
-                                   "write time-history, spectrum and Poincare-section PNGs.")
+    c = sub.add_parser(
+        "classify",
+        help="classify the motion at one or more frequencies",
+        description="Print the motion state and its numbers (Poincare point counts, "
+        "Lyapunov exponent, 0-1 test, Poincare-sequence spectrum); with --out, "
+        "write time-history, spectrum and Poincare-section PNGs.",
+    )
     c.add_argument("--omega", required=True, help="frequency, or a comma list / start:stop:step")
     c.add_argument("--out", type=Path, default=None, help="directory for state_<Omega>.png and JSON")
     _burn_in(c, 1500, "mesh periods of burn-in from the static equilibrium (default 1500, the environment's burn-in")
-    c.add_argument("--points", type=_positive_int("--points", 64), default=2048,
-                   help="Poincare points recorded (default 2048)")
+    c.add_argument(
+        "--points", type=_positive_int("--points", 64), default=2048, help="Poincare points recorded (default 2048)"
+    )
     c.add_argument("--json", action="store_true", help="print the results as JSON")
     _common(c)
     return ap
@@ -131,9 +169,16 @@ def _bifurcation(args: argparse.Namespace, params: GearParams) -> int:
     directions = ("up", "down") if args.direction == "both" else (args.direction,)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    res = bifurcation_sweep(params, omegas, directions=directions, burn_in_periods=args.burn_in_periods,
-                            record=args.record, substeps=args.substeps, jobs=args.jobs,
-                            progress=not args.no_progress)
+    res = bifurcation_sweep(
+        params,
+        omegas,
+        directions=directions,
+        burn_in_periods=args.burn_in_periods,
+        record=args.record,
+        substeps=args.substeps,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+    )
     elapsed = time.perf_counter() - t0
     data: dict[str, np.ndarray] = {}
     for d, r in res.items():
@@ -151,12 +196,22 @@ def _bifurcation(args: argparse.Namespace, params: GearParams) -> int:
             for i, om in enumerate(r.excitation_frequencies):
                 te = r.poincare_te[i]
                 ok = np.isfinite(te).all()
-                w.writerow([d, f"{om:.6g}", int(r.period[i]), int(r.points[i]),
-                            f"{np.min(te):.6g}" if ok else "nan", f"{np.max(te):.6g}" if ok else "nan"])
+                w.writerow(
+                    [
+                        d,
+                        f"{om:.6g}",
+                        int(r.period[i]),
+                        int(r.points[i]),
+                        f"{np.min(te):.6g}" if ok else "nan",
+                        f"{np.max(te):.6g}" if ok else "nan",
+                    ]
+                )
     plot_bifurcation(res, args.out / "bifurcation.png")
     plot_waterfall(res, args.out / "waterfall.png")
-    print(f"{len(omegas)} frequencies x {len(directions)} direction(s) in {elapsed:.1f} s; wrote "
-          f"{args.out / 'bifurcation.png'}, waterfall.png, bifurcation.npz, bifurcation.csv")
+    print(
+        f"{len(omegas)} frequencies x {len(directions)} direction(s) in {elapsed:.1f} s; wrote "
+        f"{args.out / 'bifurcation.png'}, waterfall.png, bifurcation.npz, bifurcation.csv"
+    )
     return 0
 
 
@@ -168,8 +223,14 @@ def _classify(args: argparse.Namespace, params: GearParams) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     results = []
     for om in omegas:
-        res, data = classify(params, float(om), burn_in_periods=args.burn_in_periods, n_points=args.points,
-                             substeps=args.substeps, return_data=True)
+        res, data = classify(
+            params,
+            float(om),
+            burn_in_periods=args.burn_in_periods,
+            n_points=args.points,
+            substeps=args.substeps,
+            return_data=True,
+        )
         results.append(res.to_dict())
         if not args.json:
             print(res.summary(), flush=True)

@@ -38,8 +38,11 @@ SENSOR_NAMES = tuple(SENSOR_CODES)  # x1..y2 displacement (b_c), vx1.. velocity,
 
 def check_number(name: str, v: Any, lo: float, hi: float) -> float:
     """``float(v)`` if ``v`` is a real finite number in ``[lo, hi]``, else ``ValueError`` naming ``name``."""
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
-            math.isfinite(v) and lo <= v <= hi):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float, np.integer, np.floating))
+        or not (math.isfinite(v) and lo <= v <= hi)
+    ):
         raise ValueError(f"{name} = {v!r} is invalid: it must be a finite number in [{lo:g}, {hi:g}]")
     return float(v)
 
@@ -107,14 +110,14 @@ class EnvConfig:
         try:
             w_e, w_u = (float(w) for w in self.reward_weights)
         except (TypeError, ValueError):
-            raise ValueError(f"reward_weights = {self.reward_weights!r} is invalid: "
-                             "give two numbers (w_e, w_u)") from None
+            raise ValueError(
+                f"reward_weights = {self.reward_weights!r} is invalid: give two numbers (w_e, w_u)"
+            ) from None
         if not (math.isfinite(w_e) and math.isfinite(w_u) and w_e >= 0 and w_u >= 0):
             raise ValueError(f"reward_weights = {self.reward_weights!r} is invalid: both must be finite and >= 0")
         s(self, "reward_weights", (w_e, w_u))
         s(self, "burn_in_periods", check_integer("burn_in_periods", self.burn_in_periods, 0, 10**6))
-        s(self, "initial_perturbation",
-          check_number("initial_perturbation", self.initial_perturbation, 0.0, 10.0))
+        s(self, "initial_perturbation", check_number("initial_perturbation", self.initial_perturbation, 0.0, 10.0))
 
     # -- derived and converted ---------------------------------------------------------------
     @classmethod
@@ -126,16 +129,16 @@ class EnvConfig:
         """Build from keyword settings; an unknown name raises ``ValueError`` listing the known ones."""
         unknown = set(settings) - set(cls.field_names())
         if unknown:
-            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: "
-                             f"allowed are {list(cls.field_names())}")
+            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: allowed are {list(cls.field_names())}")
         return cls(**settings)
 
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with ``changes`` (validated like the constructor)."""
         unknown = set(changes) - set(self.field_names())
         if unknown:
-            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: "
-                             f"allowed are {list(self.field_names())}")
+            raise ValueError(
+                f"unknown environment setting(s) {sorted(unknown)}: allowed are {list(self.field_names())}"
+            )
         return dataclasses.replace(self, **changes)
 
     def to_kwargs(self) -> dict[str, Any]:

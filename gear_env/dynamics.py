@@ -356,8 +356,9 @@ class GearSystem:
         Control samples per mesh period and RK4 steps per sample.
     """
 
-    def __init__(self, params: GearParams | None, excitation_frequency: float, samples_per_mesh: int,
-                 substeps: int) -> None:
+    def __init__(
+        self, params: GearParams | None, excitation_frequency: float, samples_per_mesh: int, substeps: int
+    ) -> None:
         self.params = params if params is not None else GearParams()
         if not isinstance(self.params, GearParams):
             raise ValueError(f"params must be a GearParams, got {type(params).__name__}")
@@ -401,8 +402,9 @@ class GearSystem:
     def phase_of_step(self, step: int) -> float:
         return float(self.grid[step % self.steps_per_mesh])
 
-    def run(self, x: np.ndarray, n_samples: int, step: int = 0, forces: np.ndarray | None = None,
-            record: bool = True) -> tuple[np.ndarray, np.ndarray, int, int]:
+    def run(
+        self, x: np.ndarray, n_samples: int, step: int = 0, forces: np.ndarray | None = None, record: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, int, int]:
         """Roll out ``n_samples``; returns ``(final_state, record, step, status)``.
 
         ``record`` rows are states at the end of each sample (fewer rows if it diverged).
@@ -415,8 +417,7 @@ class GearSystem:
             if f.shape != (n_samples, 4):
                 raise ValueError(f"forces must have shape ({n_samples}, 4), got {f.shape}")
         rec = np.empty((n_samples if record else 0, N_STATE))
-        step, n_done, status = rollout(x, int(step), int(n_samples), self.substeps, f, self.p,
-                                       self.grid, rec)
+        step, n_done, status = rollout(x, int(step), int(n_samples), self.substeps, f, self.p, self.grid, rec)
         return x, rec[:n_done] if record else rec, step, status
 
     def burn_in(self, burn_in_periods: int, x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
@@ -434,9 +435,18 @@ class GearSystem:
 # -- sensors ----------------------------------------------------------------------------------
 # Codes of the signals a sensor can read; displacements are about the loaded static position.
 SENSOR_CODES = {
-    "x1": 0, "y1": 1, "x2": 2, "y2": 3,  # bearing displacements, m
-    "vx1": 4, "vy1": 5, "vx2": 6, "vy2": 7,  # bearing velocities, m/s
-    "ax1": 8, "ay1": 9, "ax2": 10, "ay2": 11,  # bearing accelerations, m/s^2
+    "x1": 0,
+    "y1": 1,
+    "x2": 2,
+    "y2": 3,  # bearing displacements, m
+    "vx1": 4,
+    "vy1": 5,
+    "vx2": 6,
+    "vy2": 7,  # bearing velocities, m/s
+    "ax1": 8,
+    "ay1": 9,
+    "ax2": 10,
+    "ay2": 11,  # bearing accelerations, m/s^2
     "te": 12,  # dynamic transmission error Y minus its static value b_h + F0/k_mean, m
 }
 # Power of time in the unit of each code: the dimensionless value is SI / (b_c omega_n^power).

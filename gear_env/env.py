@@ -28,8 +28,13 @@ def starting_state(system: GearSystem, burn_in_periods: int) -> tuple[np.ndarray
     Cached per (parameters, frequency, sampling, burn-in) so that ``reset`` is fast.
     Returns a copy of ``(state, step_counter)``.
     """
-    key = (json.dumps(system.params.to_dict(), sort_keys=True), system.omega,
-           system.samples_per_mesh, system.substeps, int(burn_in_periods))
+    key = (
+        json.dumps(system.params.to_dict(), sort_keys=True),
+        system.omega,
+        system.samples_per_mesh,
+        system.substeps,
+        int(burn_in_periods),
+    )
     if key not in _START_CACHE:
         _START_CACHE[key] = system.burn_in(int(burn_in_periods))
     x, step = _START_CACHE[key]
@@ -165,8 +170,7 @@ class GearVibrationEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-    def __init__(self, config: EnvConfig | None = None, *, render_mode: str | None = None,
-                 **settings: Any) -> None:
+    def __init__(self, config: EnvConfig | None = None, *, render_mode: str | None = None, **settings: Any) -> None:
         if config is None:
             config = EnvConfig.from_kwargs(**settings)
         elif not isinstance(config, EnvConfig):
@@ -200,11 +204,22 @@ class GearVibrationEnv(gym.Env):
         codes = np.array([SENSOR_CODES[s] for s in self.sensors], dtype=np.int64)
         wn, bc = params.natural_frequency, params.displacement_scale
         scale = np.array([bc * wn ** int(SENSOR_TIME_POWER[c]) for c in codes])
-        zero = np.concatenate([self.system.bearing_equilibrium(),
-                               [params.mesh.half_backlash + params.static_deflection]])
+        zero = np.concatenate(
+            [self.system.bearing_equilibrium(), [params.mesh.half_backlash + params.static_deflection]]
+        )
         # the plant state record: lent to the controllers' compiled closed loop as ``env.plant``
-        self.plant = PlantState.build(self.system.p, self.system.grid, self.system.substeps, act_idx,
-                                      self.force_limit, codes, zero, scale, self.harmonics, self.actuator_delay)
+        self.plant = PlantState.build(
+            self.system.p,
+            self.system.grid,
+            self.system.substeps,
+            act_idx,
+            self.force_limit,
+            codes,
+            zero,
+            scale,
+            self.harmonics,
+            self.actuator_delay,
+        )
         self._history: list[np.ndarray] = []
         self._renderer = None
 
@@ -263,8 +278,10 @@ class GearVibrationEnv(gym.Env):
             raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
         unknown = set(options) - {"initial_state", "initial_perturbation"}
         if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}: "
-                             "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'")
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}: "
+                "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'"
+            )
         pert = self.initial_perturbation
         if "initial_perturbation" in options:
             pert = check_number("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
@@ -302,7 +319,7 @@ class GearVibrationEnv(gym.Env):
             plant.noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=plant.noise.shape[0])
         div, mse, effort = plant_step(plant, a)
         w_e, w_u = self.reward_weights
-        reward = -OBS_BOUND**2 * w_e if div else -w_e * mse
+        reward = -(OBS_BOUND**2) * w_e if div else -w_e * mse
         if w_u:
             reward -= w_u * effort
         if self.render_mode is not None:
@@ -345,8 +362,10 @@ class GearVibrationEnv(gym.Env):
 def _signature():
     import inspect
 
-    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
-              inspect.Parameter("config", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)]
+    params = [
+        inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+        inspect.Parameter("config", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None),
+    ]
     defaults = EnvConfig()
     for name in EnvConfig.field_names():
         params.append(inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=getattr(defaults, name)))

@@ -116,23 +116,22 @@ def final_window(x: np.ndarray, window: int, n_requested: int | None = None) -> 
     n = x.shape[0] if n_requested is None else int(n_requested)
     if window > n:
         raise ValueError(f"window = {window} is longer than the episode ({n} samples)")
-    return x[n - window:n]
+    return x[n - window : n]
 
 
-def first_sensor_rms_change_db(observations: np.ndarray, reference: np.ndarray, window: int,
-                               ac: bool = True) -> float:
+def first_sensor_rms_change_db(observations: np.ndarray, reference: np.ndarray, window: int, ac: bool = True) -> float:
     """RMS change (dB) of the first sensor (column 0) over the final ``window`` samples."""
     return rms_change_db(final_window(observations, window)[:, 0], final_window(reference, window)[:, 0], ac)
 
 
-def all_sensors_rms_change_db(observations: np.ndarray, reference: np.ndarray, window: int,
-                              ac: bool = True) -> float:
+def all_sensors_rms_change_db(observations: np.ndarray, reference: np.ndarray, window: int, ac: bool = True) -> float:
     """RMS change (dB) of all sensors pooled (each its own mean removed when ``ac``), final ``window``."""
     return rms_change_db(final_window(observations, window), final_window(reference, window), ac)
 
 
-def per_sensor_rms_change_db(observations: np.ndarray, reference: np.ndarray, window: int,
-                             ac: bool = True) -> list[float]:
+def per_sensor_rms_change_db(
+    observations: np.ndarray, reference: np.ndarray, window: int, ac: bool = True
+) -> list[float]:
     """RMS change (dB) of each sensor over the final ``window`` samples."""
     c = rms_per_channel(final_window(observations, window), ac)
     r = rms_per_channel(final_window(reference, window), ac)
@@ -150,7 +149,7 @@ def group_rms(x: np.ndarray, n_groups: int, n_requested: int, ac: bool = True) -
     for g in range(n_groups):
         lo = g * size
         hi = n_requested if g == n_groups - 1 else lo + size
-        seg = x[lo:min(hi, x.shape[0])]
+        seg = x[lo : min(hi, x.shape[0])]
         if seg.shape[0] > 0:
             out[g] = rms(seg, ac)
     return out
@@ -195,12 +194,12 @@ def mesh_spectrum_stats(x: np.ndarray, samples_per_mesh: int, n_harmonics: int) 
     periods = x.shape[0] / samples_per_mesh
     out: dict[str, float] = {}
     masked = np.zeros(a.shape[0], dtype=bool)
-    masked[:SIDE_BINS + 1] = True
+    masked[: SIDE_BINS + 1] = True
     for h in range(1, n_harmonics + 1):
         k = int(round(h * periods))
         if k < a.shape[0]:
             out[f"harmonic{h}_amplitude"] = float(a[k])
-            masked[max(0, k - SIDE_BINS):k + SIDE_BINS + 1] = True
+            masked[max(0, k - SIDE_BINS) : k + SIDE_BINS + 1] = True
         else:
             out[f"harmonic{h}_amplitude"] = math.nan
     rest = a[1:]

@@ -42,27 +42,21 @@ __all__ = [
 
 
 def load_toml(text: str, source: str = "<string>") -> dict[str, Any]:
-    """Parse TOML: ``tomllib`` (Python >= 3.11), else the ``tomli`` package it came from.
+    """Parse TOML with ``tomllib`` (the project requires Python >= 3.11).
 
-    Raises ``ValueError`` naming ``source`` when neither is available (Python 3.10 without
-    ``pip install tomli``) or the text is not valid TOML.
+    Raises ``ValueError`` naming ``source`` when the text is not valid TOML.
     """
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        try:
-            import tomli as tomllib
-        except ModuleNotFoundError:
-            raise ValueError(f"reading {source} needs Python >= 3.11 or the tomli package "
-                             "(pip install tomli); JSON works everywhere") from None
+    import tomllib
+
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{source} is not valid TOML: {exc}") from None
+        raise ValueError(f"{source} is not valid TOML: {' '.join(str(exc).split())}") from None
 
 
-def _check(name: str, value: float, low: float, high: float, *, low_open: bool = False,
-           high_open: bool = False) -> None:
+def _check(
+    name: str, value: float, low: float, high: float, *, low_open: bool = False, high_open: bool = False
+) -> None:
     """Raise ``ValueError`` naming ``name`` unless ``value`` lies in the stated range."""
     ok = isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(float(value))
     if ok:
@@ -71,9 +65,7 @@ def _check(name: str, value: float, low: float, high: float, *, low_open: bool =
     if not ok:
         lb = "(" if low_open else "["
         rb = ")" if high_open else "]"
-        raise ValueError(
-            f"{name} = {value!r} is invalid: it must be a finite number in {lb}{low:g}, {high:g}{rb}"
-        )
+        raise ValueError(f"{name} = {value!r} is invalid: it must be a finite number in {lb}{low:g}, {high:g}{rb}")
 
 
 @dataclass(frozen=True)
@@ -259,12 +251,37 @@ class ExcitationParams:
 
 # Layout of the flat float64 vector handed to the compiled kernels (index by name).
 KERNEL_LAYOUT = (
-    "Im", "m1", "I1", "m2", "I2", "IT",
-    "rb1", "rb2", "kp", "cm", "bh", "smooth", "tip_ratio", "cm_separated",
-    "kb", "cb1", "cb2", "bm",
-    "kt1", "ct1", "kt2", "ct2",
-    "Tm", "TT", "mu", "e0",
-    "L0", "pb", "asin", "pitch_arm", "eps",
+    "Im",
+    "m1",
+    "I1",
+    "m2",
+    "I2",
+    "IT",
+    "rb1",
+    "rb2",
+    "kp",
+    "cm",
+    "bh",
+    "smooth",
+    "tip_ratio",
+    "cm_separated",
+    "kb",
+    "cb1",
+    "cb2",
+    "bm",
+    "kt1",
+    "ct1",
+    "kt2",
+    "ct2",
+    "Tm",
+    "TT",
+    "mu",
+    "e0",
+    "L0",
+    "pb",
+    "asin",
+    "pitch_arm",
+    "eps",
     "T_mesh",
 )
 
@@ -309,8 +326,7 @@ class GearParams:
     @property
     def mesh_damping(self) -> float:
         """``c_m = 2 zeta sqrt(k_mean m_e)`` (N s/m), shared by the pairs in contact."""
-        return 2.0 * self.mesh.damping_ratio * math.sqrt(
-            self.mean_mesh_stiffness * self.geometry.equivalent_mass)
+        return 2.0 * self.mesh.damping_ratio * math.sqrt(self.mean_mesh_stiffness * self.geometry.equivalent_mass)
 
     def mesh_frequency(self, excitation_frequency: float) -> float:
         """Mesh frequency in Hz for the dimensionless excitation frequency ``Omega``."""
@@ -324,10 +340,17 @@ class GearParams:
         i_eq2 = g.inertia_gear * s.inertia_load / (g.inertia_gear + s.inertia_load)
         f0 = self.load.mean_mesh_force
         vals = {
-            "Im": s.inertia_motor, "m1": g.mass_pinion, "I1": g.inertia_pinion,
-            "m2": g.mass_gear, "I2": g.inertia_gear, "IT": s.inertia_load,
-            "rb1": g.base_radius_pinion, "rb2": g.base_radius_gear,
-            "kp": self.mesh.pair_stiffness, "cm": self.mesh_damping, "bh": self.mesh.half_backlash,
+            "Im": s.inertia_motor,
+            "m1": g.mass_pinion,
+            "I1": g.inertia_pinion,
+            "m2": g.mass_gear,
+            "I2": g.inertia_gear,
+            "IT": s.inertia_load,
+            "rb1": g.base_radius_pinion,
+            "rb2": g.base_radius_gear,
+            "kp": self.mesh.pair_stiffness,
+            "cm": self.mesh_damping,
+            "bh": self.mesh.half_backlash,
             "smooth": {"rectangular": 0.0, "smooth": 1.0, "constant": 2.0}[self.mesh.stiffness_profile],
             "tip_ratio": self.mesh.smooth_tip_ratio,
             "cm_separated": 1.0 if self.mesh.damping_when_separated else 0.0,
@@ -335,13 +358,19 @@ class GearParams:
             "cb1": 2.0 * b.damping_ratio * math.sqrt(b.stiffness * g.mass_pinion),
             "cb2": 2.0 * b.damping_ratio * math.sqrt(b.stiffness * g.mass_gear),
             "bm": b.clearance,
-            "kt1": s.stiffness, "ct1": 2.0 * s.damping_ratio * math.sqrt(s.stiffness * i_eq1),
-            "kt2": s.stiffness, "ct2": 2.0 * s.damping_ratio * math.sqrt(s.stiffness * i_eq2),
-            "Tm": f0 * g.base_radius_pinion, "TT": f0 * g.base_radius_gear,
-            "mu": self.friction.coefficient, "e0": self.transmission_error_amplitude,
-            "L0": g.contact_start, "pb": g.base_pitch,
+            "kt1": s.stiffness,
+            "ct1": 2.0 * s.damping_ratio * math.sqrt(s.stiffness * i_eq1),
+            "kt2": s.stiffness,
+            "ct2": 2.0 * s.damping_ratio * math.sqrt(s.stiffness * i_eq2),
+            "Tm": f0 * g.base_radius_pinion,
+            "TT": f0 * g.base_radius_gear,
+            "mu": self.friction.coefficient,
+            "e0": self.transmission_error_amplitude,
+            "L0": g.contact_start,
+            "pb": g.base_pitch,
             "asin": g.centre_distance * math.sin(g.pressure_angle),
-            "pitch_arm": g.pitch_point_arm, "eps": g.contact_ratio,
+            "pitch_arm": g.pitch_point_arm,
+            "eps": g.contact_ratio,
             "T_mesh": 1.0 / self.mesh_frequency(excitation_frequency),
         }
         return np.array([vals[k] for k in KERNEL_LAYOUT], dtype=np.float64)
@@ -384,8 +413,7 @@ class GearParams:
             if len(parts) != 2 or parts[0] not in data or not isinstance(data[parts[0]], dict):
                 raise ValueError(f"unknown parameter {dotted!r}: use 'group.field', e.g. 'bearing.stiffness'")
             if parts[1] not in data[parts[0]]:
-                raise ValueError(
-                    f"unknown parameter {dotted!r}; fields of {parts[0]!r}: {sorted(data[parts[0]])}")
+                raise ValueError(f"unknown parameter {dotted!r}; fields of {parts[0]!r}: {sorted(data[parts[0]])}")
             data[parts[0]][parts[1]] = value
         return GearParams.from_dict(data)
 

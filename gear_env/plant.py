@@ -65,13 +65,26 @@ class PlantState(NamedTuple):
     def build(cls, p, grid, substeps, act_idx, force_limit, codes, zero, scale, harmonics, actuator_delay):
         """Fresh state arrays for the given plant and instruments (all zero)."""
         K, J = len(codes), len(act_idx)
-        return cls(np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(grid, dtype=np.float64),
-                   int(substeps), np.asarray(act_idx, dtype=np.int64), float(force_limit),
-                   np.asarray(codes, dtype=np.int64), np.ascontiguousarray(zero, dtype=np.float64),
-                   np.ascontiguousarray(scale, dtype=np.float64), int(harmonics), np.zeros(N_STATE),
-                   np.zeros(3, dtype=np.int64), np.zeros((int(actuator_delay) + 1, J)), np.zeros(K), np.zeros(4),
-                   np.zeros(K), np.zeros(K + 2 * int(harmonics), dtype=np.float32), np.zeros(1),
-                   np.empty((5, N_STATE)))
+        return cls(
+            np.ascontiguousarray(p, dtype=np.float64),
+            np.ascontiguousarray(grid, dtype=np.float64),
+            int(substeps),
+            np.asarray(act_idx, dtype=np.int64),
+            float(force_limit),
+            np.asarray(codes, dtype=np.int64),
+            np.ascontiguousarray(zero, dtype=np.float64),
+            np.ascontiguousarray(scale, dtype=np.float64),
+            int(harmonics),
+            np.zeros(N_STATE),
+            np.zeros(3, dtype=np.int64),
+            np.zeros((int(actuator_delay) + 1, J)),
+            np.zeros(K),
+            np.zeros(4),
+            np.zeros(K),
+            np.zeros(K + 2 * int(harmonics), dtype=np.float32),
+            np.zeros(1),
+            np.empty((5, N_STATE)),
+        )
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -153,8 +166,18 @@ def plant_step(plant, action):
     sensor values of the new sample, also on the sample that diverges.
     """
     effort = _apply_action(plant, action)
-    step, div = sample_step(plant.x, plant.clock[CLOCK_STEP], plant.substeps, plant.u4, plant.p, plant.grid,
-                            plant.codes, plant.zero, plant.work, plant.sensors)
+    step, div = sample_step(
+        plant.x,
+        plant.clock[CLOCK_STEP],
+        plant.substeps,
+        plant.u4,
+        plant.p,
+        plant.grid,
+        plant.codes,
+        plant.zero,
+        plant.work,
+        plant.sensors,
+    )
     plant.clock[CLOCK_STEP] = step
     plant.clock[CLOCK_SAMPLE] += 1
     if div:

@@ -23,8 +23,9 @@ def switching_phases(system: GearSystem) -> list[float]:
     return sorted({0.0, 1.0, *moved.tolist()})
 
 
-def reference_rollout(system: GearSystem, x0: np.ndarray, n_periods: int, samples_per_mesh: int,
-                      rtol: float = 1e-12, atol: float = 1e-15) -> np.ndarray:
+def reference_rollout(
+    system: GearSystem, x0: np.ndarray, n_periods: int, samples_per_mesh: int, rtol: float = 1e-12, atol: float = 1e-15
+) -> np.ndarray:
     """States at ``samples_per_mesh`` equally spaced instants per mesh period (after each one).
 
     Starts at mesh phase 0; returns shape ``(n_periods * samples_per_mesh, 16)``, rigid
@@ -52,7 +53,7 @@ def reference_rollout(system: GearSystem, x0: np.ndarray, n_periods: int, sample
             t_eval = np.append(inside if at_end else np.append(inside, b), []) * T
             sol = solve_ivp(f, (a * T, b * T), x, method="DOP853", rtol=rtol, atol=atol, t_eval=t_eval)
             n_in = inside.size
-            out[row:row + n_in] = sol.y.T[:n_in]
+            out[row : row + n_in] = sol.y.T[:n_in]
             row += n_in
             x = sol.y[:, -1].copy()
     for r in out:

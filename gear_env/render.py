@@ -57,8 +57,12 @@ def render_frame(rd: Renderer, env) -> np.ndarray:
     for (cx, cy), f in zip((c1, c2), (env.plant.u4[1], env.plant.u4[3]), strict=True):
         ax.plot([cx], [cy], "k+", ms=8)
         if f:
-            ax.annotate("", xy=(cx, cy + 20 * f / env.force_limit), xytext=(cx, cy),
-                        arrowprops={"arrowstyle": "->", "color": "red"})
+            ax.annotate(
+                "",
+                xy=(cx, cy + 20 * f / env.force_limit),
+                xytext=(cx, cy),
+                arrowprops={"arrowstyle": "->", "color": "red"},
+            )
     ax.set_xlim(-rd.a / 2 - rd.r1 - 10, rd.a / 2 + rd.r2 + 10)
     ax.set_ylim(-rd.r2 - 10, rd.r2 + 10)
     ax.set_title(f"Omega = {env.excitation_frequency:.2f}, sample {env.sample_index}", fontsize=8)

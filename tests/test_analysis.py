@@ -137,8 +137,9 @@ def test_bad_input():
 
 
 def test_sweep_continuation_and_directions():
-    res = bifurcation_sweep(DEFAULT_PARAMS, np.array([0.50, 0.52]), directions=("up", "down"),
-                            burn_in_periods=100, record=32, jobs=1)
+    res = bifurcation_sweep(
+        DEFAULT_PARAMS, np.array([0.50, 0.52]), directions=("up", "down"), burn_in_periods=100, record=32, jobs=1
+    )
     assert list(res["up"].excitation_frequencies) == [0.50, 0.52]
     assert list(res["down"].excitation_frequencies) == [0.52, 0.50]
     assert res["up"].poincare_te.shape == (2, 32)
@@ -169,8 +170,25 @@ def test_cli_bad_arguments(capsys):
 
 
 def test_cli_tiny_runs_write_files(tmp_path, capsys):
-    assert cli_main(["bifurcation", "--omega", "0.50:0.52:0.02", "--out", str(tmp_path), "--jobs", "1",
-                     "--burn-in-periods", "20", "--record", "16", "--no-progress"]) == 0
+    assert (
+        cli_main(
+            [
+                "bifurcation",
+                "--omega",
+                "0.50:0.52:0.02",
+                "--out",
+                str(tmp_path),
+                "--jobs",
+                "1",
+                "--burn-in-periods",
+                "20",
+                "--record",
+                "16",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     for name in ("bifurcation.png", "waterfall.png", "bifurcation.npz", "bifurcation.csv"):
         assert (tmp_path / name).stat().st_size > 0
     data = np.load(tmp_path / "bifurcation.npz")
@@ -178,8 +196,24 @@ def test_cli_tiny_runs_write_files(tmp_path, capsys):
     assert len((tmp_path / "bifurcation.csv").read_text().splitlines()) == 1 + 4
     params = tmp_path / "p.json"
     params.write_text('{"mesh": {"damping_ratio": 0.05}}')
-    assert cli_main(["classify", "--omega", "0.52", "--out", str(tmp_path), "--burn-in-periods", "200",
-                     "--points", "128", "--params", str(params)]) == 0
+    assert (
+        cli_main(
+            [
+                "classify",
+                "--omega",
+                "0.52",
+                "--out",
+                str(tmp_path),
+                "--burn-in-periods",
+                "200",
+                "--points",
+                "128",
+                "--params",
+                str(params),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "period-1" in out and (tmp_path / "state_0.52.png").stat().st_size > 0
     # the JSON keeps its published keys
@@ -229,9 +263,32 @@ def test_package_exports_the_public_api():
     assert all(hasattr(analysis, name) for name in analysis.__all__)
     assert callable(analysis.classify) and analysis.classify is analysis.classifier.classify
     # the names of the former single module gear_env/analysis.py
-    for name in ("SAMPLES_PER_MESH", "POINT_TOL", "PERIOD_MAX", "LYAP_TOL", "K_CHAOS", "elastic_matrix",
-                 "elastic_coordinates", "make_system", "twin_sections", "poincare_section", "lyapunov_exponent",
-                 "detect_period", "count_distinct", "sequence_spectrum", "rational_distance", "zero_one_test",
-                 "Classification", "classify", "classify_series", "BifurcationResult", "bifurcation_sweep",
-                 "parse_omega_range", "te_history", "plot_state", "plot_bifurcation", "plot_waterfall"):
+    for name in (
+        "SAMPLES_PER_MESH",
+        "POINT_TOL",
+        "PERIOD_MAX",
+        "LYAP_TOL",
+        "K_CHAOS",
+        "elastic_matrix",
+        "elastic_coordinates",
+        "make_system",
+        "twin_sections",
+        "poincare_section",
+        "lyapunov_exponent",
+        "detect_period",
+        "count_distinct",
+        "sequence_spectrum",
+        "rational_distance",
+        "zero_one_test",
+        "Classification",
+        "classify",
+        "classify_series",
+        "BifurcationResult",
+        "bifurcation_sweep",
+        "parse_omega_range",
+        "te_history",
+        "plot_state",
+        "plot_bifurcation",
+        "plot_waterfall",
+    ):
         assert name in analysis.__all__, name

@@ -50,10 +50,26 @@ def test_quick_run_writes_tables_report_and_figures(tmp_path, capsys):
         assert (out / name).is_file(), name
     rows = _rows(out)
     assert len(rows) == 2 * 2  # 2 controllers x 2 frequencies x 1 seed
-    for col in ("label", "frequency", "seed", "status", "rms_reduction_db", "rms_reduction_full_db",
-                "peak_reduction_db", "convergence_periods", "convergence_s", "control_rms", "control_peak",
-                "saturation_fraction", "diverged", "dte_rms_change_db", "mesh_force_rms_change_db",
-                "wall_s", "samples_per_s", "prepare_cost_samples"):
+    for col in (
+        "label",
+        "frequency",
+        "seed",
+        "status",
+        "rms_reduction_db",
+        "rms_reduction_full_db",
+        "peak_reduction_db",
+        "convergence_periods",
+        "convergence_s",
+        "control_rms",
+        "control_peak",
+        "saturation_fraction",
+        "diverged",
+        "dte_rms_change_db",
+        "mesh_force_rms_change_db",
+        "wall_s",
+        "samples_per_s",
+        "prepare_cost_samples",
+    ):
         assert col in rows[0], col
     assert all(r["status"] == "ok" for r in rows)
     ref = [r for r in rows if r["label"] == "test-zero"]
@@ -90,11 +106,12 @@ def test_reference_metrics_match_a_direct_computation(tmp_path):
     for name in ("test-zero", "test-feedback"):
         env = make_env(spec)
         rec = controllers.run_episode(controllers.make(name, env=env), env, spec.n_samples, 0)
-        x = rec.observations[-spec.final_window_samples:, 0]
+        x = rec.observations[-spec.final_window_samples :, 0]
         e[name] = np.sqrt(np.mean((x - x.mean()) ** 2))
     row = next(r for r in _rows(out) if r["label"] == "test-feedback")
-    assert float(row["rms_reduction_db"]) == pytest.approx(20 * math.log10(e["test-feedback"] / e["test-zero"]),
-                                                           abs=1e-9)
+    assert float(row["rms_reduction_db"]) == pytest.approx(
+        20 * math.log10(e["test-feedback"] / e["test-zero"]), abs=1e-9
+    )
 
 
 # -- resume -----------------------------------------------------------------------------------------------
@@ -123,14 +140,25 @@ def test_killed_and_resumed_run_equals_uninterrupted(tmp_path):
 
 
 def test_task_key_changes_with_any_setting():
-    tasks, _ = plan_run(quick=True, controllers=["test-zero"], frequencies="0.52", seeds=1, claims=False,
-                        plugins=[PLUGIN], reference="test-zero")
+    tasks, _ = plan_run(
+        quick=True,
+        controllers=["test-zero"],
+        frequencies="0.52",
+        seeds=1,
+        claims=False,
+        plugins=[PLUGIN],
+        reference="test-zero",
+    )
     t = tasks[0]
     from dataclasses import replace
 
-    keys = {t.key, replace(t, seed=1).key, replace(t, kwargs={"gain": 1.0}).key,
-            replace(t, spec=t.spec.with_(force_limit=1000.0)).key,
-            replace(t, spec=t.spec.with_(params={"bearing": {"stiffness": 6e8}})).key}
+    keys = {
+        t.key,
+        replace(t, seed=1).key,
+        replace(t, kwargs={"gain": 1.0}).key,
+        replace(t, spec=t.spec.with_(force_limit=1000.0)).key,
+        replace(t, spec=t.spec.with_(params={"bearing": {"stiffness": 6e8}})).key,
+    }
     assert len(keys) == 5
     assert replace(t, label="other", group="claims").key == t.key  # display fields are not configuration
 
@@ -139,8 +167,15 @@ def test_task_key_changes_with_any_setting():
 @pytest.mark.ray
 def test_ray_backend_equals_process_backend(tmp_path):
     ray = pytest.importorskip("ray")
-    tasks, _ = plan_run(quick=True, controllers=["test-zero", "test-feedback"], frequencies="0.52,2.49", seeds=1,
-                        claims=False, plugins=[PLUGIN], reference="test-zero")
+    tasks, _ = plan_run(
+        quick=True,
+        controllers=["test-zero", "test-feedback"],
+        frequencies="0.52,2.49",
+        seeds=1,
+        claims=False,
+        plugins=[PLUGIN],
+        reference="test-zero",
+    )
     ray.init(num_cpus=2, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
     try:
         by_ray = run_tasks(tasks, tmp_path / "ray", backend="ray", jobs=2, progress=False)
@@ -171,20 +206,23 @@ def test_missing_ray_gives_install_hint(monkeypatch):
 
 
 # -- bad arguments -----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("args, message", [
-    (["--controllers", "test-zero,no-such-controller"], "unknown controller"),
-    (["--frequencies", "abc"], "not a number"),
-    (["--frequencies", "0.01"], "frequency"),
-    (["--frequencies", "0.52,0.52"], "twice"),
-    (["--seeds", "0"], "seeds"),
-    (["--seeds", "1,-1"], "seed"),
-    (["--seeds", "x"], "not an integer"),
-    (["--jobs", "0"], "jobs"),
-    (["--address", "auto"], "--address is for the ray backend"),
-    (["--episode", "no_such_setting=3"], "unknown episode setting"),
-    (["--set", "step_size=3"], "CONTROLLER.KEY=VALUE"),
-    (["--set", "fxlms.step_size=3"], "not in this run"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--controllers", "test-zero,no-such-controller"], "unknown controller"),
+        (["--frequencies", "abc"], "not a number"),
+        (["--frequencies", "0.01"], "frequency"),
+        (["--frequencies", "0.52,0.52"], "twice"),
+        (["--seeds", "0"], "seeds"),
+        (["--seeds", "1,-1"], "seed"),
+        (["--seeds", "x"], "not an integer"),
+        (["--jobs", "0"], "jobs"),
+        (["--address", "auto"], "--address is for the ray backend"),
+        (["--episode", "no_such_setting=3"], "unknown episode setting"),
+        (["--set", "step_size=3"], "CONTROLLER.KEY=VALUE"),
+        (["--set", "fxlms.step_size=3"], "not in this run"),
+    ],
+)
 def test_bad_arguments_give_clear_errors(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as exc:
         main(["run", "--quick", "--out", str(tmp_path), "--controllers", "test-zero", *BASE, *args])
@@ -193,11 +231,25 @@ def test_bad_arguments_give_clear_errors(tmp_path, capsys, args, message):
 
 
 def test_bad_sweep_arguments(tmp_path, capsys):
-    for args, message in ((["--grid", "step_size"], "NAME=V1,V2"), (["--grid", "gain="], "no values"),
-                          (["--controller", "nope"], "unknown controller")):
+    for args, message in (
+        (["--grid", "step_size"], "NAME=V1,V2"),
+        (["--grid", "gain="], "no values"),
+        (["--controller", "nope"], "unknown controller"),
+    ):
         with pytest.raises(SystemExit):
-            main(["sweep", "--quick", "--out", str(tmp_path), "--controller", "test-feedback", *BASE[:4],
-                  "--no-progress", *args])
+            main(
+                [
+                    "sweep",
+                    "--quick",
+                    "--out",
+                    str(tmp_path),
+                    "--controller",
+                    "test-feedback",
+                    *BASE[:4],
+                    "--no-progress",
+                    *args,
+                ]
+            )
         assert message in capsys.readouterr().err
 
 
@@ -212,8 +264,10 @@ def test_help_on_every_subcommand(capsys):
 # -- sweeps ----------------------------------------------------------------------------------------------
 def test_sweep_from_config_file(tmp_path, capsys):
     cfg = tmp_path / "sweep.yaml"
-    cfg.write_text("controller: test-feedback\nfrequencies: [0.52]\nseeds: 1\n"
-                   "grid:\n  gain: [0.01, 0.1]\nepisode: {n_mesh_periods: 40}\n")
+    cfg.write_text(
+        "controller: test-feedback\nfrequencies: [0.52]\nseeds: 1\n"
+        "grid:\n  gain: [0.01, 0.1]\nepisode: {n_mesh_periods: 40}\n"
+    )
     out = tmp_path / "s"
     assert main(["sweep", "--config", str(cfg), "--out", str(out), "--jobs", "1", *BASE[:4], "--no-progress"]) == 0
     with open(out / "sweep_results.csv") as fh:
@@ -268,9 +322,17 @@ def _fake(values: dict[tuple[str, float], dict]):
 
 
 def _m(r=-20.0, conv=20.0, unstable=0, diverged=0, n=3, peak=-5.0, off=0.0, fq=1.0, growth=0.0):
-    return {"rms_reduction_db": r, "convergence_periods": conv, "unstable_n": unstable, "diverged_n": diverged,
-            "n": n, "peak_reduction_db": peak, "off_harmonic_change_db": off, "first_quarter_rms": fq,
-            "late_growth_db": growth}
+    return {
+        "rms_reduction_db": r,
+        "convergence_periods": conv,
+        "unstable_n": unstable,
+        "diverged_n": diverged,
+        "n": n,
+        "peak_reduction_db": peak,
+        "off_harmonic_change_db": off,
+        "first_quarter_rms": fq,
+        "late_growth_db": growth,
+    }
 
 
 def test_claim_verdicts_follow_the_numbers():
@@ -310,18 +372,40 @@ def test_plugin_file_must_exist(tmp_path):
 
 
 # the keys of EpisodeSpec.to_dict() go into every result's cache key and into run.json: they stay
-FLAT_KEYS = {"frequency", "n_mesh_periods", "burn_in_periods", "samples_per_mesh", "substeps", "force_limit",
-             "sensors", "actuators", "sensor_noise", "actuator_delay", "harmonics", "initial_perturbation",
-             "final_fraction", "n_groups", "params"}
+FLAT_KEYS = {
+    "frequency",
+    "n_mesh_periods",
+    "burn_in_periods",
+    "samples_per_mesh",
+    "substeps",
+    "force_limit",
+    "sensors",
+    "actuators",
+    "sensor_noise",
+    "actuator_delay",
+    "harmonics",
+    "initial_perturbation",
+    "final_fraction",
+    "n_groups",
+    "params",
+}
 
 
 def test_episode_spec_embeds_envconfig_and_keeps_its_flat_settings():
     from gear_bench.episodes import make_env
 
-    s = EpisodeSpec.from_dict({"frequency": 1.05, "force_limit": 2000.0, "sensors": ["y1"],
-                               "params": {"bearing": {"stiffness": 6e8}}, "n_mesh_periods": 50})
-    assert s.env == EnvConfig(excitation_frequency=1.05, force_limit=2000.0, sensors=("y1",),
-                              params={"bearing": {"stiffness": 6e8}})
+    s = EpisodeSpec.from_dict(
+        {
+            "frequency": 1.05,
+            "force_limit": 2000.0,
+            "sensors": ["y1"],
+            "params": {"bearing": {"stiffness": 6e8}},
+            "n_mesh_periods": 50,
+        }
+    )
+    assert s.env == EnvConfig(
+        excitation_frequency=1.05, force_limit=2000.0, sensors=("y1",), params={"bearing": {"stiffness": 6e8}}
+    )
     assert (s.frequency, s.n_mesh_periods, s.params) == (1.05, 50, {"bearing": {"stiffness": 6e8}})
     assert set(s.to_dict()) == FLAT_KEYS and EpisodeSpec.from_dict(s.to_dict()) == s
     assert set(EpisodeSpec().to_dict()) == FLAT_KEYS and EpisodeSpec().to_dict()["params"] == {}
@@ -329,9 +413,12 @@ def test_episode_spec_embeds_envconfig_and_keeps_its_flat_settings():
     assert s.with_(reward_weights=(1.0, 0.5)).to_dict()["reward_weights"] == [1.0, 0.5]  # only when not default
     env = make_env(s)
     assert env.config == s.env and env.force_limit == 2000.0
-    for bad, message in (({"no_such_setting": 1}, "unknown episode setting"),
-                         ({"frequency": 1.0, "excitation_frequency": 1.0}, "not both"),
-                         ({"force_limit": -1.0}, "force_limit"), ({"n_groups": 0}, "n_groups"),
-                         ({"n_mesh_periods": 1, "n_groups": 40}, "fewer than n_groups")):
+    for bad, message in (
+        ({"no_such_setting": 1}, "unknown episode setting"),
+        ({"frequency": 1.0, "excitation_frequency": 1.0}, "not both"),
+        ({"force_limit": -1.0}, "force_limit"),
+        ({"n_groups": 0}, "n_groups"),
+        ({"n_mesh_periods": 1, "n_groups": 40}, "fewer than n_groups"),
+    ):
         with pytest.raises(ValueError, match=message):
             EpisodeSpec.from_dict(bad)

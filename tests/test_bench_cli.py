@@ -28,7 +28,7 @@ BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-claims", "--no-pro
 TWO = ["--controllers", "test-zero,test-feedback", "--frequencies", "0.52", "--jobs", "1"]
 TIMING = {"wall_s", "samples_per_s", "prepare_wall_s", "make_wall_s", "prepare_cost_wall_s"}
 
-BROKEN_PLUGIN = '''
+BROKEN_PLUGIN = """
 import controllers
 from controllers import Controller
 
@@ -39,7 +39,7 @@ class Broken(Controller):
 
 
 controllers.register("test-broken", lambda env, **kw: Broken(len(env.unwrapped.actuators)))
-'''
+"""
 
 
 def _run(out: Path, *extra: str) -> int:
@@ -85,9 +85,27 @@ def test_failed_tasks_are_printed_and_give_exit_status_1(tmp_path, capsys):
     # every task fails
     plugin = tmp_path / "broken.py"
     plugin.write_text(BROKEN_PLUGIN)
-    status = main(["run", "--quick", "--out", str(tmp_path / "all"), "--plugin", str(plugin), "--reference",
-                   "test-broken", "--controllers", "test-broken", "--frequencies", "0.52", "--jobs", "1",
-                   "--no-claims", "--no-progress", "--no-figures"])
+    status = main(
+        [
+            "run",
+            "--quick",
+            "--out",
+            str(tmp_path / "all"),
+            "--plugin",
+            str(plugin),
+            "--reference",
+            "test-broken",
+            "--controllers",
+            "test-broken",
+            "--frequencies",
+            "0.52",
+            "--jobs",
+            "1",
+            "--no-claims",
+            "--no-progress",
+            "--no-figures",
+        ]
+    )
     assert status == 1
     assert "RuntimeError: this controller always fails" in capsys.readouterr().err
     # rebuilding the report of a folder with failures says so too
@@ -108,8 +126,17 @@ def test_console_script_exit_statuses(tmp_path):
     common = ["--quick", *BASE, "--frequencies", "0.52", "--jobs", "1"]
     ok = _console("run", "--out", str(tmp_path / "a"), "--controllers", "test-zero", *common, cwd=tmp_path)
     assert ok.returncode == 0, ok.stderr
-    failed = _console("run", "--out", str(tmp_path / "b"), "--controllers", "test-zero,test-feedback",
-                      "--set", "test-feedback.gain=abc", *common, cwd=tmp_path)
+    failed = _console(
+        "run",
+        "--out",
+        str(tmp_path / "b"),
+        "--controllers",
+        "test-zero,test-feedback",
+        "--set",
+        "test-feedback.gain=abc",
+        *common,
+        cwd=tmp_path,
+    )
     assert failed.returncode == 1 and "FAILED test-feedback" in failed.stderr
     cfg = tmp_path / "bad.yaml"
     cfg.write_text("controllers: 5\n")
@@ -135,6 +162,7 @@ def _edit_stats(change):
         res = json.loads(path.read_text())
         change(res)
         path.write_text(json.dumps(res))
+
     return damage
 
 
@@ -188,75 +216,91 @@ def test_damaged_cache_entry_is_reported_and_recomputed(intact_run, tmp_path, ca
 
 
 # -- --episode values ------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("item, key, value", [
-    ("sensors=y1", "sensors", ["y1"]),
-    ("sensors=y1, y2", "sensors", ["y1", "y2"]),
-    ("actuators=y2", "actuators", ["y2"]),
-    ('params={"bearing": {"stiffness": 6e8}}', "params", {"bearing": {"stiffness": 6e8}}),
-    ("n_mesh_periods=200", "n_mesh_periods", 200),
-    ("sensor_noise=0.01", "sensor_noise", 0.01),
-    ("force_limit=2000", "force_limit", 2000.0),
-])
+@pytest.mark.parametrize(
+    "item, key, value",
+    [
+        ("sensors=y1", "sensors", ["y1"]),
+        ("sensors=y1, y2", "sensors", ["y1", "y2"]),
+        ("actuators=y2", "actuators", ["y2"]),
+        ('params={"bearing": {"stiffness": 6e8}}', "params", {"bearing": {"stiffness": 6e8}}),
+        ("n_mesh_periods=200", "n_mesh_periods", 200),
+        ("sensor_noise=0.01", "sensor_noise", 0.01),
+        ("force_limit=2000", "force_limit", 2000.0),
+    ],
+)
 def test_episode_flag_values(item, key, value):
     assert opt.episode_from_cli([item]) == {key: value}
 
 
 def test_episode_list_reaches_the_spec():
-    _, manifest = plan_run(quick=True, controllers=["test-zero"], frequencies="0.52", claims=False,
-                           plugins=[PLUGIN], reference="test-zero", episode=opt.episode_from_cli(["sensors=y1"]))
+    _, manifest = plan_run(
+        quick=True,
+        controllers=["test-zero"],
+        frequencies="0.52",
+        claims=False,
+        plugins=[PLUGIN],
+        reference="test-zero",
+        episode=opt.episode_from_cli(["sensors=y1"]),
+    )
     assert manifest["spec"]["sensors"] == ["y1"]
 
 
-@pytest.mark.parametrize("item, message", [
-    ("final_fraction=abc", "--episode final_fraction: expected a finite number, got 'abc'"),
-    ("force_limit=nan", "--episode force_limit = 'nan' is not a finite number"),
-    ("n_mesh_periods=2.5", "--episode n_mesh_periods: expected an integer"),
-    ("n_mesh_periods=true", "--episode n_mesh_periods: expected an integer"),
-    ("sensors=y1,q", "--episode sensors: expected a non-empty comma-separated list"),
-    ("actuators=", "--episode actuators: expected a non-empty comma-separated list"),
-    ("params={bad", "--episode params: expected a JSON object"),
-    ("params=7", "--episode params: expected a mapping of gear-parameter overrides"),
-    ("params=[1]", "--episode params: expected a mapping of gear-parameter overrides"),
-    ('params={"nope": 1}', "--episode params: unknown parameter group 'nope'"),
-    ("no_such_setting=3", "unknown episode setting 'no_such_setting'"),
-    ("final_fraction", "write KEY=VALUE"),
-    ("final_fraction=2", "final_fraction = 2.0 is invalid"),
-])
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("final_fraction=abc", "--episode final_fraction: expected a finite number, got 'abc'"),
+        ("force_limit=nan", "--episode force_limit = 'nan' is not a finite number"),
+        ("n_mesh_periods=2.5", "--episode n_mesh_periods: expected an integer"),
+        ("n_mesh_periods=true", "--episode n_mesh_periods: expected an integer"),
+        ("sensors=y1,q", "--episode sensors: expected a non-empty comma-separated list"),
+        ("actuators=", "--episode actuators: expected a non-empty comma-separated list"),
+        ("params={bad", "--episode params: expected a JSON object"),
+        ("params=7", "--episode params: expected a mapping of gear-parameter overrides"),
+        ("params=[1]", "--episode params: expected a mapping of gear-parameter overrides"),
+        ('params={"nope": 1}', "--episode params: unknown parameter group 'nope'"),
+        ("no_such_setting=3", "unknown episode setting 'no_such_setting'"),
+        ("final_fraction", "write KEY=VALUE"),
+        ("final_fraction=2", "final_fraction = 2.0 is invalid"),
+    ],
+)
 def test_bad_episode_flags(tmp_path, capsys, item, message):
     err = _bad_exit(["run", "--quick", "--out", str(tmp_path), *BASE, *TWO, "--episode", item], capsys)
     assert message in err
 
 
 # -- config files ------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("text, message", [
-    ('controllers: !!python/object/apply:os.system ["touch PWNED"]\n', "is not valid YAML at line 1"),
-    ("controllers: [a, b\n", "is not valid YAML at line 2"),
-    ("controllers: {a: 1\n  b: 2\n", "is not valid YAML"),
-    ("- a\n- b\n", "must hold a mapping at the top level"),
-    ("nope: 1\n", "unknown key(s) ['nope']"),
-    ("episode: [1, 2]\n", "key episode: expected a mapping of episode settings"),
-    ("episode: {final_fraction: abc}\n", "key episode.final_fraction: expected a finite number, got 'abc'"),
-    ('episode: {force_limit: "abc"}\n', "key episode.force_limit: expected a finite number, got 'abc'"),
-    ("episode: {sensors: 5}\n", "key episode.sensors: expected a comma-separated string or a list of names"),
-    ("episode: {nope: 5}\n", "key episode: unknown episode setting(s) ['nope']"),
-    ("controllers: 5\n", "key controllers: expected a controller name, a list of names or a mapping"),
-    ("controllers: []\n", "key controllers: names no controller"),
-    ('controllers: ","\n', "key controllers: names no controller"),
-    ("controllers: {test-feedback: 7}\n", "key controllers.test-feedback: expected a mapping of keyword arguments"),
-    ("controllers: {test-feedback: {gain: .nan}}\n", "controllers.test-feedback.gain = nan is not a finite"),
-    ('claims: "maybe"\n', "key claims: expected true or false"),
-    ("quick: 2\n", "key quick: expected true or false"),
-    ("seeds: 1.0e+9\n", "key seeds = 1000000000.0: at most 1000 seeds"),
-    ("seeds: 1.0e9\n", "key seeds = '1.0e9': at most 1000 seeds"),  # YAML 1.1 reads this one as a string
-    ("seeds: [0, 1.0e+300]\n", "key seeds: seed 1e+300 is too large"),
-    ("seeds: abc\n", "key seeds: seed 'abc' is not an integer"),
-    ("frequencies: [true]\n", "key frequencies: expected a number"),
-    ("frequencies: 50\n", "key frequencies: frequency 50 is invalid"),
-    ("jobs: two\n", "key jobs: expected a positive number of workers"),
-    ("backend: spark\n", "key backend: expected one of ['joblib', 'ray']"),
-    ("plugins: 3\n", "key plugins: expected a comma-separated string or a list"),
-    ("reference: 3\n", "key reference: expected a non-empty string"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('controllers: !!python/object/apply:os.system ["touch PWNED"]\n', "is not valid YAML at line 1"),
+        ("controllers: [a, b\n", "is not valid YAML at line 2"),
+        ("controllers: {a: 1\n  b: 2\n", "is not valid YAML"),
+        ("- a\n- b\n", "must hold a mapping at the top level"),
+        ("nope: 1\n", "unknown key(s) ['nope']"),
+        ("episode: [1, 2]\n", "key episode: expected a mapping of episode settings"),
+        ("episode: {final_fraction: abc}\n", "key episode.final_fraction: expected a finite number, got 'abc'"),
+        ('episode: {force_limit: "abc"}\n', "key episode.force_limit: expected a finite number, got 'abc'"),
+        ("episode: {sensors: 5}\n", "key episode.sensors: expected a comma-separated string or a list of names"),
+        ("episode: {nope: 5}\n", "key episode: unknown episode setting(s) ['nope']"),
+        ("controllers: 5\n", "key controllers: expected a controller name, a list of names or a mapping"),
+        ("controllers: []\n", "key controllers: names no controller"),
+        ('controllers: ","\n', "key controllers: names no controller"),
+        ("controllers: {test-feedback: 7}\n", "key controllers.test-feedback: expected a mapping of keyword arguments"),
+        ("controllers: {test-feedback: {gain: .nan}}\n", "controllers.test-feedback.gain = nan is not a finite"),
+        ('claims: "maybe"\n', "key claims: expected true or false"),
+        ("quick: 2\n", "key quick: expected true or false"),
+        ("seeds: 1.0e+9\n", "key seeds = 1000000000.0: at most 1000 seeds"),
+        ("seeds: 1.0e9\n", "key seeds = '1.0e9': at most 1000 seeds"),  # YAML 1.1 reads this one as a string
+        ("seeds: [0, 1.0e+300]\n", "key seeds: seed 1e+300 is too large"),
+        ("seeds: abc\n", "key seeds: seed 'abc' is not an integer"),
+        ("frequencies: [true]\n", "key frequencies: expected a number"),
+        ("frequencies: 50\n", "key frequencies: frequency 50 is invalid"),
+        ("jobs: two\n", "key jobs: expected a positive number of workers"),
+        ("backend: spark\n", "key backend: expected one of ['joblib', 'ray']"),
+        ("plugins: 3\n", "key plugins: expected a comma-separated string or a list"),
+        ("reference: 3\n", "key reference: expected a non-empty string"),
+    ],
+)
 def test_bad_config_file_is_one_line_naming_file_and_key(tmp_path, capsys, monkeypatch, text, message):
     cfg = tmp_path / "bench.yaml"
     cfg.write_text(text)
@@ -267,11 +311,14 @@ def test_bad_config_file_is_one_line_naming_file_and_key(tmp_path, capsys, monke
     assert not (tmp_path / "PWNED").exists()  # yaml.safe_load: the tag is refused, never executed
 
 
-@pytest.mark.parametrize("suffix, text, message", [
-    (".toml", "controllers = \n", "is not valid TOML"),
-    (".toml", "claims = 'sometimes'\n", "key claims: expected true or false"),
-    (".json", "{}", "use a .yaml, .yml or .toml file"),
-])
+@pytest.mark.parametrize(
+    "suffix, text, message",
+    [
+        (".toml", "controllers = \n", "is not valid TOML"),
+        (".toml", "claims = 'sometimes'\n", "key claims: expected true or false"),
+        (".json", "{}", "use a .yaml, .yml or .toml file"),
+    ],
+)
 def test_bad_toml_and_other_files(tmp_path, capsys, suffix, text, message):
     cfg = tmp_path / f"bench{suffix}"
     cfg.write_text(text)
@@ -279,14 +326,17 @@ def test_bad_toml_and_other_files(tmp_path, capsys, suffix, text, message):
     assert "bench" + suffix in err and message in err
 
 
-@pytest.mark.parametrize("text, message", [
-    ("grid: 5\n", "key grid: expected a mapping parameter -> list of values"),
-    ("grid: {gain: []}\n", "key grid.gain: expected a non-empty list of values"),
-    ("grid: {gain: [0.1, .inf]}\n", "key grid.gain = inf is not a finite number"),
-    ("fixed: {gain: .nan}\n", "key fixed.gain = nan is not a finite number"),
-    ("fixed: [1]\n", "key fixed: expected a mapping of keyword arguments"),
-    ("controller: [a]\n", "key controller: expected a non-empty string"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("grid: 5\n", "key grid: expected a mapping parameter -> list of values"),
+        ("grid: {gain: []}\n", "key grid.gain: expected a non-empty list of values"),
+        ("grid: {gain: [0.1, .inf]}\n", "key grid.gain = inf is not a finite number"),
+        ("fixed: {gain: .nan}\n", "key fixed.gain = nan is not a finite number"),
+        ("fixed: [1]\n", "key fixed: expected a mapping of keyword arguments"),
+        ("controller: [a]\n", "key controller: expected a non-empty string"),
+    ],
+)
 def test_bad_sweep_config(tmp_path, capsys, text, message):
     cfg = tmp_path / "sweep.yaml"
     cfg.write_text(text)
@@ -295,10 +345,23 @@ def test_bad_sweep_config(tmp_path, capsys, text, message):
 
 
 # -- booleans, controller lists, seeds ----------------------------------------------------------------------------
-@pytest.mark.parametrize("value, expected", [
-    (True, True), (False, False), ("true", True), ("false", False), ("False", False), ("yes", True),
-    ("no", False), ("1", True), ("0", False), (1, True), (0, False), (" TRUE ", True),
-])
+@pytest.mark.parametrize(
+    "value, expected",
+    [
+        (True, True),
+        (False, False),
+        ("true", True),
+        ("false", False),
+        ("False", False),
+        ("yes", True),
+        ("no", False),
+        ("1", True),
+        ("0", False),
+        (1, True),
+        (0, False),
+        (" TRUE ", True),
+    ],
+)
 def test_booleans(value, expected):
     assert opt.as_bool(value, "claims") is expected
 
@@ -321,16 +384,19 @@ def test_empty_controller_list_is_an_error(tmp_path, capsys, value):
     assert "--controllers: names no controller" in err
 
 
-@pytest.mark.parametrize("value, message", [
-    ("1e9", "at most 1000 seeds"),
-    ("1e300", "at most 1000 seeds"),
-    ("1001", "at most 1000 seeds"),
-    ("0,1e300", "seed '1e300' is too large"),
-    ("0,4294967296", "seed '4294967296' is too large"),
-    ("inf", "not an integer"),
-    ("0,nan", "not an integer"),
-    (",".join(str(i) for i in range(1001)), "1001 seeds listed"),
-])
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("1e9", "at most 1000 seeds"),
+        ("1e300", "at most 1000 seeds"),
+        ("1001", "at most 1000 seeds"),
+        ("0,1e300", "seed '1e300' is too large"),
+        ("0,4294967296", "seed '4294967296' is too large"),
+        ("inf", "not an integer"),
+        ("0,nan", "not an integer"),
+        (",".join(str(i) for i in range(1001)), "1001 seeds listed"),
+    ],
+)
 def test_seeds_are_bounded(tmp_path, capsys, value, message):
     err = _bad_exit(["run", "--quick", "--out", str(tmp_path), *BASE, *TWO[:2], "--seeds", value], capsys)
     assert "--seeds" in err and message in err
@@ -344,15 +410,18 @@ def test_seed_bounds_allow_the_extremes():
 # -- non-finite values ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("value", ["nan", "NaN", "inf", "-inf", "Infinity", "-Infinity", "1e999", "[1, NaN]"])
 def test_non_finite_set_values_are_rejected_naming_the_key(tmp_path, capsys, value):
-    err = _bad_exit(["run", "--quick", "--out", str(tmp_path), *BASE, *TWO, "--set", f"test-feedback.gain={value}"],
-                    capsys)
+    err = _bad_exit(
+        ["run", "--quick", "--out", str(tmp_path), *BASE, *TWO, "--set", f"test-feedback.gain={value}"], capsys
+    )
     assert "--set test-feedback.gain" in err and "not a finite number" in err
 
 
 @pytest.mark.parametrize("flag", ["--grid", "--set"])
 def test_non_finite_sweep_values_are_rejected(tmp_path, capsys, flag):
-    err = _bad_exit(["sweep", "--quick", "--out", str(tmp_path), *BASE[:4], "--controller", "test-feedback",
-                     flag, "gain=nan"], capsys)
+    err = _bad_exit(
+        ["sweep", "--quick", "--out", str(tmp_path), *BASE[:4], "--controller", "test-feedback", flag, "gain=nan"],
+        capsys,
+    )
     assert f"{flag} gain" in err and "not a finite number" in err
 
 
@@ -362,8 +431,13 @@ def test_set_overrides_single_keys_of_the_preset():
     from controllers.presets import preset_kwargs
     from gear_bench.episodes import make_env
 
-    tasks, manifest = plan_run(controllers=["none", "fxlms"], frequencies="1.05", seeds=1, claims=False,
-                               overrides={"fxlms": {"step_size": 1e-4}})
+    tasks, manifest = plan_run(
+        controllers=["none", "fxlms"],
+        frequencies="1.05",
+        seeds=1,
+        claims=False,
+        overrides={"fxlms": {"step_size": 1e-4}},
+    )
     task = next(t for t in tasks if t.controller == "fxlms")
     tuned = preset_kwargs("fxlms", 1.05)
     assert tuned["reference"] == "sensor" and tuned["step_size"] != 1e-4  # the test means something
@@ -397,9 +471,10 @@ def test_sweep_starts_from_class_defaults_or_from_the_preset(tmp_path, capsys):
     from gear_bench.cli import plan_sweep
 
     grid = {"step_size": [1e-4]}
-    for preset, expected, label in ((None, {"step_size": 1e-4}, "fxlms(step_size=0.0001)"),
-                                    ("standard", {**preset_kwargs("fxlms", 1.05), "step_size": 1e-4},
-                                     "fxlms(preset=standard, step_size=0.0001)")):
+    for preset, expected, label in (
+        (None, {"step_size": 1e-4}, "fxlms(step_size=0.0001)"),
+        ("standard", {**preset_kwargs("fxlms", 1.05), "step_size": 1e-4}, "fxlms(preset=standard, step_size=0.0001)"),
+    ):
         tasks, manifest = plan_sweep(controller="fxlms", grid=grid, frequencies="1.05", seeds=1, preset=preset)
         task = next(t for t in tasks if t.group == "sweep")
         assert effective_kwargs(task.config()) == expected and task.display == label
@@ -414,8 +489,24 @@ def test_set_merges_with_the_config_files_keywords(tmp_path, monkeypatch):
     monkeypatch.setattr(cli, "_execute", lambda a, cfg, out, tasks, manifest, *rest: seen.update(tasks=tasks) or 0)
     cfg = tmp_path / "c.yaml"
     cfg.write_text("controllers: {test-zero: {}, test-feedback: {gain: 0.2}}\n")
-    assert main(["run", "--quick", "--out", str(tmp_path), *BASE, "--config", str(cfg), "--frequencies", "0.52",
-                 "--set", "test-feedback.other=1"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--quick",
+                "--out",
+                str(tmp_path),
+                *BASE,
+                "--config",
+                str(cfg),
+                "--frequencies",
+                "0.52",
+                "--set",
+                "test-feedback.other=1",
+            ]
+        )
+        == 0
+    )
     fb = next(t for t in seen["tasks"] if t.controller == "test-feedback")
     assert fb.kwargs == {"gain": 0.2, "other": 1}
 
@@ -424,11 +515,25 @@ def test_set_merges_with_the_config_files_keywords(tmp_path, monkeypatch):
 def test_task_cost_does_not_depend_on_reuse():
     fir = {"fir_samples": 300, "fir_injected_samples": 200, "fir_injection_rms_N": 50.0}
     harm = {"harmonic_samples": 40, "harmonic_injected_samples": 30, "harmonic_injection_rms_N": 20.0}
-    fresh = {**fir, **harm, "samples": 340, "fir_reused": False, "injected_samples": 230,
-             "injection_rms_N": float(np.sqrt((50.0**2 * 200 + 20.0**2 * 30) / 230)), "plant_time_s": 34.0,
-             "wall_s": 1.5}
-    fir_reused = {**fresh, "samples": 40, "fir_reused": True, "injected_samples": 30, "injection_rms_N": 20.0,
-                  "plant_time_s": 4.0, "reused": False}
+    fresh = {
+        **fir,
+        **harm,
+        "samples": 340,
+        "fir_reused": False,
+        "injected_samples": 230,
+        "injection_rms_N": float(np.sqrt((50.0**2 * 200 + 20.0**2 * 30) / 230)),
+        "plant_time_s": 34.0,
+        "wall_s": 1.5,
+    }
+    fir_reused = {
+        **fresh,
+        "samples": 40,
+        "fir_reused": True,
+        "injected_samples": 30,
+        "injection_rms_N": 20.0,
+        "plant_time_s": 4.0,
+        "reused": False,
+    }
     all_reused = {**fresh, "reused": True}
     costs = [task_cost(c, 0.1) for c in (fresh, fir_reused, all_reused)]
     assert costs[0][0] == costs[1][0] == costs[2][0]
@@ -442,8 +547,18 @@ def test_resumed_run_csv_equals_uninterrupted_with_identification(tmp_path, monk
     from controllers.secondary_path import clear_cache
 
     monkeypatch.delenv("GEAR_AVC_CACHE", raising=False)
-    args = ["--quick", "--controllers", "none,fxlms", "--frequencies", "0.52", "--jobs", "1", "--no-claims",
-            "--no-progress", "--no-figures"]
+    args = [
+        "--quick",
+        "--controllers",
+        "none,fxlms",
+        "--frequencies",
+        "0.52",
+        "--jobs",
+        "1",
+        "--no-claims",
+        "--no-progress",
+        "--no-figures",
+    ]
     full, resumed = tmp_path / "full", tmp_path / "resumed"
     clear_cache()
     assert main(["run", "--out", str(full), "--seeds", "2", *args]) == 0  # seed 1 reuses seed 0's identification

@@ -60,7 +60,7 @@ def _defaults(node: ast.AST) -> list[tuple[str, ast.AST]]:
     if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
         a = node.args
         pos = a.posonlyargs + a.args
-        out = [(arg.arg, d) for arg, d in zip(pos[len(pos) - len(a.defaults):], a.defaults, strict=True)]
+        out = [(arg.arg, d) for arg, d in zip(pos[len(pos) - len(a.defaults) :], a.defaults, strict=True)]
         return out + [(arg.arg, d) for arg, d in zip(a.kwonlyargs, a.kw_defaults, strict=True) if d is not None]
     if isinstance(node, ast.ClassDef):
         out = []
@@ -75,8 +75,12 @@ def _defaults(node: ast.AST) -> list[tuple[str, ast.AST]]:
         if node.func.attr == "add_argument" and "default" in kw:
             dest = _option_dest(node)
             return [(dest, kw["default"])] if dest else []
-        if node.func.attr in ("get", "setdefault", "pop") and len(node.args) == 2 and isinstance(
-                node.args[0], ast.Constant) and isinstance(node.args[0].value, str):
+        if (
+            node.func.attr in ("get", "setdefault", "pop")
+            and len(node.args) == 2
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
             return [(node.args[0].value, node.args[1])]
     return []
 
@@ -100,8 +104,12 @@ def redefaults(source: str) -> list[tuple[str, str, int, str]]:
 
 
 def _files() -> list[str]:
-    return sorted(str(p.relative_to(ROOT)) for pkg in SCANNED for p in (ROOT / pkg).rglob("*.py")
-                  if str(p.relative_to(ROOT)) not in EXCLUDED)
+    return sorted(
+        str(p.relative_to(ROOT))
+        for pkg in SCANNED
+        for p in (ROOT / pkg).rglob("*.py")
+        if str(p.relative_to(ROOT)) not in EXCLUDED
+    )
 
 
 def _param(rel: str):
@@ -112,12 +120,14 @@ def _param(rel: str):
 @pytest.mark.parametrize("rel", [_param(f) for f in _files()])
 def test_no_environment_setting_is_defaulted_outside_envconfig(rel):
     found = [h for h in redefaults((ROOT / rel).read_text()) if (h[0], h[1]) not in OTHER_SETTING]
-    assert not found, (f"{rel} gives EnvConfig fields literal defaults (use None and EnvConfig, or embed an "
-                       f"EnvConfig): " + "; ".join(f"line {ln} {scope}: {name} = {d}" for scope, name, ln, d in found))
+    assert not found, (
+        f"{rel} gives EnvConfig fields literal defaults (use None and EnvConfig, or embed an "
+        f"EnvConfig): " + "; ".join(f"line {ln} {scope}: {name} = {d}" for scope, name, ln, d in found)
+    )
 
 
 def test_the_detector_finds_each_kind_of_default():
-    src = '''
+    src = """
 import argparse
 from dataclasses import dataclass
 
@@ -138,10 +148,15 @@ def parser():
 
 def read(d):
     return d.get("initial_perturbation", 1e-3), d.get("force_limit"), d.get("window", 5)
-'''
+"""
     got = {(scope, name, d) for scope, name, _, d in redefaults(src)}
-    assert got == {("run", "force_limit", "2000.0"), ("run", "sensors", "('y1',)"), ("run", "frequency", "0.52"),
-                   ("Settings", "burn_in_periods", "1500"), ("Settings", "sensor_noise", "-0.0"),
-                   ("parser", "samples_per_mesh", "20"), ("parser", "substeps", "10"),
-                   ("read", "initial_perturbation", "0.001")}
-
+    assert got == {
+        ("run", "force_limit", "2000.0"),
+        ("run", "sensors", "('y1',)"),
+        ("run", "frequency", "0.52"),
+        ("Settings", "burn_in_periods", "1500"),
+        ("Settings", "sensor_noise", "-0.0"),
+        ("parser", "samples_per_mesh", "20"),
+        ("parser", "substeps", "10"),
+        ("read", "initial_perturbation", "0.001"),
+    }

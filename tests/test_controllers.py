@@ -54,8 +54,7 @@ def test_fxlms_matches_lms_when_secondary_path_is_identity(env):
     s = np.zeros((2, 2, 1))
     s[0, 0, 0] = s[1, 1, 0] = 1.0
     mu, L = 1e-3, 4
-    ctrl = FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=mu,
-                 filter_length=L)
+    ctrl = FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=mu, filter_length=L)
     ctrl.reset()
     umax = ctrl._cfg.umax
     rng = np.random.default_rng(1)
@@ -104,8 +103,15 @@ def test_notch_cancels_a_tone_through_a_known_path_by_40_dB(env):
     s[1, 1] = [0.4, 0.2, -0.1, 0.0, 0.02]
     s[0, 1] = [0.1, 0.0, 0.05, 0.0, 0.0]
     s[1, 0] = [0.05, 0.1, 0.0, 0.0, 0.0]
-    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=3,
-                      subharmonic_denominator=1, step_size=0.1, normalised=True)
+    ctrl = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=3,
+        subharmonic_denominator=1,
+        step_size=0.1,
+        normalised=True,
+    )
 
     def d(i, Phi):
         # small enough that the forces stay inside the force limit (no clipping)
@@ -121,10 +127,16 @@ def test_combined_structure_converges_on_linear_plant(env):
     s = np.zeros((2, 2, 4))
     s[0, 0] = [0.6, 0.2, 0.1, 0.0]
     s[1, 1] = [0.5, -0.1, 0.05, 0.0]
-    for cls, kw in ((FxLMSNotch, {"step_size": 5e-3}),
-                    (VSMFxLMS, {"beta": 1e-2, "alpha": 10.0, "momentum": 0.3})):
-        ctrl = cls(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                   subharmonic_denominator=1, filter_length=4, **kw)
+    for cls, kw in ((FxLMSNotch, {"step_size": 5e-3}), (VSMFxLMS, {"beta": 1e-2, "alpha": 10.0, "momentum": 0.3})):
+        ctrl = cls(
+            env,
+            secondary_path=path_from_taps(env, s),
+            harmonic_model="fir",
+            harmonics=2,
+            subharmonic_denominator=1,
+            filter_length=4,
+            **kw,
+        )
         E = simulate(ctrl, s, lambda i, Phi: np.array([np.sin(Phi), 0.5 * np.cos(2 * Phi + 1.0)]), 4000)
         assert np.sqrt(np.mean(E[-500:] ** 2)) < 0.05 * np.sqrt(np.mean(E[:100] ** 2)), cls.name
 
@@ -134,8 +146,15 @@ def test_momentum_update_obeys_eq22(env):
     s[0, 0] = [0.7, 0.2]
     s[1, 1] = [0.5, 0.1]
     mu, eta = 3e-3, 0.6
-    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                      subharmonic_denominator=1, step_size=mu, momentum=eta)
+    ctrl = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=1,
+        step_size=mu,
+        momentum=eta,
+    )
     rng = np.random.default_rng(3)
     w_prev = np.zeros((2, 2, 2))
     w = np.zeros((2, 2, 2))
@@ -177,8 +196,15 @@ def test_versiera_step_is_bounded_and_grows_with_weighted_error_energy():
 def test_diverging_filter_stops_and_never_outputs_nan(env):
     s = np.zeros((2, 2, 1))
     s[0, 0, 0] = s[1, 1, 0] = 1.0
-    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=1,
-                      subharmonic_denominator=1, step_size=50.0, max_weight=1e6)
+    ctrl = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=1,
+        subharmonic_denominator=1,
+        step_size=50.0,
+        max_weight=1e6,
+    )
     E = simulate(ctrl, -s, lambda i, Phi: np.array([np.sin(Phi), 0.0]), 300)  # wrong-sign plant
     assert ctrl.diverged and ctrl.info["diverged"]
     assert np.all(np.isfinite(E))
@@ -192,8 +218,15 @@ def test_same_seed_same_actions_and_reset_clears_state(env):
     s = np.zeros((2, 2, 3))
     s[0, 0] = [0.6, 0.2, 0.1]
     s[1, 1] = [0.5, -0.1, 0.05]
-    ctrl = VSMFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                    subharmonic_denominator=2, filter_length=4, beta=1e-2)
+    ctrl = VSMFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=2,
+        filter_length=4,
+        beta=1e-2,
+    )
 
     def actions():
         ctrl.reset()
@@ -249,8 +282,16 @@ def test_matrix_normalised_notch_with_effort_weight_reaches_the_tikhonov_point(e
     s[1, 0] = [0.3, -0.1, 0.05]
     s[1, 1] = [0.33, -0.12, 0.06]
     rho = 0.01
-    ctrl = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                      subharmonic_denominator=1, step_size=0.001, notch_normalised="matrix", notch_effort=rho)
+    ctrl = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=1,
+        step_size=0.001,
+        notch_normalised="matrix",
+        notch_effort=rho,
+    )
 
     def d(i, Phi):
         return 0.1 * np.array([np.sin(Phi + 0.3) + 0.4 * np.cos(2 * Phi), 0.5 * np.sin(2 * Phi - 0.2)])
@@ -265,8 +306,16 @@ def test_matrix_normalised_notch_with_effort_weight_reaches_the_tikhonov_point(e
     w_opt = -np.linalg.solve(Cm.T @ Cm / 2 + rho * np.eye(8), Cm.T @ E.ravel() / 2)
     np.testing.assert_allclose(ctrl.weights["notch"].ravel(), w_opt, rtol=0, atol=1e-2 * np.abs(w_opt).max())
     # the per-order normalised gradient is far slower in the weak direction: not there yet
-    slow = NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                      subharmonic_denominator=1, step_size=0.001, notch_normalised=True, notch_effort=rho)
+    slow = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=1,
+        step_size=0.001,
+        notch_normalised=True,
+        notch_effort=rho,
+    )
     simulate(slow, s, d, 6000)
     err_fast = np.abs(ctrl.weights["notch"].ravel() - w_opt).max()
     assert np.abs(slow.weights["notch"].ravel() - w_opt).max() > 10 * err_fast
@@ -275,6 +324,7 @@ def test_matrix_normalised_notch_with_effort_weight_reaches_the_tikhonov_point(e
 
 
 # -- online secondary-path modelling (auxiliary white noise) --------------------------------------------
+
 
 def _osm_plant():
     s = np.zeros((2, 2, 4))
@@ -318,8 +368,7 @@ def tone_amplitude(E, orders=(1, 2)):
 def _osm_fxlms(env, init, **kw):
     if kw.get("online_modelling"):  # the modelling settings apply only with online modelling on
         kw = {"modelling_noise_rms": 0.2 * default_force_unit(env), "modelling_step_size": 0.02, **kw}
-    return FxLMS(env, secondary_path=path_from_taps(env, init), step_size=0.01, normalised=True,
-                 filter_length=4, **kw)
+    return FxLMS(env, secondary_path=path_from_taps(env, init), step_size=0.01, normalised=True, filter_length=4, **kw)
 
 
 @pytest.mark.parametrize("wrong", ["sign-flipped", "zero"])
@@ -365,7 +414,7 @@ def test_online_modelling_tracks_a_plant_change(env):
     # before the switch the model stayed at the true path
     fixed = _osm_fxlms(env, s)
     E_fixed = simulate_switching(fixed, s_of, _osm_tone, n)
-    assert 20 * np.log10(tone_amplitude(E_fixed[n_switch - 2000:n_switch]) / ref) <= -20.0
+    assert 20 * np.log10(tone_amplitude(E_fixed[n_switch - 2000 : n_switch]) / ref) <= -20.0
     assert 20 * np.log10(tone_amplitude(E_fixed[q]) / ref) > -3.0  # the fixed model loses the plant
 
 
@@ -375,22 +424,46 @@ def test_online_modelling_off_is_bit_identical_to_the_kernel_without_it(env):
     s[0, 0] = [0.6, 0.2, 0.1]
     s[1, 1] = [0.5, -0.1, 0.05]
     s[0, 1] = [0.1, 0.05, 0.0]
-    golden = [(33.11588623166972, 329.7127261546706, -0.32642045617103577, 1.0),
-              (0.01503684291110119, 0.001039886434713024, -0.0006827737670391798, -0.001525310450233519)]
-    makers = [lambda **kw: VSMFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2,
-                                    subharmonic_denominator=2, filter_length=4, beta=1e-2, **kw),
-              lambda **kw: FxLMS(env, secondary_path=path_from_taps(env, s), reference="sensor", step_size=1e-3,
-                                 filter_length=6, normalised=True, leakage=1e-4, **kw)]
+    golden = [
+        (33.11588623166972, 329.7127261546706, -0.32642045617103577, 1.0),
+        (0.01503684291110119, 0.001039886434713024, -0.0006827737670391798, -0.001525310450233519),
+    ]
+    makers = [
+        lambda **kw: VSMFxLMS(
+            env,
+            secondary_path=path_from_taps(env, s),
+            harmonic_model="fir",
+            harmonics=2,
+            subharmonic_denominator=2,
+            filter_length=4,
+            beta=1e-2,
+            **kw,
+        ),
+        lambda **kw: FxLMS(
+            env,
+            secondary_path=path_from_taps(env, s),
+            reference="sensor",
+            step_size=1e-3,
+            filter_length=6,
+            normalised=True,
+            leakage=1e-4,
+            **kw,
+        ),
+    ]
     for make, g in zip(makers, golden, strict=True):
         runs = []
         for kw in ({}, {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_step_size": 0.0}):
             ctrl = make(**kw)
             ctrl.reset()
             rng = np.random.default_rng(11)
-            runs.append(np.array([ctrl.predict(obs_vector(rng.normal(size=2), 2 * np.pi * i / N))[0]
-                                  for i in range(400)], dtype=np.float64))
+            runs.append(
+                np.array(
+                    [ctrl.predict(obs_vector(rng.normal(size=2), 2 * np.pi * i / N))[0] for i in range(400)],
+                    dtype=np.float64,
+                )
+            )
         A = runs[0]
-        got = (float(A.sum()), float((A ** 2).sum()), float(A[-1, 0]), float(A[-1, 1]))
+        got = (float(A.sum()), float((A**2).sum()), float(A[-1, 0]), float(A[-1, 1]))
         np.testing.assert_allclose(got, g, rtol=1e-12, atol=1e-15)
         # zero noise and zero modelling step: the option's arithmetic changes nothing (up to the
         # float32 rounding of the action: fastmath may reassociate the sum with the zero noise)
@@ -409,19 +482,23 @@ def test_online_modelling_bad_input(env):
 
 # -- configuration: what each controller accepts ----------------------------------------------------
 
-@pytest.mark.parametrize("name,kw,why", [
-    ("vsmfxlms", {"step_size": 1e-3}, "step_rule='versiera'"),
-    ("vsmfxlms", {"notch_step_size": 1e-3}, "step_rule='versiera'"),
-    ("fxlms", {"alpha": 2.0}, "versiera"),
-    ("fxlms+notch", {"beta": 1e-3}, "versiera"),
-    ("fxlms", {"notch_beta": 1e-3}, "notch=False"),
-    ("fxlms", {"harmonics": 3}, "notch=False"),
-    ("fxlms", {"notch_normalised": "matrix"}, "notch=False"),
-    ("notch-fxlms", {"filter_length": 8}, "broadband=False"),
-    ("notch-fxlms", {"reference": "sensor"}, "broadband=False"),
-    ("fxlms", {"modelling_step_size": 0.1}, "online_modelling=False"),
-    ("none", {}, None),
-])
+
+@pytest.mark.parametrize(
+    "name,kw,why",
+    [
+        ("vsmfxlms", {"step_size": 1e-3}, "step_rule='versiera'"),
+        ("vsmfxlms", {"notch_step_size": 1e-3}, "step_rule='versiera'"),
+        ("fxlms", {"alpha": 2.0}, "versiera"),
+        ("fxlms+notch", {"beta": 1e-3}, "versiera"),
+        ("fxlms", {"notch_beta": 1e-3}, "notch=False"),
+        ("fxlms", {"harmonics": 3}, "notch=False"),
+        ("fxlms", {"notch_normalised": "matrix"}, "notch=False"),
+        ("notch-fxlms", {"filter_length": 8}, "broadband=False"),
+        ("notch-fxlms", {"reference": "sensor"}, "broadband=False"),
+        ("fxlms", {"modelling_step_size": 0.1}, "online_modelling=False"),
+        ("none", {}, None),
+    ],
+)
 def test_keywords_that_do_not_apply_raise_and_say_why(env, name, kw, why):
     if why is None:
         controllers.make(name, env=env)
@@ -436,8 +513,13 @@ def test_keywords_that_do_not_apply_raise_and_say_why(env, name, kw, why):
 def test_settings_dataclasses_map_the_flat_keywords():
     from controllers.settings import ControllerSettings
 
-    s = ControllerSettings.from_flat({"broadband": True, "notch": True, "step_rule": "versiera", "beta": 2e-3},
-                                     notch_beta=1e-3, momentum=0.5, filter_length=8, harmonics=2)
+    s = ControllerSettings.from_flat(
+        {"broadband": True, "notch": True, "step_rule": "versiera", "beta": 2e-3},
+        notch_beta=1e-3,
+        momentum=0.5,
+        filter_length=8,
+        harmonics=2,
+    )
     assert s.broadband.filter_length == 8 and s.notch.harmonics == 2
     assert (s.step.rule, s.step.beta, s.step.notch_beta, s.step.momentum) == ("versiera", 2e-3, 1e-3, 0.5)
     assert s.feedback.velocity_gain == 0.0 and s.modelling is None
@@ -463,8 +545,10 @@ def test_no_module_outside_gear_env_touches_env_privates():
     import re
 
     root = pathlib.Path(__file__).resolve().parents[1]
-    private = re.compile(r"\.(_obs|_u4|_delay_buf|_te|_act_idx|_codes|_zero|_scale|_work|_sensors|_noise|_diverged"
-                         r"|_fill_observation|_env_step)\b")
+    private = re.compile(
+        r"\.(_obs|_u4|_delay_buf|_te|_act_idx|_codes|_zero|_scale|_work|_sensors|_noise|_diverged"
+        r"|_fill_observation|_env_step)\b"
+    )
     hits = []
     for pkg in ("controllers", "gear_bench", "benchmarks"):
         for f in (root / pkg).rglob("*.py"):

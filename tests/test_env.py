@@ -143,29 +143,39 @@ def test_bad_action_raises_and_keeps_state(bad):
     np.testing.assert_array_equal(o1, o2)
 
 
-@pytest.mark.parametrize("options", [{"nonsense": 1}, {"initial_state": np.zeros(3)},
-                                     {"initial_state": np.full(16, np.nan)}, {"initial_perturbation": -1.0},
-                                     "notadict"])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"nonsense": 1},
+        {"initial_state": np.zeros(3)},
+        {"initial_state": np.full(16, np.nan)},
+        {"initial_perturbation": -1.0},
+        "notadict",
+    ],
+)
 def test_bad_reset_options_raise(options):
     env = make()
     with pytest.raises(ValueError):
         env.reset(seed=0, options=options)
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    ({"excitation_frequency": -1.0}, "excitation_frequency"),
-    ({"excitation_frequency": float("nan")}, "excitation_frequency"),
-    ({"actuators": ("y3",)}, "actuator"),
-    ({"sensors": ("y1", "y1")}, "twice"),
-    ({"sensors": "y1"}, "sensors"),
-    ({"force_limit": 0.0}, "force_limit"),
-    ({"actuator_delay": 1.5}, "actuator_delay"),
-    ({"samples_per_mesh": 0}, "samples_per_mesh"),
-    ({"reward_weights": (1.0,)}, "reward_weights"),
-    ({"render_mode": "human"}, "render_mode"),
-    ({"params": {"mesh": {"pair_stiffness": -1.0}}}, "pair_stiffness"),
-    ({"params": {"mesh": {"nonsense": 1.0}}}, "nonsense"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"excitation_frequency": -1.0}, "excitation_frequency"),
+        ({"excitation_frequency": float("nan")}, "excitation_frequency"),
+        ({"actuators": ("y3",)}, "actuator"),
+        ({"sensors": ("y1", "y1")}, "twice"),
+        ({"sensors": "y1"}, "sensors"),
+        ({"force_limit": 0.0}, "force_limit"),
+        ({"actuator_delay": 1.5}, "actuator_delay"),
+        ({"samples_per_mesh": 0}, "samples_per_mesh"),
+        ({"reward_weights": (1.0,)}, "reward_weights"),
+        ({"render_mode": "human"}, "render_mode"),
+        ({"params": {"mesh": {"pair_stiffness": -1.0}}}, "pair_stiffness"),
+        ({"params": {"mesh": {"nonsense": 1.0}}}, "nonsense"),
+    ],
+)
 def test_bad_arguments_name_the_problem(kwargs, word):
     with pytest.raises(ValueError, match=word):
         GearVibrationEnv(**{**FAST, **kwargs})
@@ -241,8 +251,9 @@ def test_reset_start_is_cached_and_deterministic():
 def test_rgb_array_frames_and_record_video(tmp_path):
     pytest.importorskip("moviepy")
     env = make(render_mode="rgb_array")
-    env = gym.wrappers.RecordVideo(env, str(tmp_path / "video"), episode_trigger=lambda e: True, video_length=20,
-                                   disable_logger=True)
+    env = gym.wrappers.RecordVideo(
+        env, str(tmp_path / "video"), episode_trigger=lambda e: True, video_length=20, disable_logger=True
+    )
     env.reset(seed=0)
     for _ in range(25):
         env.step(np.zeros(2, dtype=np.float32))

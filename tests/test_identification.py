@@ -17,8 +17,15 @@ def env():
 
 @pytest.fixture(scope="module")
 def path(env):
-    return identify_secondary_path(env, n_samples=4096, max_taps=512, max_length=128,
-                                   harmonic_orders=[1.0, 2.0], harmonic_samples=400, harmonic_settle=800)
+    return identify_secondary_path(
+        env,
+        n_samples=4096,
+        max_taps=512,
+        max_length=128,
+        harmonic_orders=[1.0, 2.0],
+        harmonic_samples=400,
+        harmonic_settle=800,
+    )
 
 
 def test_identified_fir_predicts_a_sine_response(env, path):
@@ -73,23 +80,44 @@ def test_cache_returns_the_same_result(env):
     assert not a.meta["reused"] and b.meta["reused"] and b.meta["reused_from"] == "memory"
 
 
-@pytest.mark.parametrize("name,kw", [
-    ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2}),
-    ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2, "online_modelling": True,
-                  "modelling_noise_rms": 100.0, "modelling_step_size": 0.05}),
-    ("velocity-feedback", {"gain": 3e4}),
-])
+@pytest.mark.parametrize(
+    "name,kw",
+    [
+        ("vsmfxlms", {"filter_length": 8, "harmonics": 2, "subharmonic_denominator": 2}),
+        (
+            "vsmfxlms",
+            {
+                "filter_length": 8,
+                "harmonics": 2,
+                "subharmonic_denominator": 2,
+                "online_modelling": True,
+                "modelling_noise_rms": 100.0,
+                "modelling_step_size": 0.05,
+            },
+        ),
+        ("velocity-feedback", {"gain": 3e4}),
+    ],
+)
 @pytest.mark.parametrize("noise,delay", [(0.0, 0), (0.05, 2)])
 def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, delay):
     def new_env():  # fresh env per path: reset's first observation reuses the last noise sample
-        return GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=200, sensor_noise=noise,
-                                actuator_delay=delay)
+        return GearVibrationEnv(
+            excitation_frequency=0.52, burn_in_periods=200, sensor_noise=noise, actuator_delay=delay
+        )
 
     e = new_env()
     if name == "vsmfxlms":
-        kw = dict(kw, secondary_path=path if delay == 0 else None,
-                  identification={"n_samples": 2048, "max_taps": 256, "max_length": 64,
-                                  "harmonic_samples": 400, "harmonic_settle": 400})
+        kw = dict(
+            kw,
+            secondary_path=path if delay == 0 else None,
+            identification={
+                "n_samples": 2048,
+                "max_taps": 256,
+                "max_length": 64,
+                "harmonic_samples": 400,
+                "harmonic_settle": 400,
+            },
+        )
         if delay == 0:
             kw["harmonic_model"] = "fir"
     c = controllers.make(name, env=e, **kw)
@@ -123,8 +151,14 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     monkeypatch.setattr(spm, "_runner", counting)
     clear_cache()
     ident = {"n_samples": 1024, "max_taps": 128, "max_length": 32, "harmonic_samples": 200, "harmonic_settle": 200}
-    c = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
-                         identification_cache=str(tmp_path))
+    c = controllers.make(
+        "vsmfxlms",
+        env=env,
+        harmonics=1,
+        subharmonic_denominator=2,
+        identification=ident,
+        identification_cache=str(tmp_path),
+    )
     assert calls == []  # building does not identify
     cost = c.prepare(env, 7)
     assert len(calls) == 1 and not cost["reused"]
@@ -132,23 +166,37 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     assert cost["harmonic_runs"] == 2 * 2  # multi-sine: orders 0.5 and 1 in one run per (actuator, sin/cos)
     assert cost["injection_rms_N"] > 0 and cost["harmonic_injection_rms_N"] > 0
     # another episode seed, another controller of the same operating point: no new identification
-    c2 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
-                          identification_cache=str(tmp_path), beta=1e-3)
+    c2 = controllers.make(
+        "vsmfxlms",
+        env=env,
+        harmonics=1,
+        subharmonic_denominator=2,
+        identification=ident,
+        identification_cache=str(tmp_path),
+        beta=1e-3,
+    )
     cost2 = c2.prepare(env, 8)
     assert len(calls) == 1 and cost2["reused"] and cost2["samples"] == cost["samples"]
     controllers.run_episode(c2, env, 50, seed=8)
     assert len(calls) == 1
     # a fresh process (in-process cache cleared) reads the disk cache
     clear_cache()
-    c3 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
-                          identification_cache=str(tmp_path))
+    c3 = controllers.make(
+        "vsmfxlms",
+        env=env,
+        harmonics=1,
+        subharmonic_denominator=2,
+        identification=ident,
+        identification_cache=str(tmp_path),
+    )
     cost3 = c3.prepare(env, 0)
     assert len(calls) == 1 and cost3["reused"]
     np.testing.assert_array_equal(c3._sh, c._sh)
     np.testing.assert_array_equal(c3._harm, c._harm)
     # another identification seed is another identification
-    c4 = controllers.make("vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident,
-                          identification_seed=99)
+    c4 = controllers.make(
+        "vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident, identification_seed=99
+    )
     c4.prepare(env, 0)
     assert len(calls) == 2
 
@@ -164,8 +212,15 @@ def test_lazy_identification_when_prepare_is_skipped(env):
 def test_multisine_matches_single_sine_harmonic_matrix(env):
     # period-1 orbit at 0.52: the linearisation is periodic with the mesh period, so orders with
     # different fractional parts do not couple and the multi-sine design measures the same entries
-    kw = dict(n_samples=1024, max_taps=128, max_length=32, harmonic_orders=[0.5, 1.0, 1.5, 2.0],
-              harmonic_samples=400, harmonic_settle=400, use_cache=False)
+    kw = dict(
+        n_samples=1024,
+        max_taps=128,
+        max_length=32,
+        harmonic_orders=[0.5, 1.0, 1.5, 2.0],
+        harmonic_samples=400,
+        harmonic_settle=400,
+        use_cache=False,
+    )
     single = identify_secondary_path(env, harmonic_design="single", **kw)
     multi = identify_secondary_path(env, harmonic_design="multisine", **kw)
     assert multi.cost["harmonic_runs"] * 2 == single.cost["harmonic_runs"]
@@ -192,8 +247,9 @@ def test_preset_lookup(env):
     c = controllers.make("velocity-feedback", env=env, preset="standard", gain=123.0)
     assert c.velocity_gain[0] == 123.0
     with pytest.raises(ValueError, match="no settings"):
-        controllers.make("vsmfxlms", env=GearVibrationEnv(excitation_frequency=0.8, burn_in_periods=10),
-                         preset="standard")
+        controllers.make(
+            "vsmfxlms", env=GearVibrationEnv(excitation_frequency=0.8, burn_in_periods=10), preset="standard"
+        )
     with pytest.raises(ValueError, match="unknown preset"):
         controllers.make("vsmfxlms", env=env, preset="fancy")
 
@@ -202,8 +258,14 @@ def test_the_copy_is_built_from_the_env_config_with_one_harmonic_at_least():
     from controllers.identification import identification_config
     from gear_env.config import EnvConfig
 
-    cfg = EnvConfig(excitation_frequency=1.05, force_limit=3000.0, sensor_noise=0.01, harmonics=0,
-                    actuator_delay=2, burn_in_periods=50)
+    cfg = EnvConfig(
+        excitation_frequency=1.05,
+        force_limit=3000.0,
+        sensor_noise=0.01,
+        harmonics=0,
+        actuator_delay=2,
+        burn_in_periods=50,
+    )
     assert identification_config(GearVibrationEnv(cfg)) == cfg.replace(harmonics=1)
     assert identification_config(GearVibrationEnv(cfg.replace(harmonics=4))).harmonics == 4
 
@@ -212,10 +274,12 @@ def test_equal_configs_share_the_cached_identification():
     clear_cache()
     kw = {"n_samples": 1024, "max_taps": 128, "max_length": 32}
     a = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100), **kw)
-    b = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100,
-                                                 reward_weights=(1.0, 0.5)), **kw)  # the reward is not the plant
-    c = identify_secondary_path(GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100,
-                                                 force_limit=4000.0), **kw)
+    b = identify_secondary_path(
+        GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100, reward_weights=(1.0, 0.5)), **kw
+    )  # the reward is not the plant
+    c = identify_secondary_path(
+        GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=100, force_limit=4000.0), **kw
+    )
     assert not a.meta["reused"] and b.meta["reused"] and not c.meta["reused"]
     assert a.meta["key"] == b.meta["key"] != c.meta["key"]
 
@@ -268,8 +332,12 @@ def test_controllers_package_has_no_import_cycles():
             elif isinstance(node, ast.Import):
                 deps.update(a.name for a in node.names)
     graph = {m: {d for d in ds if d in graph and d != m} for m, ds in graph.items()}
-    for start in ("controllers.registry", "controllers.rl.policy", "controllers.identification.identify",
-                  "controllers.secondary_path"):
+    for start in (
+        "controllers.registry",
+        "controllers.rl.policy",
+        "controllers.identification.identify",
+        "controllers.secondary_path",
+    ):
         seen, todo = set(), [start]
         while todo:  # nothing reachable from start leads back to it (the package __init__ files excepted)
             for d in graph[todo.pop()]:

@@ -43,7 +43,8 @@ def test_pooled_rms_change_equals_the_sum_over_sensors_version():
         return float(np.sqrt((e**2).sum(1).mean()))
 
     assert m.all_sensors_rms_change_db(c, r, 200) == pytest.approx(
-        20 * math.log10(summed(c[-200:]) / summed(r[-200:])), rel=1e-12)
+        20 * math.log10(summed(c[-200:]) / summed(r[-200:])), rel=1e-12
+    )
 
 
 def test_first_sensor_pooled_and_per_sensor_are_different_numbers():
@@ -85,8 +86,10 @@ def records():
     load_plugins([PLUGIN])
     spec = QUICK.spec.with_(frequency=1.05, n_mesh_periods=40)
     env = make_env(spec)
-    rec = {name: controllers.run_episode(controllers.make(name, env=env), env, spec.n_samples, 0)
-           for name in ("none", "test-feedback")}
+    rec = {
+        name: controllers.run_episode(controllers.make(name, env=env), env, spec.n_samples, 0)
+        for name in ("none", "test-feedback")
+    }
     return spec, env, rec
 
 
@@ -120,8 +123,21 @@ def test_rl_evaluation_names_its_metrics_and_keeps_the_old_keys(records):
     assert out["reduction_db_per_sensor"] == out["per_sensor_rms_change_db"]
     assert out["rms_controlled"] == m.rms(c.observations[-w:])
     np.testing.assert_allclose(out["force_rms_N"], np.sqrt(np.mean(c.forces[-w:] ** 2, axis=0)), rtol=1e-12)
-    diverged = rms_reduction_db(type(c)(c.states[:10], c.phases[:10], c.observations[:10], c.forces[:10], True,
-                                        c.n_requested, 0.0, c.sample_time, c.samples_per_mesh), r, w)
+    diverged = rms_reduction_db(
+        type(c)(
+            c.states[:10],
+            c.phases[:10],
+            c.observations[:10],
+            c.forces[:10],
+            True,
+            c.n_requested,
+            0.0,
+            c.sample_time,
+            c.samples_per_mesh,
+        ),
+        r,
+        w,
+    )
     assert math.isnan(diverged["reduction_db"]) and math.isnan(diverged["first_sensor_rms_change_db"])
 
 

@@ -31,17 +31,20 @@ def test_natural_frequency_and_static_deflection():
     assert p.mesh_frequency(1.0) == pytest.approx(p.natural_frequency / (2 * math.pi))
 
 
-@pytest.mark.parametrize("dotted, value, word", [
-    ("mesh.pair_stiffness", -1.0, "mesh.pair_stiffness"),
-    ("bearing.stiffness", float("nan"), "bearing.stiffness"),
-    ("bearing.damping_ratio", float("inf"), "bearing.damping_ratio"),
-    ("friction.coefficient", 2.0, "friction.coefficient"),
-    ("load.mean_mesh_force", 0.0, "load.mean_mesh_force"),
-    ("mesh.stiffness_profile", "wavy", "stiffness_profile"),
-    ("geometry.teeth_pinion", 27.5, "teeth_pinion"),
-    ("mesh.nonsense", 1.0, "nonsense"),
-    ("nonsense", 1.0, "nonsense"),
-])
+@pytest.mark.parametrize(
+    "dotted, value, word",
+    [
+        ("mesh.pair_stiffness", -1.0, "mesh.pair_stiffness"),
+        ("bearing.stiffness", float("nan"), "bearing.stiffness"),
+        ("bearing.damping_ratio", float("inf"), "bearing.damping_ratio"),
+        ("friction.coefficient", 2.0, "friction.coefficient"),
+        ("load.mean_mesh_force", 0.0, "load.mean_mesh_force"),
+        ("mesh.stiffness_profile", "wavy", "stiffness_profile"),
+        ("geometry.teeth_pinion", 27.5, "teeth_pinion"),
+        ("mesh.nonsense", 1.0, "nonsense"),
+        ("nonsense", 1.0, "nonsense"),
+    ],
+)
 def test_invalid_values_name_the_field_and_range(dotted, value, word):
     with pytest.raises(ValueError, match=word):
         GearParams().replace(**{dotted: value})
@@ -79,22 +82,13 @@ def test_kernel_vector_is_finite_and_params_are_frozen():
         p.mesh.pair_stiffness = 1.0  # type: ignore[misc]
 
 
-def test_toml_reader_falls_back_to_tomli_and_says_what_is_missing(monkeypatch, tmp_path):
-    import sys
-
+def test_toml_and_json_parameter_files(tmp_path):
     from gear_env.params import load_toml
-
-    tomllib = pytest.importorskip("tomllib")  # the real parser stands in for tomli below
 
     path = tmp_path / "p.toml"
     path.write_text("[friction]\ncoefficient = 0.03\n")
-    with pytest.raises(ValueError, match="not valid TOML"):
-        load_toml("[friction\n", "broken.toml")
-    monkeypatch.setitem(sys.modules, "tomllib", None)  # Python 3.10: no tomllib ...
-    monkeypatch.setitem(sys.modules, "tomli", tomllib)  # ... but the tomli package
     assert GearParams.from_file(path).friction.coefficient == 0.03
-    monkeypatch.setitem(sys.modules, "tomli", None)  # neither
-    with pytest.raises(ValueError, match="Python >= 3.11 or the tomli package"):
-        GearParams.from_file(path)
+    with pytest.raises(ValueError, match="broken.toml is not valid TOML"):
+        load_toml("[friction\n", "broken.toml")
     (tmp_path / "p.json").write_text('{"friction": {"coefficient": 0.03}}')
-    assert GearParams.from_file(tmp_path / "p.json").friction.coefficient == 0.03  # JSON needs neither
+    assert GearParams.from_file(tmp_path / "p.json").friction.coefficient == 0.03

@@ -27,8 +27,12 @@ from gear_env.reference import reference_rollout
 
 
 def _linear_params(**extra) -> GearParams:
-    upd = {"mesh.half_backlash": 0.0, "mesh.stiffness_profile": "constant", "friction.coefficient": 0.0,
-           "excitation.amplitude_ratio": 0.0}
+    upd = {
+        "mesh.half_backlash": 0.0,
+        "mesh.stiffness_profile": "constant",
+        "friction.coefficient": 0.0,
+        "excitation.amplitude_ratio": 0.0,
+    }
     upd.update(extra)
     return GearParams().replace(**upd)
 
@@ -38,8 +42,18 @@ def _mass_stiffness(params: GearParams):
     g, b, s = params.geometry, params.bearing, params.shaft
     rb1, rb2 = g.base_radius_pinion, g.base_radius_gear
     km, kb, kt = params.mean_mesh_stiffness, b.stiffness, s.stiffness
-    M = np.diag([s.inertia_motor, g.mass_pinion, g.mass_pinion, g.inertia_pinion,
-                 g.mass_gear, g.mass_gear, g.inertia_gear, s.inertia_load])
+    M = np.diag(
+        [
+            s.inertia_motor,
+            g.mass_pinion,
+            g.mass_pinion,
+            g.inertia_pinion,
+            g.mass_gear,
+            g.mass_gear,
+            g.inertia_gear,
+            s.inertia_load,
+        ]
+    )
     K = np.zeros((8, 8))
     # mesh spring along Y = y1 - y2 + rb1 th1 - rb2 th2
     d = np.zeros(8)
@@ -56,8 +70,9 @@ def _mass_stiffness(params: GearParams):
 
 @pytest.mark.parametrize("profile", ["constant", "rectangular"])
 def test_static_equilibrium_mean_mesh_force_and_twists(profile):
-    params = GearParams().replace(**{"friction.coefficient": 0.0, "excitation.amplitude_ratio": 0.0,
-                                     "mesh.stiffness_profile": profile})
+    params = GearParams().replace(
+        **{"friction.coefficient": 0.0, "excitation.amplitude_ratio": 0.0, "mesh.stiffness_profile": profile}
+    )
     sys = GearSystem(params, 0.52, samples_per_mesh=200, substeps=1)
     x, step = sys.burn_in(1500)
     _, rec, _, status = sys.run(x, 200 * 10, step)
@@ -111,8 +126,7 @@ def _jacobian(sys: GearSystem, x: np.ndarray) -> np.ndarray:
 
 
 def test_linear_limit_natural_frequencies_match_mass_stiffness_matrices():
-    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0,
-                               "shaft.damping_ratio": 0.0})
+    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0, "shaft.damping_ratio": 0.0})
     sys = GearSystem(params, 0.52, 20, 10)
     M, K = _mass_stiffness(params)
     w2 = np.sort(np.real(eig(K, M, right=False)))
@@ -123,8 +137,7 @@ def test_linear_limit_natural_frequencies_match_mass_stiffness_matrices():
 
 
 def test_linear_limit_free_vibration_in_a_mode_returns_after_one_period():
-    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0,
-                               "shaft.damping_ratio": 0.0})
+    params = _linear_params(**{"mesh.damping_ratio": 0.0, "bearing.damping_ratio": 0.0, "shaft.damping_ratio": 0.0})
     M, K = _mass_stiffness(params)
     w2, V = eig(K, M)
     order = np.argsort(w2.real)

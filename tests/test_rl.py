@@ -27,9 +27,11 @@ def _env(freq=0.52, n=2000, **kw):
 
 # -- no torch needed -------------------------------------------------------------------------
 def test_import_registers_rl_without_importing_torch():
-    code = ("import sys, controllers; names = controllers.available(); "
-            "assert 'rl' in names, names; assert 'torch' not in sys.modules; "
-            "assert 'stable_baselines3' not in sys.modules; print('ok')")
+    code = (
+        "import sys, controllers; names = controllers.available(); "
+        "assert 'rl' in names, names; assert 'torch' not in sys.modules; "
+        "assert 'stable_baselines3' not in sys.modules; print('ok')"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
@@ -41,9 +43,17 @@ def test_missing_sb3_raises_import_error_naming_the_extra(monkeypatch):
         controllers.make("rl", env=_env())
 
 
-@pytest.mark.parametrize("bad", [{"harmonics": -1}, {"action_scale": 0.0}, {"action_scale": 1.5},
-                                 {"error_scale": float("nan")}, {"harmonics": 0, "error_history": 0},
-                                 {"error_history": 2.5}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"harmonics": -1},
+        {"action_scale": 0.0},
+        {"action_scale": 1.5},
+        {"error_scale": float("nan")},
+        {"harmonics": 0, "error_history": 0},
+        {"error_history": 2.5},
+    ],
+)
 def test_feature_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         FeatureConfig(**bad)
@@ -115,8 +125,16 @@ def _tiny_sac(seed, steps=300):
 
     torch.set_num_threads(1)
     env = make_env(0.52, 200, FeatureConfig())
-    model = sb3.SAC("MlpPolicy", env, seed=seed, learning_starts=100, batch_size=32, buffer_size=1000,
-                    policy_kwargs={"net_arch": [16, 16]}, device="cpu")
+    model = sb3.SAC(
+        "MlpPolicy",
+        env,
+        seed=seed,
+        learning_starts=100,
+        batch_size=32,
+        buffer_size=1000,
+        policy_kwargs={"net_arch": [16, 16]},
+        device="cpu",
+    )
     model.learn(steps)
     return model
 
@@ -147,18 +165,34 @@ def test_save_load_round_trip_same_actions(tmp_path):
     obs = _probe_observations()
     model.save(tmp_path / "m.zip")
     loaded = load_sb3_model("sac", tmp_path / "m.zip")
-    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
-                                  loaded.predict(obs, deterministic=True)[0])
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
 
 
 def _train(tmp_path, *extra):
     from controllers.rl.train import main
 
     out = tmp_path / "run"
-    args = ["--output", str(out), "--eval-freq", "400", "--eval-steps", "100", "--eval-episodes", "1",
-            "--checkpoint-freq", "400", "--no-progress", "--no-final-eval",
-            "--hyperparams", "learning_starts=200", "batch_size=32", "buffer_size=5000",
-            "policy_kwargs={net_arch: [16, 16]}", "max_episode_steps=200", *extra]
+    args = [
+        "--output",
+        str(out),
+        "--eval-freq",
+        "400",
+        "--eval-steps",
+        "100",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "400",
+        "--no-progress",
+        "--no-final-eval",
+        "--hyperparams",
+        "learning_starts=200",
+        "batch_size=32",
+        "buffer_size=5000",
+        "policy_kwargs={net_arch: [16, 16]}",
+        "max_episode_steps=200",
+        *extra,
+    ]
     assert main(args) == 0
     return out
 
@@ -206,10 +240,27 @@ def test_training_with_vecnormalize_ships_plain_statistics(tmp_path):
 def test_killed_run_resumes_from_last_checkpoint(tmp_path):
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "controllers.rl.train", "--output", str(out), "--timesteps", "20000",
-           "--eval-freq", "100000", "--checkpoint-freq", "300", "--no-progress", "--no-final-eval",
-           "--no-tensorboard", "--hyperparams", "learning_starts=100", "batch_size=32",
-           "policy_kwargs={net_arch: [16, 16]}", "max_episode_steps=200"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "controllers.rl.train",
+        "--output",
+        str(out),
+        "--timesteps",
+        "20000",
+        "--eval-freq",
+        "100000",
+        "--checkpoint-freq",
+        "300",
+        "--no-progress",
+        "--no-final-eval",
+        "--no-tensorboard",
+        "--hyperparams",
+        "learning_starts=100",
+        "batch_size=32",
+        "policy_kwargs={net_arch: [16, 16]}",
+        "max_episode_steps=200",
+    ]
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     progress = out / "checkpoints" / "progress.json"
     t0 = time.time()

@@ -17,10 +17,25 @@ pytest.importorskip("stable_baselines3")
 
 from controllers.rl.train import main  # noqa: E402
 
-TINY = ["--eval-freq", "100000", "--eval-steps", "100", "--eval-episodes", "1", "--checkpoint-freq", "200",
-        "--no-progress", "--no-final-eval", "--no-tensorboard",
-        "--hyperparams", "learning_starts=100", "batch_size=16", "buffer_size=2000",
-        "policy_kwargs={net_arch: [8]}", "max_episode_steps=200"]
+TINY = [
+    "--eval-freq",
+    "100000",
+    "--eval-steps",
+    "100",
+    "--eval-episodes",
+    "1",
+    "--checkpoint-freq",
+    "200",
+    "--no-progress",
+    "--no-final-eval",
+    "--no-tensorboard",
+    "--hyperparams",
+    "learning_starts=100",
+    "batch_size=16",
+    "buffer_size=2000",
+    "policy_kwargs={net_arch: [8]}",
+    "max_episode_steps=200",
+]
 
 BAD_FILES = {
     "hostile.yaml": ("learning_rate: !!python/object/apply:os.system ['touch {marker}']\n", "not valid YAML"),
@@ -118,14 +133,18 @@ DAMAGE = {
     "bad data member": (lambda d: _rewrite_member(d / "model.zip", "data", b'{"x": '), "model.zip: cannot be loaded"),
     "bad weights": (lambda d: _rewrite_member(d / "model.zip", "policy.pth", b"junk"), "model.zip: cannot be loaded"),
     "no archive members": (lambda d: _strip(d), "not a stable-baselines3"),
-    "bad metadata JSON": (lambda d: (d / "metadata.json").write_text('{"algorithm": "sac",'),
-                          "metadata.json: not valid JSON"),
+    "bad metadata JSON": (
+        lambda d: (d / "metadata.json").write_text('{"algorithm": "sac",'),
+        "metadata.json: not valid JSON",
+    ),
     "metadata list": (lambda d: (d / "metadata.json").write_text("[1, 2]"), "metadata.json: expected a JSON object"),
     "metadata algorithm": (lambda d: _edit_meta(d, algorithm="dqn"), "algorithm = 'dqn'"),
     "metadata features": (lambda d: _edit_meta(d, features=7), "features must be a mapping"),
     "metadata sensors": (lambda d: _edit_meta(d, sensors="y1"), "sensors = 'y1' is invalid"),
-    "bad vecnormalize": (lambda d: (d / "vecnormalize.npz").write_text("not an npz"),
-                         "vecnormalize.npz: not an .npz archive"),
+    "bad vecnormalize": (
+        lambda d: (d / "vecnormalize.npz").write_text("not an npz"),
+        "vecnormalize.npz: not an .npz archive",
+    ),
     "truncated vecnormalize": (lambda d: _write_truncated_npz(d), "vecnormalize.npz"),
 }
 

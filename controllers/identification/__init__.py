@@ -37,5 +37,11 @@ their ``predict``/``rollout_compiled`` methods and imports no controller class.
 from .identify import clear_cache, identification_config, identify_secondary_path, resolve_cache_dir
 from .path import SecondaryPath, default_force_unit
 
-__all__ = ["SecondaryPath", "identify_secondary_path", "identification_config", "clear_cache",
-           "resolve_cache_dir", "default_force_unit"]
+__all__ = [
+    "SecondaryPath",
+    "identify_secondary_path",
+    "identification_config",
+    "clear_cache",
+    "resolve_cache_dir",
+    "default_force_unit",
+]

@@ -24,7 +24,7 @@ def least_squares_fir(u: np.ndarray, y: np.ndarray, n_taps: int) -> np.ndarray:
     out = np.empty((y.shape[1], n_taps))
     for k in range(y.shape[1]):
         Y = np.fft.rfft(y[:, k], nfft)
-        ryu = np.fft.irfft(Y * np.conj(U), nfft)[1:n_taps + 1] / n  # lag m + 1
+        ryu = np.fft.irfft(Y * np.conj(U), nfft)[1 : n_taps + 1] / n  # lag m + 1
         out[k] = solve_toeplitz(ruu, ryu)
     return out
 
@@ -33,7 +33,7 @@ def choose_length(h: np.ndarray, tail_tolerance: float, max_length: int) -> tupl
     """(chosen length, 60 dB decay length, truncated relative energy) from taps h (K, J, M) (step 4)."""
     e = (h * h).sum(axis=(0, 1))
     m = e.shape[0]
-    floor = float(np.mean(e[3 * m // 4:]))
+    floor = float(np.mean(e[3 * m // 4 :]))
     sig = np.clip(e - floor, 0.0, None)
     total = float(sig.sum())
     if total <= 0.0:
@@ -77,9 +77,19 @@ def _rounds(orders: np.ndarray, design: str) -> list[list[tuple[int, list[int]]]
     return [[(c[h], c) for c in classes if h < len(c)] for h in range(H)]
 
 
-def harmonic_matrix(run: Callable, system, n_actuators: int, start_step: int, orders: np.ndarray, rms: float,
-                    force_unit: float, settle: int, n_an: int, design: str,
-                    e0_long: np.ndarray | None) -> tuple[np.ndarray, dict]:
+def harmonic_matrix(
+    run: Callable,
+    system,
+    n_actuators: int,
+    start_step: int,
+    orders: np.ndarray,
+    rms: float,
+    force_unit: float,
+    settle: int,
+    n_an: int,
+    design: str,
+    e0_long: np.ndarray | None,
+) -> tuple[np.ndarray, dict]:
     """Sine-injection estimate of ``C[m, k, j, o, c, ab]`` (step 5); returns ``(C, cost)``.
 
     ``run(inject_N (n, J) | None, n) -> (n, K)`` gives the error signals of one run from the
@@ -108,8 +118,7 @@ def harmonic_matrix(run: Callable, system, n_actuators: int, start_step: int, or
     Phi_out = Phi_in + 2.0 * math.pi / N  # observation i (after step i) is controller sample i + 1
     sl = slice(settle, n_run)
     rounds = _rounds(orders, design)
-    basis = {m: np.stack([np.sin(orders[m] * Phi_out[sl]), np.cos(orders[m] * Phi_out[sl])], axis=1)
-             for m in range(O)}
+    basis = {m: np.stack([np.sin(orders[m] * Phi_out[sl]), np.cos(orders[m] * Phi_out[sl])], axis=1) for m in range(O)}
     C = np.zeros((O, K, J, O, 2, 2))
     runs = 0
     for j in range(J):
@@ -128,7 +137,12 @@ def harmonic_matrix(run: Callable, system, n_actuators: int, start_step: int, or
                         coef, *_ = np.linalg.lstsq(basis[m], d[sl], rcond=None)  # (2, K)
                         C[m, :, j, o, c, :] = coef.T / (amp / force_unit)
     used += runs * n_run
-    cost = {"harmonic_samples": int(used), "harmonic_injected_samples": int(runs * n_run),
-            "harmonic_injection_rms_N": float(rms), "harmonic_runs": int(runs), "harmonic_settle": int(settle),
-            "harmonic_window": int(n_an)}
+    cost = {
+        "harmonic_samples": int(used),
+        "harmonic_injected_samples": int(runs * n_run),
+        "harmonic_injection_rms_N": float(rms),
+        "harmonic_runs": int(runs),
+        "harmonic_settle": int(settle),
+        "harmonic_window": int(n_an),
+    }
     return C, cost

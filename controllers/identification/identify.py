@@ -66,20 +66,36 @@ def _check_force(name: str, v: Any, force_limit: float) -> float:
     return v
 
 
-def _check_arguments(force_limit: float, n_samples, injection_rms, max_taps, max_length, tail_tolerance,
-                     harmonic_orders, harmonic_samples, harmonic_settle, harmonic_design, harmonic_rms):
+def _check_arguments(
+    force_limit: float,
+    n_samples,
+    injection_rms,
+    max_taps,
+    max_length,
+    tail_tolerance,
+    harmonic_orders,
+    harmonic_samples,
+    harmonic_settle,
+    harmonic_design,
+    harmonic_rms,
+):
     """Validated ``(injection_rms, harmonic_rms, orders or None)``; ``ValueError`` naming the argument."""
-    _check_integers(n_samples=(n_samples, 256), max_taps=(max_taps, 4), max_length=(max_length, 1),
-                    harmonic_samples=(harmonic_samples, 20))
-    if harmonic_settle is not None and (isinstance(harmonic_settle, bool) or not isinstance(
-            harmonic_settle, (int, np.integer)) or harmonic_settle < 0):
+    _check_integers(
+        n_samples=(n_samples, 256),
+        max_taps=(max_taps, 4),
+        max_length=(max_length, 1),
+        harmonic_samples=(harmonic_samples, 20),
+    )
+    if harmonic_settle is not None and (
+        isinstance(harmonic_settle, bool) or not isinstance(harmonic_settle, (int, np.integer)) or harmonic_settle < 0
+    ):
         raise ValueError(f"harmonic_settle = {harmonic_settle!r} is invalid: it must be an integer >= 0 or None")
     if max_taps >= n_samples // 2:
         raise ValueError(f"max_taps = {max_taps} is too long for n_samples = {n_samples}: use < n_samples / 2")
-    injection_rms = _check_force("injection_rms", 0.1 * force_limit if injection_rms is None else injection_rms,
-                                 force_limit)
-    harmonic_rms = _check_force("harmonic_rms", injection_rms if harmonic_rms is None else harmonic_rms,
-                                force_limit)
+    injection_rms = _check_force(
+        "injection_rms", 0.1 * force_limit if injection_rms is None else injection_rms, force_limit
+    )
+    harmonic_rms = _check_force("harmonic_rms", injection_rms if harmonic_rms is None else harmonic_rms, force_limit)
     if harmonic_design not in ("multisine", "single"):
         raise ValueError(f"harmonic_design = {harmonic_design!r} is invalid: choose 'multisine' or 'single'")
     if not (0.0 < tail_tolerance < 1.0):
@@ -156,8 +172,9 @@ def _runner(copy, operating_controller, seed: int, err: list[int]):
         obs, _ = copy.reset(seed=seed)
         ctrl.reset()
         if compiled:
-            rec = ctrl.rollout_compiled(copy, n_run, obs, inject=None if inject is None else inject / fl,
-                                        record_states=False)
+            rec = ctrl.rollout_compiled(
+                copy, n_run, obs, inject=None if inject is None else inject / fl, record_states=False
+            )
             out, diverged = rec.observations, rec.diverged
         else:
             out = np.empty((n_run, len(copy.sensors)))
@@ -169,17 +186,30 @@ def _runner(copy, operating_controller, seed: int, err: list[int]):
                 obs, _, diverged, _, _ = copy.step(np.clip(a, -1.0, 1.0))
                 if diverged:
                     break
-                out[i] = obs[:len(copy.sensors)]
+                out[i] = obs[: len(copy.sensors)]
         if diverged:
-            raise RuntimeError(f"the plant diverged during identification at Omega={copy.excitation_frequency}: "
-                               "lower injection_rms")
+            raise RuntimeError(
+                f"the plant diverged during identification at Omega={copy.excitation_frequency}: lower injection_rms"
+            )
         return np.ascontiguousarray(out[:, err], dtype=np.float64)
 
     return run
 
 
-def _fir_part(run, n_actuators: int, n_errors: int, *, n_samples: int, injection_rms: float, seed: int,
-              max_taps: int, max_length: int, tail_tolerance: float, force_unit: float, force_limit: float):
+def _fir_part(
+    run,
+    n_actuators: int,
+    n_errors: int,
+    *,
+    n_samples: int,
+    injection_rms: float,
+    seed: int,
+    max_taps: int,
+    max_length: int,
+    tail_tolerance: float,
+    force_unit: float,
+    force_limit: float,
+):
     """Steps 1-4: ``((h, length, decay, truncated, cost), e0)`` from ``J + 1`` runs of ``n_samples``."""
     rng = np.random.default_rng(seed)
     e0 = run(None, n_samples)
@@ -193,16 +223,23 @@ def _fir_part(run, n_actuators: int, n_errors: int, *, n_samples: int, injection
         applied.append(float(np.sqrt(np.mean(v * v))))
         h[:, j, :] = least_squares_fir(v / force_unit, ej - e0, max_taps)
     length, decay, truncated = choose_length(h, tail_tolerance, max_length)
-    cost = {"fir_samples": int(n_samples * (n_actuators + 1)), "fir_injected_samples": int(n_samples * n_actuators),
-            "fir_injection_rms_N": float(np.mean(applied))}
+    cost = {
+        "fir_samples": int(n_samples * (n_actuators + 1)),
+        "fir_injected_samples": int(n_samples * n_actuators),
+        "fir_injection_rms_N": float(np.mean(applied)),
+    }
     return (h, length, decay, truncated, cost), e0
 
 
-def _summarise_cost(fir_cost: dict, fir_reused: bool, hcost: dict | None, sample_time: float,
-                    t0: float) -> dict[str, Any]:
+def _summarise_cost(
+    fir_cost: dict, fir_reused: bool, hcost: dict | None, sample_time: float, t0: float
+) -> dict[str, Any]:
     """The result's ``cost``: samples and injected RMS force of the parts run now, plant and wall time."""
-    cost: dict[str, Any] = {"samples": 0 if fir_reused else fir_cost["fir_samples"], **fir_cost,
-                            "fir_reused": fir_reused}
+    cost: dict[str, Any] = {
+        "samples": 0 if fir_reused else fir_cost["fir_samples"],
+        **fir_cost,
+        "fir_reused": fir_reused,
+    }
     inj_energy = 0.0 if fir_reused else fir_cost["fir_injection_rms_N"] ** 2 * fir_cost["fir_injected_samples"]
     inj_count = 0 if fir_reused else fir_cost["fir_injected_samples"]
     if hcost is not None:
@@ -217,13 +254,25 @@ def _summarise_cost(fir_cost: dict, fir_reused: bool, hcost: dict | None, sample
     return cost
 
 
-def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float | None = None,
-                            seed: int = 12345, max_taps: int = 1024, max_length: int = 256,
-                            tail_tolerance: float = 1e-3, force_unit: float | None = None,
-                            operating_controller=None, harmonic_orders: np.ndarray | None = None,
-                            harmonic_samples: int = 1600, harmonic_settle: int | None = None,
-                            harmonic_design: str = "multisine", harmonic_rms: float | None = None,
-                            use_cache: bool = True, cache_dir: str | os.PathLike | None = None) -> SecondaryPath:
+def identify_secondary_path(
+    env,
+    *,
+    n_samples: int = 16384,
+    injection_rms: float | None = None,
+    seed: int = 12345,
+    max_taps: int = 1024,
+    max_length: int = 256,
+    tail_tolerance: float = 1e-3,
+    force_unit: float | None = None,
+    operating_controller=None,
+    harmonic_orders: np.ndarray | None = None,
+    harmonic_samples: int = 1600,
+    harmonic_settle: int | None = None,
+    harmonic_design: str = "multisine",
+    harmonic_rms: float | None = None,
+    use_cache: bool = True,
+    cache_dir: str | os.PathLike | None = None,
+) -> SecondaryPath:
     """Identify ``S`` on a separate copy of ``env`` (see :mod:`controllers.identification`).
 
     ``injection_rms`` defaults to 10% of the force limit (N); ``harmonic_rms`` (RMS of each
@@ -238,16 +287,42 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     """
     cfg = identification_config(env)
     injection_rms, harmonic_rms, ho = _check_arguments(
-        cfg.force_limit, n_samples, injection_rms, max_taps, max_length, tail_tolerance, harmonic_orders,
-        harmonic_samples, harmonic_settle, harmonic_design, harmonic_rms)
+        cfg.force_limit,
+        n_samples,
+        injection_rms,
+        max_taps,
+        max_length,
+        tail_tolerance,
+        harmonic_orders,
+        harmonic_samples,
+        harmonic_settle,
+        harmonic_design,
+        harmonic_rms,
+    )
     if force_unit is None:
         force_unit = default_force_unit(env)
     op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()
-    fir_settings = {"n": n_samples, "rms": injection_rms, "seed": seed, "taps": max_taps, "len": max_length,
-                    "tol": tail_tolerance, "fu": force_unit, "op": op_key}
-    fir_key, key = _cache_keys(cfg, fir_settings, {
-        "ho": None if ho is None else ho.tolist(), "hs": harmonic_samples, "hset": harmonic_settle,
-        "hd": harmonic_design, "hrms": harmonic_rms})
+    fir_settings = {
+        "n": n_samples,
+        "rms": injection_rms,
+        "seed": seed,
+        "taps": max_taps,
+        "len": max_length,
+        "tol": tail_tolerance,
+        "fu": force_unit,
+        "op": op_key,
+    }
+    fir_key, key = _cache_keys(
+        cfg,
+        fir_settings,
+        {
+            "ho": None if ho is None else ho.tolist(),
+            "hs": harmonic_samples,
+            "hset": harmonic_settle,
+            "hd": harmonic_design,
+            "hrms": harmonic_rms,
+        },
+    )
     disk = _disk_file(key, resolve_cache_dir(cache_dir)) if use_cache else None
     if use_cache and (sp := _cached(key, disk)) is not None:
         return sp
@@ -260,9 +335,19 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     fir_part = _FIR_CACHE.get(fir_key) if use_cache else None
     fir_reused, e0 = fir_part is not None, None
     if fir_part is None:
-        fir_part, e0 = _fir_part(run, J, len(err), n_samples=n_samples, injection_rms=injection_rms, seed=seed,
-                                 max_taps=max_taps, max_length=max_length, tail_tolerance=tail_tolerance,
-                                 force_unit=force_unit, force_limit=copy.force_limit)
+        fir_part, e0 = _fir_part(
+            run,
+            J,
+            len(err),
+            n_samples=n_samples,
+            injection_rms=injection_rms,
+            seed=seed,
+            max_taps=max_taps,
+            max_length=max_length,
+            tail_tolerance=tail_tolerance,
+            force_unit=force_unit,
+            force_limit=copy.force_limit,
+        )
         if use_cache:
             _FIR_CACHE[fir_key] = fir_part
     h, length, decay, truncated, fir_cost = fir_part
@@ -270,15 +355,36 @@ def identify_secondary_path(env, *, n_samples: int = 16384, injection_rms: float
     if ho is not None:
         settle = harmonic_settle if harmonic_settle is not None else int(np.clip(decay, 200, 1600))
         start_step = starting_state(copy.system, copy.burn_in_periods)[1]
-        hm, hcost = harmonic_matrix(run, copy.system, J, start_step, ho, harmonic_rms, force_unit, settle,
-                                    harmonic_samples, harmonic_design, e0)
+        hm, hcost = harmonic_matrix(
+            run, copy.system, J, start_step, ho, harmonic_rms, force_unit, settle, harmonic_samples, harmonic_design, e0
+        )
     cost = _summarise_cost(fir_cost, fir_reused, hcost, copy.sample_time, t0)
-    meta = {"excitation_frequency": copy.excitation_frequency, "sensors": [copy.sensors[i] for i in err],
-            "actuators": list(copy.actuators), "seed": seed, "max_taps": max_taps,
-            "chosen_length": length, "tail_tolerance": tail_tolerance,
-            "operating_controller": op_key, "harmonic_design": harmonic_design, "key": key, "reused": False}
-    sp = SecondaryPath(h[:, :, :length].copy(), h, copy.system.samples_per_mesh, copy.sample_time,
-                       float(force_unit), decay, truncated, cost, meta, ho, hm)
+    meta = {
+        "excitation_frequency": copy.excitation_frequency,
+        "sensors": [copy.sensors[i] for i in err],
+        "actuators": list(copy.actuators),
+        "seed": seed,
+        "max_taps": max_taps,
+        "chosen_length": length,
+        "tail_tolerance": tail_tolerance,
+        "operating_controller": op_key,
+        "harmonic_design": harmonic_design,
+        "key": key,
+        "reused": False,
+    }
+    sp = SecondaryPath(
+        h[:, :, :length].copy(),
+        h,
+        copy.system.samples_per_mesh,
+        copy.sample_time,
+        float(force_unit),
+        decay,
+        truncated,
+        cost,
+        meta,
+        ho,
+        hm,
+    )
     copy.close()
     if use_cache:
         _store(sp, key, disk)

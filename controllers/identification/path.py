@@ -17,7 +17,7 @@ __all__ = ["SecondaryPath", "default_force_unit", "json_default"]
 def default_force_unit(env) -> float:
     """``m_1 b_c omega_n^2`` (N): the dimensionless force unit of the model (about 831 N)."""
     p = env.unwrapped.params
-    return float(p.geometry.mass_pinion * p.displacement_scale * p.natural_frequency ** 2)
+    return float(p.geometry.mass_pinion * p.displacement_scale * p.natural_frequency**2)
 
 
 def json_default(o):
@@ -76,14 +76,18 @@ class SecondaryPath:
         return int(self.fir.shape[2])
 
     def harmonic_matrix_for(self, orders: np.ndarray) -> np.ndarray:
-        """Harmonic transfer matrix ``C[m, k, j, o, c, ab]`` for ``orders`` (see kernels).
+        """Harmonic transfer matrix ``C[m, k, j, o, c, ab]`` for ``orders`` (see :mod:`controllers.kernel`).
 
         The measured matrix when it was identified for exactly these orders, else the LTI
         (diagonal) one from the FIR estimate.
         """
         orders = np.asarray(orders, dtype=np.float64).reshape(-1)
-        if (self.harmonic_matrix is not None and self.harmonic_orders is not None
-                and self.harmonic_orders.shape == orders.shape and np.allclose(self.harmonic_orders, orders)):
+        if (
+            self.harmonic_matrix is not None
+            and self.harmonic_orders is not None
+            and self.harmonic_orders.shape == orders.shape
+            and np.allclose(self.harmonic_orders, orders)
+        ):
             return self.harmonic_matrix.copy()
         G = self.harmonic_gains(orders)  # (O, K, J)
         O, K, J = G.shape
@@ -111,23 +115,37 @@ class SecondaryPath:
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
         header = {
-            "samples_per_mesh": self.samples_per_mesh, "sample_time": self.sample_time,
-            "force_unit": self.force_unit, "decay_length": self.decay_length,
-            "truncated_energy": self.truncated_energy, "cost": self.cost, "meta": self.meta,
+            "samples_per_mesh": self.samples_per_mesh,
+            "sample_time": self.sample_time,
+            "force_unit": self.force_unit,
+            "decay_length": self.decay_length,
+            "truncated_energy": self.truncated_energy,
+            "cost": self.cost,
+            "meta": self.meta,
         }
         extra = {}
         if self.harmonic_matrix is not None:
             extra = {"harmonic_orders": self.harmonic_orders, "harmonic_matrix": self.harmonic_matrix}
-        np.savez(path, fir=self.fir, impulse_response=self.impulse_response,
-                 header=np.array(json.dumps(header, default=json_default)), **extra)
+        np.savez(
+            path,
+            fir=self.fir,
+            impulse_response=self.impulse_response,
+            header=np.array(json.dumps(header, default=json_default)),
+            **extra,
+        )
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> SecondaryPath:
         """Read a file written by :meth:`save`; a missing or damaged file raises ``ValueError`` naming it."""
         path = Path(path)
-        problem = ("does not exist" if not path.is_file() else
-                   None if zipfile.is_zipfile(path) else "is not an .npz archive (damaged or another format)")
+        problem = (
+            "does not exist"
+            if not path.is_file()
+            else None
+            if zipfile.is_zipfile(path)
+            else "is not an .npz archive (damaged or another format)"
+        )
         if problem is not None:
             raise ValueError(f"secondary-path file {str(path)!r} {problem}")
         try:
@@ -136,11 +154,18 @@ class SecondaryPath:
                 if missing:
                     raise ValueError(f"{path} is not a secondary-path file: missing {sorted(missing)}")
                 header = json.loads(str(z["header"]))
-                return cls(z["fir"], z["impulse_response"], int(header["samples_per_mesh"]),
-                           float(header["sample_time"]), float(header["force_unit"]),
-                           int(header["decay_length"]), float(header["truncated_energy"]),
-                           header.get("cost", {}), header.get("meta", {}),
-                           z["harmonic_orders"] if "harmonic_orders" in z.files else None,
-                           z["harmonic_matrix"] if "harmonic_matrix" in z.files else None)
+                return cls(
+                    z["fir"],
+                    z["impulse_response"],
+                    int(header["samples_per_mesh"]),
+                    float(header["sample_time"]),
+                    float(header["force_unit"]),
+                    int(header["decay_length"]),
+                    float(header["truncated_energy"]),
+                    header.get("cost", {}),
+                    header.get("meta", {}),
+                    z["harmonic_orders"] if "harmonic_orders" in z.files else None,
+                    z["harmonic_matrix"] if "harmonic_matrix" in z.files else None,
+                )
         except (OSError, EOFError, KeyError, TypeError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
             raise ValueError(f"{path} is damaged or not a secondary-path file ({type(exc).__name__}: {exc})") from None

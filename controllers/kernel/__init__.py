@@ -141,7 +141,24 @@ from .records import (
 from .rules import versiera_step
 
 __all__ = [
-    "closed_loop", "controller_sample", "replay", "run_updates", "versiera_step", "new_state",
-    "StepRule", "BroadbandConfig", "NotchConfig", "FeedbackConfig", "ModellingConfig", "KernelConfig",
-    "TapLine", "KernelState", "REF_IMC", "REF_SENSOR", "REF_CHANNELS", "NORM_NONE", "NORM_ORDER", "NORM_MATRIX",
+    "closed_loop",
+    "controller_sample",
+    "replay",
+    "run_updates",
+    "versiera_step",
+    "new_state",
+    "StepRule",
+    "BroadbandConfig",
+    "NotchConfig",
+    "FeedbackConfig",
+    "ModellingConfig",
+    "KernelConfig",
+    "TapLine",
+    "KernelState",
+    "REF_IMC",
+    "REF_SENSOR",
+    "REF_CHANNELS",
+    "NORM_NONE",
+    "NORM_ORDER",
+    "NORM_MATRIX",
 ]

@@ -49,7 +49,7 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     dst = (((k_i * J + j_i) * No + o_i) * 2 + c_i).astype(_I64)
     src = (m_i * 2 + ab_i).astype(_I64)
     val = np.ascontiguousarray(harm[keep], dtype=np.float64)
-    order_power = np.ascontiguousarray(0.5 * (harm ** 2).sum(axis=(0, 1, 2, 4, 5)))
+    order_power = np.ascontiguousarray(0.5 * (harm**2).sum(axis=(0, 1, 2, 4, 5)))
     nn = None if ns is None else ns.normalisation
     if nn is None:
         nn = bool(step.normalised) if step is not None else False
@@ -63,29 +63,78 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     else:
         newton = np.zeros((1, 1))
     rec, base, mult = order_multiples(orders)
-    return NotchConfig(ns is not None, int(No), bool(rec), float(base), mult, dst, src, val, order_power, newton,
-                       _rule(step, True), int(mode), float(step.notch_momentum if step else 0.0),
-                       float(step.leakage if step else 0.0), float(effort))
+    return NotchConfig(
+        ns is not None,
+        int(No),
+        bool(rec),
+        float(base),
+        mult,
+        dst,
+        src,
+        val,
+        order_power,
+        newton,
+        _rule(step, True),
+        int(mode),
+        float(step.notch_momentum if step else 0.0),
+        float(step.leakage if step else 0.0),
+        float(effort),
+    )
 
 
-def kernel_config(settings, *, err_idx, ref_idx, phase_at: int, path_length: int, notch: NotchConfig,
-                  umax: float, fb_sensor, fb_gain, fb_pgain) -> KernelConfig:
+def kernel_config(
+    settings,
+    *,
+    err_idx,
+    ref_idx,
+    phase_at: int,
+    path_length: int,
+    notch: NotchConfig,
+    umax: float,
+    fb_sensor,
+    fb_gain,
+    fb_pgain,
+) -> KernelConfig:
     """The whole kernel record (types coerced, so every controller shares one compiled kernel)."""
     bs, step, ms = settings.broadband, settings.step, settings.modelling
     K, J = len(err_idx), len(fb_sensor)
     Lw = bs.filter_length if bs is not None else 16
     reference = bs.reference if bs is not None else "imc"
     broadband = BroadbandConfig(
-        bs is not None, int(len(ref_idx)), int(Lw), int(max(path_length, Lw)),
+        bs is not None,
+        int(len(ref_idx)),
+        int(Lw),
+        int(max(path_length, Lw)),
         {"imc": kr.REF_IMC, "sensor": kr.REF_SENSOR, "te": kr.REF_CHANNELS}[reference],
         np.asarray(ref_idx, dtype=_I64),
-        _rule(step, False), bool(step.normalised) if step else False, float(step.momentum if step else 0.0),
-        float(step.leakage if step else 0.0))
+        _rule(step, False),
+        bool(step.normalised) if step else False,
+        float(step.momentum if step else 0.0),
+        float(step.leakage if step else 0.0),
+    )
     use_fb = bool(np.any(fb_gain != 0.0) or np.any(fb_pgain != 0.0))
-    feedback = FeedbackConfig(use_fb, np.asarray(fb_sensor, dtype=_I64), np.ascontiguousarray(fb_gain, dtype=float),
-                              np.ascontiguousarray(fb_pgain, dtype=float), float(settings.feedback.velocity_filter))
-    modelling = ModellingConfig(ms is not None, float(ms.step_size if ms else 0.0),
-                                bool(ms.normalised) if ms else False)
-    return KernelConfig(int(K), int(J), int(path_length), np.asarray(err_idx, dtype=_I64), int(phase_at),
-                        int(step.block_length if step else 20), float(step.regularisation if step else 1e-6),
-                        float(step.max_weight if step else 1e9), float(umax), broadband, notch, feedback, modelling)
+    feedback = FeedbackConfig(
+        use_fb,
+        np.asarray(fb_sensor, dtype=_I64),
+        np.ascontiguousarray(fb_gain, dtype=float),
+        np.ascontiguousarray(fb_pgain, dtype=float),
+        float(settings.feedback.velocity_filter),
+    )
+    modelling = ModellingConfig(
+        ms is not None, float(ms.step_size if ms else 0.0), bool(ms.normalised) if ms else False
+    )
+    return KernelConfig(
+        int(K),
+        int(J),
+        int(path_length),
+        np.asarray(err_idx, dtype=_I64),
+        int(phase_at),
+        int(step.block_length if step else 20),
+        float(step.regularisation if step else 1e-6),
+        float(step.max_weight if step else 1e9),
+        float(umax),
+        broadband,
+        notch,
+        feedback,
+        modelling,
+    )

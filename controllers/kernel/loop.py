@@ -138,8 +138,9 @@ def controller_sample(cfg, st, ob, vnoise, it):
 
 
 @nb.njit(cache=True, _nrt=False)
-def run_samples(plant, cfg, st, n_samples, obs_seq, actions, inject, noise, vnoise, rec_states, rec_phase, rec_obs,
-                rec_forces):
+def run_samples(
+    plant, cfg, st, n_samples, obs_seq, actions, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces
+):
     """``n_samples`` control samples: replay when ``obs_seq`` has rows, else the closed loop with ``plant``.
 
     Replay: the controller reads ``obs_seq[i]`` and writes its action (units of the force
@@ -199,8 +200,9 @@ _DUMMY_PLANT: list[PlantState] = []
 
 def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces):
     """The closed loop of :func:`run_samples`: controller and plant, ``n_samples`` samples in compiled code."""
-    return run_samples(plant, cfg, st, n_samples, _NO_OBS, _NO_ROWS, inject, noise, vnoise, rec_states, rec_phase,
-                       rec_obs, rec_forces)
+    return run_samples(
+        plant, cfg, st, n_samples, _NO_OBS, _NO_ROWS, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces
+    )
 
 
 def replay(cfg, st, obs_seq, vnoise, actions):
@@ -209,8 +211,21 @@ def replay(cfg, st, obs_seq, vnoise, actions):
         _DUMMY_PLANT.append(PlantState.build(np.zeros(1), np.zeros(2), 1, [0], 1.0, [0], np.zeros(5), np.ones(1), 1, 0))
     n = obs_seq.shape[0]
     if n:
-        run_samples(_DUMMY_PLANT[0], cfg, st, n, obs_seq, actions, _NO_ROWS, _NO_ROWS, vnoise, _NO_STATES,
-                    np.zeros(0), _NO_ROWS, _NO_ROWS)
+        run_samples(
+            _DUMMY_PLANT[0],
+            cfg,
+            st,
+            n,
+            obs_seq,
+            actions,
+            _NO_ROWS,
+            _NO_ROWS,
+            vnoise,
+            _NO_STATES,
+            np.zeros(0),
+            _NO_ROWS,
+            _NO_ROWS,
+        )
 
 
 def run_updates(obs_seq, cfg, st, vnoise=None, actions=None):

@@ -15,9 +15,23 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["StepRule", "BroadbandConfig", "NotchConfig", "FeedbackConfig", "ModellingConfig", "KernelConfig",
-           "TapLine", "KernelState", "new_state", "REF_IMC", "REF_SENSOR", "REF_CHANNELS", "NORM_NONE",
-           "NORM_ORDER", "NORM_MATRIX"]
+__all__ = [
+    "StepRule",
+    "BroadbandConfig",
+    "NotchConfig",
+    "FeedbackConfig",
+    "ModellingConfig",
+    "KernelConfig",
+    "TapLine",
+    "KernelState",
+    "new_state",
+    "REF_IMC",
+    "REF_SENSOR",
+    "REF_CHANNELS",
+    "NORM_NONE",
+    "NORM_ORDER",
+    "NORM_MATRIX",
+]
 
 # broadband reference x_r (Eq. 10): internal-model disturbance, the error sensors, other channels
 REF_IMC = 0
@@ -164,11 +178,33 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
     No = cfg.notch.n_orders
     mult = cfg.notch.multiples
     return KernelState(
-        np.ascontiguousarray(sh, dtype=np.float64).copy(), np.zeros((J, R, Lw)), np.zeros((J, R, Lw)),
-        np.zeros((J, No, 2)), np.zeros((J, No, 2)),
-        _line((R, 2 * Lx)), _line((J, 2 * Ls)), _line((K, J, R, 2 * Lw)), _line((J, 2 * Ls)),
-        np.zeros(max(1, cfg.block_length)), np.zeros(K * J * No * 2), np.zeros((No, 2)),
-        np.zeros((int(mult.max()) + 1 if No else 1, 2)), np.zeros(K), np.zeros(J), np.zeros(J), np.zeros(K),
-        np.zeros(K), np.zeros(Lw), np.zeros(2 * J * No), np.zeros(2 * J * No), np.zeros(J),
-        np.zeros(1, dtype=np.int64), np.zeros(2), np.zeros(2), np.zeros(1), np.ones(1, dtype=np.bool_),
-        np.zeros(1, dtype=np.bool_), np.zeros(1, dtype=np.bool_))
+        np.ascontiguousarray(sh, dtype=np.float64).copy(),
+        np.zeros((J, R, Lw)),
+        np.zeros((J, R, Lw)),
+        np.zeros((J, No, 2)),
+        np.zeros((J, No, 2)),
+        _line((R, 2 * Lx)),
+        _line((J, 2 * Ls)),
+        _line((K, J, R, 2 * Lw)),
+        _line((J, 2 * Ls)),
+        np.zeros(max(1, cfg.block_length)),
+        np.zeros(K * J * No * 2),
+        np.zeros((No, 2)),
+        np.zeros((int(mult.max()) + 1 if No else 1, 2)),
+        np.zeros(K),
+        np.zeros(J),
+        np.zeros(J),
+        np.zeros(K),
+        np.zeros(K),
+        np.zeros(Lw),
+        np.zeros(2 * J * No),
+        np.zeros(2 * J * No),
+        np.zeros(J),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros(1),
+        np.ones(1, dtype=np.bool_),
+        np.zeros(1, dtype=np.bool_),
+        np.zeros(1, dtype=np.bool_),
+    )

@@ -18,8 +18,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Clock", "ResumeError", "steps_of", "checkpoint_file", "list_checkpoints", "write_progress",
-           "read_progress", "save_checkpoint", "load_newest_good"]
+__all__ = [
+    "Clock",
+    "ResumeError",
+    "steps_of",
+    "checkpoint_file",
+    "list_checkpoints",
+    "write_progress",
+    "read_progress",
+    "save_checkpoint",
+    "load_newest_good",
+]
 
 PREFIX = "rl_model"
 KEEP_REPLAY_BUFFERS = 2  # the newest and a fallback
@@ -72,7 +81,8 @@ def prune_replay_buffers(folder: Path) -> None:
 
 def write_progress(folder: Path, timesteps: int, clock: Clock) -> None:
     (folder / "progress.json").write_text(
-        json.dumps({"timesteps": int(timesteps), "wall_s": clock.wall(), "cpu_s": clock.cpu()}))
+        json.dumps({"timesteps": int(timesteps), "wall_s": clock.wall(), "cpu_s": clock.cpu()})
+    )
 
 
 def read_progress(folder: Path) -> Clock:
@@ -122,8 +132,10 @@ def load_newest_good(folder: Path, load_model: Callable[[Path, int], Any], off_p
             model = load_model(ckpt, n)
         except Exception as exc:  # SB3/torch/pickle raise many types for a damaged file
             problems.append(f"{ckpt.name}: {_problem(exc)}")
-            print(f"--resume: checkpoint {ckpt.name} is damaged ({_problem(exc)}); trying the previous one",
-                  file=sys.stderr)
+            print(
+                f"--resume: checkpoint {ckpt.name} is damaged ({_problem(exc)}); trying the previous one",
+                file=sys.stderr,
+            )
             continue
         rb = checkpoint_file(folder, "replay_buffer", n)
         if off_policy and rb.is_file():
@@ -131,8 +143,10 @@ def load_newest_good(folder: Path, load_model: Callable[[Path, int], Any], off_p
                 model.load_replay_buffer(str(rb))
             except Exception as exc:
                 problems.append(f"{rb.name}: {_problem(exc)}")
-                print(f"--resume: replay buffer {rb.name} is damaged ({_problem(exc)}); trying the previous "
-                      "checkpoint", file=sys.stderr)
+                print(
+                    f"--resume: replay buffer {rb.name} is damaged ({_problem(exc)}); trying the previous checkpoint",
+                    file=sys.stderr,
+                )
                 without_buffer = without_buffer or (model, ckpt)
                 continue
         elif off_policy:

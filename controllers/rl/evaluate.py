@@ -44,29 +44,47 @@ def rms_reduction_db(controlled: EpisodeRecord, uncontrolled: EpisodeRecord, win
         raise ValueError(f"the uncontrolled record has {uncontrolled.n_done} samples < window {window}")
     eu = final_window(uncontrolled.observations, window)
     rms_u_k = rms_per_channel(eu)
-    out: dict[str, Any] = {"window": int(window), "rms_uncontrolled": rms(eu),
-                           "rms_uncontrolled_per_sensor": rms_u_k.tolist(), "diverged": bool(controlled.diverged),
-                           "n_done": controlled.n_done}
+    out: dict[str, Any] = {
+        "window": int(window),
+        "rms_uncontrolled": rms(eu),
+        "rms_uncontrolled_per_sensor": rms_u_k.tolist(),
+        "diverged": bool(controlled.diverged),
+        "n_done": controlled.n_done,
+    }
     if controlled.diverged or controlled.n_done < window:
         nan_k = [math.nan] * len(rms_u_k)
-        out.update(rms_controlled=math.nan, rms_controlled_per_sensor=nan_k, all_sensors_rms_change_db=math.nan,
-                   per_sensor_rms_change_db=nan_k, first_sensor_rms_change_db=math.nan, force_rms_N=math.nan)
+        out.update(
+            rms_controlled=math.nan,
+            rms_controlled_per_sensor=nan_k,
+            all_sensors_rms_change_db=math.nan,
+            per_sensor_rms_change_db=nan_k,
+            first_sensor_rms_change_db=math.nan,
+            force_rms_N=math.nan,
+        )
     else:
         ec, uo = controlled.observations, uncontrolled.observations
-        out.update(rms_controlled=rms(final_window(ec, window)),
-                   rms_controlled_per_sensor=rms_per_channel(final_window(ec, window)).tolist(),
-                   all_sensors_rms_change_db=all_sensors_rms_change_db(ec, uo, window),
-                   per_sensor_rms_change_db=per_sensor_rms_change_db(ec, uo, window),
-                   first_sensor_rms_change_db=first_sensor_rms_change_db(ec, uo, window),
-                   force_rms_N=rms_per_channel(final_window(controlled.forces, window), ac=False).tolist())
+        out.update(
+            rms_controlled=rms(final_window(ec, window)),
+            rms_controlled_per_sensor=rms_per_channel(final_window(ec, window)).tolist(),
+            all_sensors_rms_change_db=all_sensors_rms_change_db(ec, uo, window),
+            per_sensor_rms_change_db=per_sensor_rms_change_db(ec, uo, window),
+            first_sensor_rms_change_db=first_sensor_rms_change_db(ec, uo, window),
+            force_rms_N=rms_per_channel(final_window(controlled.forces, window), ac=False).tolist(),
+        )
     # the earlier names (controllers/rl/train.py and the shipped models' metadata use them)
     out["reduction_db"] = out["all_sensors_rms_change_db"]
     out["reduction_db_per_sensor"] = out["per_sensor_rms_change_db"]
     return out
 
 
-def error_rms_reduction(policy, frequency: float, seed: int = 0, n_samples: int = 8000, window: int = 2000,
-                        env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+def error_rms_reduction(
+    policy,
+    frequency: float,
+    seed: int = 0,
+    n_samples: int = 8000,
+    window: int = 2000,
+    env_kwargs: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Run ``policy`` and the zero-force controller ``"none"`` on the episode ``(frequency, seed)``.
 
     ``reduction_db`` (= ``all_sensors_rms_change_db``) is the AC RMS change in dB of all error
@@ -80,8 +98,12 @@ def error_rms_reduction(policy, frequency: float, seed: int = 0, n_samples: int 
 
     from .. import registry
 
-    env = gym.make("GearVibration-v0", excitation_frequency=float(frequency), max_episode_steps=int(n_samples),
-                   **(env_kwargs or {}))
+    env = gym.make(
+        "GearVibration-v0",
+        excitation_frequency=float(frequency),
+        max_episode_steps=int(n_samples),
+        **(env_kwargs or {}),
+    )
     try:
         ctrl = run_episode(policy, env, int(n_samples), seed)
         unctrl = run_episode(registry.make("none", env=env), env, int(n_samples), seed)

@@ -46,8 +46,14 @@ def make_callbacks(out: Path, args, eval_venv, clock: Clock, budget_s: float | N
 
         def _on_training_start(self) -> None:
             total = self.locals["total_timesteps"]
-            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step", dynamic_ncols=True,
-                            disable=args.no_progress, desc=f"{args.algo.upper()} training")
+            self.bar = tqdm(
+                total=total,
+                initial=self.model.num_timesteps,
+                unit="step",
+                dynamic_ncols=True,
+                disable=args.no_progress,
+                desc=f"{args.algo.upper()} training",
+            )
 
         def _on_step(self) -> bool:
             self.bar.update(self.model.num_timesteps - self.bar.n)
@@ -63,11 +69,23 @@ def make_callbacks(out: Path, args, eval_venv, clock: Clock, budget_s: float | N
             return budget_s is None or clock.wall() < budget_s
 
     n_envs = args.n_envs
-    evalcb = FixedEpisodeEval(eval_venv, n_eval_episodes=len(eval_venv.get_attr("episodes")[0]),
-                              eval_freq=max(args.eval_freq // n_envs, 1), log_path=str(out / "eval"),
-                              best_model_save_path=str(out / "eval"), deterministic=True, verbose=0)
-    ckpt = Checkpoint(save_freq=max(args.checkpoint_freq // n_envs, 1), save_path=str(out / "checkpoints"),
-                      name_prefix=PREFIX, save_replay_buffer=off_policy, save_vecnormalize=True, verbose=0)
+    evalcb = FixedEpisodeEval(
+        eval_venv,
+        n_eval_episodes=len(eval_venv.get_attr("episodes")[0]),
+        eval_freq=max(args.eval_freq // n_envs, 1),
+        log_path=str(out / "eval"),
+        best_model_save_path=str(out / "eval"),
+        deterministic=True,
+        verbose=0,
+    )
+    ckpt = Checkpoint(
+        save_freq=max(args.checkpoint_freq // n_envs, 1),
+        save_path=str(out / "checkpoints"),
+        name_prefix=PREFIX,
+        save_replay_buffer=off_policy,
+        save_vecnormalize=True,
+        verbose=0,
+    )
     return evalcb, [evalcb, ckpt, Progress(), WallBudget()]
 
 
@@ -79,8 +97,10 @@ def restore_evaluations(evalcb, ev_file: Path) -> None:
         with np.load(ev_file, allow_pickle=False) as d:
             ts, res, lengths = d["timesteps"].tolist(), d["results"].tolist(), d["ep_lengths"].tolist()
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        print(f"--resume: {ev_file} is damaged ({type(exc).__name__}); the earlier evaluations are dropped",
-              file=sys.stderr)
+        print(
+            f"--resume: {ev_file} is damaged ({type(exc).__name__}); the earlier evaluations are dropped",
+            file=sys.stderr,
+        )
         return
     evalcb.evaluations_timesteps, evalcb.evaluations_results, evalcb.evaluations_length = ts, res, lengths
 

@@ -36,8 +36,15 @@ import numpy as np
 from ..base import Controller
 from .wrappers import FeatureBuilder, FeatureConfig
 
-__all__ = ["RLController", "DEFAULT_MODEL", "ACROSS_MODEL", "ALGORITHMS", "ModelFileError", "load_sb3_model",
-           "make_rl_controller"]
+__all__ = [
+    "RLController",
+    "DEFAULT_MODEL",
+    "ACROSS_MODEL",
+    "ALGORITHMS",
+    "ModelFileError",
+    "load_sb3_model",
+    "make_rl_controller",
+]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "sac_omega052"
@@ -99,16 +106,23 @@ def load_sb3_model(algorithm: str, path: str | Path, device: str = "cpu"):
     try:
         return cls.load(str(path), device=device, custom_objects=custom)
     except Exception as exc:  # SB3 and torch raise AssertionError, JSONDecodeError, UnpicklingError ...
-        raise ModelFileError(f"{path}: cannot be loaded as a {algorithm.upper()} model "
-                             f"({type(exc).__name__}: {exc})") from exc
+        raise ModelFileError(
+            f"{path}: cannot be loaded as a {algorithm.upper()} model ({type(exc).__name__}: {exc})"
+        ) from exc
 
 
 def save_normalization(path: str | Path, vec_normalize) -> None:
     """Save a ``VecNormalize``'s observation statistics as plain arrays (no pickle)."""
     rms = vec_normalize.obs_rms
-    np.savez(path, mean=np.asarray(rms.mean, dtype=np.float64), var=np.asarray(rms.var, dtype=np.float64),
-             count=np.float64(rms.count), clip_obs=np.float64(vec_normalize.clip_obs),
-             epsilon=np.float64(vec_normalize.epsilon), norm_obs=np.bool_(vec_normalize.norm_obs))
+    np.savez(
+        path,
+        mean=np.asarray(rms.mean, dtype=np.float64),
+        var=np.asarray(rms.var, dtype=np.float64),
+        count=np.float64(rms.count),
+        clip_obs=np.float64(vec_normalize.clip_obs),
+        epsilon=np.float64(vec_normalize.epsilon),
+        norm_obs=np.bool_(vec_normalize.norm_obs),
+    )
 
 
 class _Normalization:
@@ -133,10 +147,12 @@ class _Normalization:
                 raise
             raise ModelFileError(f"{path}: damaged normalisation statistics ({type(exc).__name__}: {exc})") from None
         if self.mean.shape != (n_features,):
-            raise ModelFileError(f"{path}: normalisation statistics have shape {self.mean.shape}, "
-                                 f"the features have ({n_features},)")
-        if not (np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.std)) and np.all(self.std > 0)
-                and self.clip > 0):
+            raise ModelFileError(
+                f"{path}: normalisation statistics have shape {self.mean.shape}, the features have ({n_features},)"
+            )
+        if not (
+            np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.std)) and np.all(self.std > 0) and self.clip > 0
+        ):
             raise ModelFileError(f"{path}: normalisation statistics are not finite and positive")
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -148,8 +164,9 @@ class _Normalization:
 def read_metadata(meta_file: Path) -> dict[str, Any]:
     """The checked ``metadata.json`` of a model directory (:class:`ModelFileError` naming the problem)."""
     if not meta_file.is_file():
-        raise ModelFileError(f"{meta_file.parent} has no metadata.json: it is not a model directory "
-                             "written by gear-train")
+        raise ModelFileError(
+            f"{meta_file.parent} has no metadata.json: it is not a model directory written by gear-train"
+        )
     try:
         meta = json.loads(meta_file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -200,8 +217,9 @@ class RLController(Controller):
 
     name = "rl"
 
-    def __init__(self, env=None, model_path: str | Path | None = None, deterministic: bool = True,
-                 device: str = "cpu") -> None:
+    def __init__(
+        self, env=None, model_path: str | Path | None = None, deterministic: bool = True, device: str = "cpu"
+    ) -> None:
         path = DEFAULT_MODEL if model_path is None else Path(model_path)
         if path.is_file() and path.suffix == ".zip":
             path = path.parent
@@ -221,13 +239,16 @@ class RLController(Controller):
             if tuple(base.sensors) != self.sensors or tuple(base.actuators) != self.actuators:
                 raise ValueError(
                     f"the model was trained with sensors {list(self.sensors)} and actuators "
-                    f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}")
+                    f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}"
+                )
             if getattr(base, "harmonics", 0) < 1:
                 raise ValueError("the env must have harmonics >= 1: the policy reads the mesh phase")
             spm = trained_env.get("samples_per_mesh")
             if spm is not None and int(base.system.samples_per_mesh) != int(spm):
-                raise ValueError(f"the model was trained with samples_per_mesh = {spm}; the env has "
-                                 f"{base.system.samples_per_mesh} (its error history would mean other delays)")
+                raise ValueError(
+                    f"the model was trained with samples_per_mesh = {spm}; the env has "
+                    f"{base.system.samples_per_mesh} (its error history would mean other delays)"
+                )
             if self.trained_force_limit is not None:
                 # the policy learned forces in newtons: keep them when the env's actuator limit differs
                 self.force_ratio = float(self.trained_force_limit) / float(base.force_limit)
@@ -236,8 +257,10 @@ class RLController(Controller):
         self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators))
         expected = self.model.observation_space.shape
         if expected != (self.features.n_features,):
-            raise ValueError(f"{path}: the model expects observations of shape {expected}, the stored "
-                             f"feature configuration gives ({self.features.n_features},)")
+            raise ValueError(
+                f"{path}: the model expects observations of shape {expected}, the stored "
+                f"feature configuration gives ({self.features.n_features},)"
+            )
         norm_file = path / "vecnormalize.npz"
         self.normalization = _Normalization(norm_file, self.features.n_features) if norm_file.is_file() else None
         self.deterministic = bool(deterministic)
@@ -250,8 +273,13 @@ class RLController(Controller):
         self._fresh = True
         self._last_action[:] = 0.0
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool | None = None) -> tuple[np.ndarray, Any]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool | None = None,
+    ) -> tuple[np.ndarray, Any]:
         self._deterministic_now = self.deterministic if deterministic is None else bool(deterministic)
         return super().predict(observation, state, episode_start, self._deterministic_now)
 

@@ -25,13 +25,27 @@ from .wrappers import FeatureConfig
 __all__ = ["ConfigError", "load_config", "apply_overrides", "split_config", "TRAINER_KEYS", "CONFIG_DIR"]
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-TRAINER_DEFAULTS: dict[str, Any] = {"n_timesteps": 50000, "policy": "MlpPolicy", "normalize": False,
-                                    "normalize_kwargs": {}, "max_episode_steps": 1000, "features": {},
-                                    "env_kwargs": {}, "noise_type": None, "noise_std": 0.1}
+TRAINER_DEFAULTS: dict[str, Any] = {
+    "n_timesteps": 50000,
+    "policy": "MlpPolicy",
+    "normalize": False,
+    "normalize_kwargs": {},
+    "max_episode_steps": 1000,
+    "features": {},
+    "env_kwargs": {},
+    "noise_type": None,
+    "noise_std": 0.1,
+}
 TRAINER_KEYS = frozenset(TRAINER_DEFAULTS)
 COMMAND_LINE_KEYS = ("seed", "device", "tensorboard_log", "verbose")
-OBJECT_KEYS = ("action_noise", "replay_buffer_class", "rollout_buffer_class", "activation_fn",
-               "features_extractor_class", "optimizer_class")  # Python objects: not expressible in YAML
+OBJECT_KEYS = (
+    "action_noise",
+    "replay_buffer_class",
+    "rollout_buffer_class",
+    "activation_fn",
+    "features_extractor_class",
+    "optimizer_class",
+)  # Python objects: not expressible in YAML
 
 
 class ConfigError(ValueError):
@@ -52,10 +66,16 @@ def _number(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[Any], f
     def check(v):
         if isinstance(v, str) and _YAML11_EXPONENT.fullmatch(v):
             v = float(v)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                or not (lo < v if lo_open else lo <= v) or v > hi:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not math.isfinite(v)
+            or not (lo < v if lo_open else lo <= v)
+            or v > hi
+        ):
             raise _Bad(what)
         return float(v)
+
     return check
 
 
@@ -66,6 +86,7 @@ def _integer(lo: int, hi: int = 10**12) -> Callable[[Any], int]:
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
             raise _Bad(f"an integer in [{lo}, {hi}]")
         return v
+
     return check
 
 
@@ -78,6 +99,7 @@ def _boolean(v):
 def _optional(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
     def opt(v):
         return None if v is None else check(v)
+
     return opt
 
 
@@ -86,6 +108,7 @@ def _choice(*options: Any) -> Callable[[Any], Any]:
         if v not in options:
             raise _Bad(f"one of {list(options)}")
         return v
+
     return check
 
 
@@ -136,10 +159,18 @@ def _net_arch(v):
 
 
 POLICY_CHECKS: dict[str, Callable[[Any], Any]] = {
-    "net_arch": _net_arch, "log_std_init": _number(-20.0, 20.0), "n_critics": _integer(1, 100),
-    "share_features_extractor": _boolean, "use_expln": _boolean, "squash_output": _boolean, "full_std": _boolean,
-    "ortho_init": _boolean, "normalize_images": _boolean, "optimizer_kwargs": _mapping,
-    "features_extractor_kwargs": _mapping, "clip_mean": _number(0.0, 1e6, lo_open=True),
+    "net_arch": _net_arch,
+    "log_std_init": _number(-20.0, 20.0),
+    "n_critics": _integer(1, 100),
+    "share_features_extractor": _boolean,
+    "use_expln": _boolean,
+    "squash_output": _boolean,
+    "full_std": _boolean,
+    "ortho_init": _boolean,
+    "normalize_images": _boolean,
+    "optimizer_kwargs": _mapping,
+    "features_extractor_kwargs": _mapping,
+    "clip_mean": _number(0.0, 1e6, lo_open=True),
 }
 
 
@@ -156,9 +187,14 @@ def _policy_kwargs(v):
     return out
 
 
-NORMALIZE_CHECKS = {"norm_obs": _boolean, "norm_reward": _boolean, "clip_obs": _number(0.0, 1e9, lo_open=True),
-                    "clip_reward": _number(0.0, 1e9, lo_open=True), "gamma": _number(0.0, 1.0),
-                    "epsilon": _number(0.0, 1.0, lo_open=True)}
+NORMALIZE_CHECKS = {
+    "norm_obs": _boolean,
+    "norm_reward": _boolean,
+    "clip_obs": _number(0.0, 1e9, lo_open=True),
+    "clip_reward": _number(0.0, 1e9, lo_open=True),
+    "gamma": _number(0.0, 1.0),
+    "epsilon": _number(0.0, 1.0, lo_open=True),
+}
 
 
 def _normalize_kwargs(v):
@@ -196,20 +232,45 @@ def _env_kwargs(v):
 
 #: one check per known key (trainer keys and stable-baselines3 keywords that YAML can express)
 CHECKS: dict[str, Callable[[Any], Any]] = {
-    "n_timesteps": _integer(1), "policy": _choice("MlpPolicy"), "normalize": _boolean,
-    "normalize_kwargs": _normalize_kwargs, "max_episode_steps": _integer(1, 10**9), "features": _features,
-    "env_kwargs": _env_kwargs, "noise_type": _optional(_choice("normal")), "noise_std": _number(0.0, 10.0),
-    "learning_rate": _number(0.0, 10.0, lo_open=True), "buffer_size": _integer(1, 10**9),
-    "learning_starts": _integer(0), "batch_size": _integer(1, 10**9), "tau": _number(0.0, 1.0, lo_open=True),
-    "gamma": _number(0.0, 1.0), "train_freq": _train_freq, "gradient_steps": _gradient_steps,
-    "replay_buffer_kwargs": _mapping, "rollout_buffer_kwargs": _mapping, "optimize_memory_usage": _boolean,
-    "n_steps": _integer(1, 10**9), "ent_coef": _ent_coef, "target_update_interval": _integer(1),
-    "target_entropy": _target_entropy, "use_sde": _boolean, "sde_sample_freq": _integer(-1),
-    "use_sde_at_warmup": _boolean, "stats_window_size": _integer(1), "policy_kwargs": _policy_kwargs,
-    "policy_delay": _integer(1), "target_policy_noise": _number(0.0, 10.0), "target_noise_clip": _number(0.0, 10.0),
-    "n_epochs": _integer(1, 10**6), "gae_lambda": _number(0.0, 1.0), "clip_range": _number(0.0, 10.0, lo_open=True),
-    "clip_range_vf": _optional(_number(0.0, 10.0, lo_open=True)), "normalize_advantage": _boolean,
-    "vf_coef": _number(0.0, 1e6), "max_grad_norm": _number(0.0, 1e6, lo_open=True),
+    "n_timesteps": _integer(1),
+    "policy": _choice("MlpPolicy"),
+    "normalize": _boolean,
+    "normalize_kwargs": _normalize_kwargs,
+    "max_episode_steps": _integer(1, 10**9),
+    "features": _features,
+    "env_kwargs": _env_kwargs,
+    "noise_type": _optional(_choice("normal")),
+    "noise_std": _number(0.0, 10.0),
+    "learning_rate": _number(0.0, 10.0, lo_open=True),
+    "buffer_size": _integer(1, 10**9),
+    "learning_starts": _integer(0),
+    "batch_size": _integer(1, 10**9),
+    "tau": _number(0.0, 1.0, lo_open=True),
+    "gamma": _number(0.0, 1.0),
+    "train_freq": _train_freq,
+    "gradient_steps": _gradient_steps,
+    "replay_buffer_kwargs": _mapping,
+    "rollout_buffer_kwargs": _mapping,
+    "optimize_memory_usage": _boolean,
+    "n_steps": _integer(1, 10**9),
+    "ent_coef": _ent_coef,
+    "target_update_interval": _integer(1),
+    "target_entropy": _target_entropy,
+    "use_sde": _boolean,
+    "sde_sample_freq": _integer(-1),
+    "use_sde_at_warmup": _boolean,
+    "stats_window_size": _integer(1),
+    "policy_kwargs": _policy_kwargs,
+    "policy_delay": _integer(1),
+    "target_policy_noise": _number(0.0, 10.0),
+    "target_noise_clip": _number(0.0, 10.0),
+    "n_epochs": _integer(1, 10**6),
+    "gae_lambda": _number(0.0, 1.0),
+    "clip_range": _number(0.0, 10.0, lo_open=True),
+    "clip_range_vf": _optional(_number(0.0, 10.0, lo_open=True)),
+    "normalize_advantage": _boolean,
+    "vf_coef": _number(0.0, 1e6),
+    "max_grad_norm": _number(0.0, 1e6, lo_open=True),
     "target_kl": _optional(_number(0.0, 1e6, lo_open=True)),
 }
 
@@ -273,8 +334,12 @@ def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str,
     """Validated ``(trainer settings, algorithm keywords)``; ``source`` names the origin in errors."""
     from .policy import algorithm_class
 
-    allowed = set(inspect.signature(algorithm_class(algo).__init__).parameters) - {"self", "env", "policy",
-                                                                                   "_init_setup_model"}
+    allowed = set(inspect.signature(algorithm_class(algo).__init__).parameters) - {
+        "self",
+        "env",
+        "policy",
+        "_init_setup_model",
+    }
     trainer, algo_kwargs = dict(TRAINER_DEFAULTS), {}
     for key, value in cfg.items():
         if key in COMMAND_LINE_KEYS:
@@ -282,9 +347,11 @@ def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str,
         if key in OBJECT_KEYS:
             raise ConfigError(f"{source}: {key}: a Python object cannot be given in a configuration file")
         if key not in TRAINER_KEYS and key not in allowed:
-            raise ConfigError(f"{source}: {key}: unknown hyperparameter for {algo.upper()}; trainer keys are "
-                              f"{sorted(TRAINER_KEYS)}, the others are keywords of stable_baselines3."
-                              f"{algo.upper()}")
+            raise ConfigError(
+                f"{source}: {key}: unknown hyperparameter for {algo.upper()}; trainer keys are "
+                f"{sorted(TRAINER_KEYS)}, the others are keywords of stable_baselines3."
+                f"{algo.upper()}"
+            )
         try:
             value = CHECKS[key](value) if key in CHECKS else value
         except _Bad as exc:

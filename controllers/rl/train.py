@@ -86,9 +86,19 @@ class Run:
 
     def write_json(self) -> None:
         a = self.args
-        (self.out / "run.json").write_text(json.dumps(
-            {"algo": a.algo, "seed": a.seed, "frequencies": a.frequencies, "config": self.cfg,
-             "commands": self.commands, "resumed_from": self.resumed_from}, indent=2))
+        (self.out / "run.json").write_text(
+            json.dumps(
+                {
+                    "algo": a.algo,
+                    "seed": a.seed,
+                    "frequencies": a.frequencies,
+                    "config": self.cfg,
+                    "commands": self.commands,
+                    "resumed_from": self.resumed_from,
+                },
+                indent=2,
+            )
+        )
 
 
 # -- settings ------------------------------------------------------------------------------------
@@ -108,8 +118,10 @@ def _saved_run(out: Path, args) -> dict[str, Any]:
     if not isinstance(keys["config"], dict) or not isinstance(keys["commands"], list):
         raise ConfigError(f"{f}: cannot resume: config must be a mapping and commands a list")
     if (keys["algo"], keys["seed"], keys["frequencies"]) != (args.algo, args.seed, args.frequencies):
-        raise ConfigError(f"--resume: {out} was trained with algo={keys['algo']} seed={keys['seed']} "
-                          f"frequencies={keys['frequencies']}; give the same options")
+        raise ConfigError(
+            f"--resume: {out} was trained with algo={keys['algo']} seed={keys['seed']} "
+            f"frequencies={keys['frequencies']}; give the same options"
+        )
     return {**keys, "resumed_from": list(saved.get("resumed_from", []))}
 
 
@@ -120,8 +132,9 @@ def prepare_run(args) -> Run:
         raise ConfigError(f"--output {str(out)!r} is a file, not a run directory")
     has_checkpoint = bool(list_checkpoints(out / "checkpoints"))
     if has_checkpoint and not args.resume:
-        raise ConfigError(f"{out} already holds checkpoints: add --resume to continue that run, "
-                          "or choose another --output")
+        raise ConfigError(
+            f"{out} already holds checkpoints: add --resume to continue that run, or choose another --output"
+        )
     if args.resume and not has_checkpoint:
         print(f"--resume: no checkpoint in {out / 'checkpoints'}, starting from scratch", file=sys.stderr)
     command = "gear-train " + shlex.join(args.argv)
@@ -150,8 +163,9 @@ def _train_env(frequencies, max_episode_steps, features, env_kwargs):
 def _eval_env(frequencies, seeds, max_episode_steps, features, env_kwargs):
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(StandardEpisodes(frequencies, seeds, max_episode_steps, FeatureConfig.from_dict(features),
-                                    env_kwargs))
+    return Monitor(
+        StandardEpisodes(frequencies, seeds, max_episode_steps, FeatureConfig.from_dict(features), env_kwargs)
+    )
 
 
 def _make_envs(run: Run):
@@ -163,11 +177,26 @@ def _make_envs(run: Run):
     env_fn = functools.partial(_train_env, a.frequencies, t["max_episode_steps"], t["features"], t["env_kwargs"])
     vec_cls = SubprocVecEnv if a.n_envs > 1 and a.vec_env == "subproc" else DummyVecEnv
     (run.out / "monitor").mkdir(exist_ok=True)
-    venv = make_vec_env(env_fn, n_envs=a.n_envs, seed=a.seed, monitor_dir=str(run.out / "monitor"),
-                        vec_env_cls=vec_cls, monitor_kwargs={"override_existing": not run.resuming})
-    eval_venv = DummyVecEnv([functools.partial(_eval_env, a.eval_frequencies or a.frequencies,
-                                               list(range(a.eval_episodes)), a.eval_steps, t["features"],
-                                               t["env_kwargs"])])
+    venv = make_vec_env(
+        env_fn,
+        n_envs=a.n_envs,
+        seed=a.seed,
+        monitor_dir=str(run.out / "monitor"),
+        vec_env_cls=vec_cls,
+        monitor_kwargs={"override_existing": not run.resuming},
+    )
+    eval_venv = DummyVecEnv(
+        [
+            functools.partial(
+                _eval_env,
+                a.eval_frequencies or a.frequencies,
+                list(range(a.eval_episodes)),
+                a.eval_steps,
+                t["features"],
+                t["env_kwargs"],
+            )
+        ]
+    )
     return venv, eval_venv
 
 
@@ -186,8 +215,9 @@ def _new_model(run: Run, venv):
         kw["action_noise"] = NormalActionNoise(np.zeros(n_act), float(t["noise_std"]) * np.ones(n_act))
     tb = None if a.no_tensorboard else str(run.out / "tb")
     try:
-        return algorithm_class(a.algo)(t["policy"], venv, seed=a.seed, device=a.device, tensorboard_log=tb,
-                                       verbose=0, **kw)
+        return algorithm_class(a.algo)(
+            t["policy"], venv, seed=a.seed, device=a.device, tensorboard_log=tb, verbose=0, **kw
+        )
     except (TypeError, ValueError, AssertionError) as exc:
         raise ConfigError(f"{a.algo.upper()} rejects the configuration: {exc}") from None
 
@@ -210,10 +240,14 @@ def _resumed_model(run: Run, venv):
     model, ckpt = load_newest_good(folder, load, run.off_policy)
     n_buffer = int(model.replay_buffer.size()) if run.off_policy else 0
     clock = read_progress(folder)
-    print(f"resuming {run.out} from {ckpt.name} ({model.num_timesteps} steps, {clock.wall_before:.0f} s so far, "
-          f"replay buffer {n_buffer} transitions)", file=sys.stderr)
-    run.resumed_from.append({"checkpoint": ckpt.name, "timesteps": int(model.num_timesteps),
-                             "replay_buffer_size": n_buffer})
+    print(
+        f"resuming {run.out} from {ckpt.name} ({model.num_timesteps} steps, {clock.wall_before:.0f} s so far, "
+        f"replay buffer {n_buffer} transitions)",
+        file=sys.stderr,
+    )
+    run.resumed_from.append(
+        {"checkpoint": ckpt.name, "timesteps": int(model.num_timesteps), "replay_buffer_size": n_buffer}
+    )
     run.write_json()
     return model, clock
 
@@ -240,8 +274,13 @@ def _learn(run: Run, model, eval_venv, clock: Clock) -> bool:
     interrupted = False
     if remaining > 0:
         try:
-            model.learn(remaining, callback=callbacks, reset_num_timesteps=not run.resuming, tb_log_name="run",
-                        progress_bar=False)
+            model.learn(
+                remaining,
+                callback=callbacks,
+                reset_num_timesteps=not run.resuming,
+                tb_log_name="run",
+                progress_bar=False,
+            )
         except KeyboardInterrupt:
             interrupted = True
             path = save_checkpoint(run.out / "checkpoints", model, model.get_env(), run.off_policy, clock)
@@ -269,16 +308,32 @@ def _write_final(run: Run, model, clock: Clock) -> tuple[Path, dict[str, Any]]:
     base = venv.get_attr("unwrapped")[0]
     env_settings = {k: v for k, v in base.config.to_dict().items() if k != "excitation_frequency"}
     meta: dict[str, Any] = {
-        "format": 1, "algorithm": a.algo, "commands": run.commands, "config": run.cfg,
-        "features": FeatureConfig.from_dict(t["features"]).to_dict(), "normalize": bool(t["normalize"]),
-        "env_kwargs": t["env_kwargs"], "frequencies": a.frequencies, "max_episode_steps": t["max_episode_steps"],
-        "env": env_settings, "sensors": list(base.sensors), "actuators": list(base.actuators),
-        "seed": a.seed, "n_envs": a.n_envs, "torch_threads": a.threads, "device": a.device,
-        "timesteps": int(model.num_timesteps), "train_wall_s": round(clock.wall(), 1),
+        "format": 1,
+        "algorithm": a.algo,
+        "commands": run.commands,
+        "config": run.cfg,
+        "features": FeatureConfig.from_dict(t["features"]).to_dict(),
+        "normalize": bool(t["normalize"]),
+        "env_kwargs": t["env_kwargs"],
+        "frequencies": a.frequencies,
+        "max_episode_steps": t["max_episode_steps"],
+        "env": env_settings,
+        "sensors": list(base.sensors),
+        "actuators": list(base.actuators),
+        "seed": a.seed,
+        "n_envs": a.n_envs,
+        "torch_threads": a.threads,
+        "device": a.device,
+        "timesteps": int(model.num_timesteps),
+        "train_wall_s": round(clock.wall(), 1),
         "train_cpu_s": round(clock.cpu(), 1),  # main process (learner + evaluations); the machine may be shared
         "time_budget_min": a.time_budget,
-        "versions": {"python": sys.version.split()[0], "stable_baselines3": stable_baselines3.__version__,
-                     "torch": torch.__version__, "numpy": np.__version__},
+        "versions": {
+            "python": sys.version.split()[0],
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "numpy": np.__version__,
+        },
         "reward": "r = reward_scale * (-mean_k(e_k^2) - effort_weight * mean_j(a_j^2)), clipped at -reward_clip",
     }
     (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=_json_default))
@@ -295,12 +350,17 @@ def _final_evaluation(run: Run, final: Path, meta: dict[str, Any]) -> None:
     for f in run.args.eval_frequencies or run.args.frequencies:
         r = error_rms_reduction(policy, f, seed=0, n_samples=8000, window=2000, env_kwargs=run.trainer["env_kwargs"])
         results.append(r)
-        print(f"Omega {f:g}: error RMS {r['rms_uncontrolled']:.3f} -> {r['rms_controlled']:.3f} b_c, "
-              f"reduction {r['reduction_db']:+.2f} dB (y per sensor "
-              f"{', '.join(f'{x:+.2f}' for x in r['reduction_db_per_sensor'])} dB)", file=sys.stderr)
-    meta["evaluation"] = {"definition": "20 log10(rms_ctrl / rms_unctrl), AC part of all error sensors, "
-                                        "last 2000 of 8000 samples, seed 0, via controllers.run_episode",
-                          "results": results}
+        print(
+            f"Omega {f:g}: error RMS {r['rms_uncontrolled']:.3f} -> {r['rms_controlled']:.3f} b_c, "
+            f"reduction {r['reduction_db']:+.2f} dB (y per sensor "
+            f"{', '.join(f'{x:+.2f}' for x in r['reduction_db_per_sensor'])} dB)",
+            file=sys.stderr,
+        )
+    meta["evaluation"] = {
+        "definition": "20 log10(rms_ctrl / rms_unctrl), AC part of all error sensors, "
+        "last 2000 of 8000 samples, seed 0, via controllers.run_episode",
+        "results": results,
+    }
     (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=_json_default))
 
 
@@ -345,17 +405,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="gear-train",
         description="Train the RL baseline (stable-baselines3) on GearVibration-v0. "
-                    "WARNING: model and checkpoint files are pickles; loading one executes code - "
-                    "load (and --resume from) only files you trust.",
+        "WARNING: model and checkpoint files are pickles; loading one executes code - "
+        "load (and --resume from) only files you trust.",
         epilog="Exit status: 0 done, 2 invalid option or configuration, 1 training or resuming failed, "
-               "130 interrupted (a checkpoint is written; continue with --resume).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "130 interrupted (a checkpoint is written; continue with --resume).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     p.add_argument("--algo", choices=["sac", "td3", "ppo"], default="sac", help="algorithm")
     p.add_argument("--config", help="YAML hyperparameter file (default controllers/rl/config/<algo>.yaml)")
-    p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY=VALUE",
-                   help="override configuration keys (YAML values; features.X for the observation design)")
-    p.add_argument("--frequencies", type=float, nargs="+", default=[EnvConfig().excitation_frequency],
-                   help="excitation frequencies Omega; several = across-frequency training (one per episode)")
+    p.add_argument(
+        "--hyperparams",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override configuration keys (YAML values; features.X for the observation design)",
+    )
+    p.add_argument(
+        "--frequencies",
+        type=float,
+        nargs="+",
+        default=[EnvConfig().excitation_frequency],
+        help="excitation frequencies Omega; several = across-frequency training (one per episode)",
+    )
     p.add_argument("--timesteps", type=int, help="total environment steps (overrides n_timesteps)")
     p.add_argument("--time-budget", type=float, metavar="MIN", help="stop after this many minutes of training")
     p.add_argument("--seed", type=int, default=0)
@@ -368,20 +439,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=5000, help="evaluate every this many steps")
     p.add_argument("--eval-episodes", type=int, default=2, help="standard episodes (seeds 0..n-1) per frequency")
     p.add_argument("--eval-steps", type=int, default=2000, help="samples per evaluation episode")
-    p.add_argument("--eval-frequencies", type=float, nargs="+",
-                   help="evaluation frequencies (default: the training frequencies)")
+    p.add_argument(
+        "--eval-frequencies", type=float, nargs="+", help="evaluation frequencies (default: the training frequencies)"
+    )
     p.add_argument("--checkpoint-freq", type=int, default=10000, help="checkpoint every this many steps")
-    p.add_argument("--no-final-eval", dest="final_eval", action="store_false",
-                   help="skip the 8000-sample error-RMS evaluation of the final model")
+    p.add_argument(
+        "--no-final-eval",
+        dest="final_eval",
+        action="store_false",
+        help="skip the 8000-sample error-RMS evaluation of the final model",
+    )
     p.add_argument("--no-tensorboard", action="store_true")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
 #: integer options and their allowed ranges
-INTEGER_OPTIONS = {"n_envs": (1, 256), "threads": (1, 1024), "eval_freq": (1, 10**12),
-                   "eval_episodes": (1, 10000), "eval_steps": (1, 10**9), "checkpoint_freq": (1, 10**12),
-                   "timesteps": (1, 10**12), "seed": (0, 2**32 - 1)}
+INTEGER_OPTIONS = {
+    "n_envs": (1, 256),
+    "threads": (1, 1024),
+    "eval_freq": (1, 10**12),
+    "eval_episodes": (1, 10000),
+    "eval_steps": (1, 10**9),
+    "checkpoint_freq": (1, 10**12),
+    "timesteps": (1, 10**12),
+    "seed": (0, 2**32 - 1),
+}
 
 
 def check_arguments(args: argparse.Namespace) -> None:

@@ -48,8 +48,7 @@ from gymnasium import spaces
 
 from gear_env.config import check_integer, check_number
 
-__all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "StandardEpisodes",
-           "make_env"]
+__all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "StandardEpisodes", "make_env"]
 
 
 @dataclass(frozen=True)
@@ -69,9 +68,14 @@ class FeatureConfig:
     def __post_init__(self) -> None:
         for name in ("harmonics", "error_history", "action_history"):
             check_integer(name, getattr(self, name), 0, 1000)
-        for name, lo, hi in (("error_scale", 1e-9, 1e9), ("error_clip", 1e-9, 1e9),
-                             ("action_scale", 1e-6, 1.0), ("reward_scale", 1e-9, 1e9),
-                             ("effort_weight", 0.0, 1e9), ("reward_clip", 1e-9, 1e12)):
+        for name, lo, hi in (
+            ("error_scale", 1e-9, 1e9),
+            ("error_clip", 1e-9, 1e9),
+            ("action_scale", 1e-6, 1.0),
+            ("reward_scale", 1e-9, 1e9),
+            ("effort_weight", 0.0, 1e9),
+            ("reward_clip", 1e-9, 1e12),
+        ):
             check_number(name, getattr(self, name), lo, hi)
         if self.harmonics + self.error_history == 0:
             raise ValueError("harmonics and error_history are both 0: the policy would see nothing")
@@ -124,8 +128,10 @@ class FeatureBuilder:
     def _check(self, raw: np.ndarray) -> np.ndarray:
         raw = np.asarray(raw, dtype=np.float64)
         if raw.ndim != 1 or raw.shape[0] < self.raw_size:
-            raise ValueError(f"raw observation must be 1-D with >= {self.raw_size} values "
-                             f"(K = {self.n_sensors} sensors, then sin(phi), cos(phi)); got shape {raw.shape}")
+            raise ValueError(
+                f"raw observation must be 1-D with >= {self.raw_size} values "
+                f"(K = {self.n_sensors} sensors, then sin(phi), cos(phi)); got shape {raw.shape}"
+            )
         return raw
 
     def reset(self, raw_obs: np.ndarray) -> np.ndarray:
@@ -161,14 +167,19 @@ class FeatureBuilder:
         out[0:nh:2] = np.sin(self._h * phi)
         out[1:nh:2] = np.cos(self._h * phi)
         ne = self._errors.size
-        out[nh:nh + ne] = self._errors.reshape(-1)
-        out[nh + ne:] = self._actions.reshape(-1)
+        out[nh : nh + ne] = self._errors.reshape(-1)
+        out[nh + ne :] = self._actions.reshape(-1)
         return out
 
     def observation_space(self) -> spaces.Box:
         c = self.config
-        high = np.concatenate([np.ones(2 * c.harmonics), np.full(self.n_sensors * c.error_history, c.error_clip),
-                               np.ones(self.n_actions * c.action_history)]).astype(np.float32)
+        high = np.concatenate(
+            [
+                np.ones(2 * c.harmonics),
+                np.full(self.n_sensors * c.error_history, c.error_clip),
+                np.ones(self.n_actions * c.action_history),
+            ]
+        ).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -198,8 +209,7 @@ class GearFeatureWrapper(gym.Wrapper):
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-        raw, env_reward, terminated, truncated, info = self.env.step(
-            (self.config.action_scale * a).astype(np.float32))
+        raw, env_reward, terminated, truncated, info = self.env.step((self.config.action_scale * a).astype(np.float32))
         c = self.config
         reward = c.reward_scale * (env_reward - c.effort_weight * float(np.mean(a * a)))
         reward = max(reward, -c.reward_clip)
@@ -223,8 +233,10 @@ class MultiFrequencyEnv(gym.Env):
         if not freqs:
             raise ValueError("frequencies is empty: give at least one excitation frequency")
         self.frequencies = tuple(freqs)
-        self.envs = [gym.make("GearVibration-v0", excitation_frequency=f, max_episode_steps=max_episode_steps,
-                              **env_kwargs) for f in freqs]
+        self.envs = [
+            gym.make("GearVibration-v0", excitation_frequency=f, max_episode_steps=max_episode_steps, **env_kwargs)
+            for f in freqs
+        ]
         self.observation_space = self.envs[0].observation_space
         self.action_space = self.envs[0].action_space
         self._current = 0
@@ -267,8 +279,14 @@ class StandardEpisodes(GearFeatureWrapper):
     ``restart()`` goes back to the first episode, so every evaluation runs the same episodes.
     """
 
-    def __init__(self, frequencies: list[float], seeds: list[int], max_episode_steps: int,
-                 config: FeatureConfig, env_kwargs: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        frequencies: list[float],
+        seeds: list[int],
+        max_episode_steps: int,
+        config: FeatureConfig,
+        env_kwargs: dict[str, Any],
+    ) -> None:
         super().__init__(MultiFrequencyEnv(frequencies, max_episode_steps, **env_kwargs), config)
         self.episodes = [(float(f), int(s)) for f in frequencies for s in seeds]
         self._next = 0
@@ -282,8 +300,12 @@ class StandardEpisodes(GearFeatureWrapper):
         return super().reset(seed=s, options={"excitation_frequency": f})
 
 
-def make_env(frequencies: Sequence[float] | float, max_episode_steps: int, config: FeatureConfig,
-             env_kwargs: dict[str, Any] | None = None) -> gym.Env:
+def make_env(
+    frequencies: Sequence[float] | float,
+    max_episode_steps: int,
+    config: FeatureConfig,
+    env_kwargs: dict[str, Any] | None = None,
+) -> gym.Env:
     """Training env: ``GearVibration-v0`` (or :class:`MultiFrequencyEnv`) + :class:`GearFeatureWrapper`."""
     import gear_env  # noqa: F401  (registers GearVibration-v0)
 
@@ -292,8 +314,12 @@ def make_env(frequencies: Sequence[float] | float, max_episode_steps: int, confi
         frequencies = [frequencies]
     frequencies = [float(f) for f in frequencies]
     if len(frequencies) == 1:
-        env = gym.make("GearVibration-v0", excitation_frequency=frequencies[0],
-                       max_episode_steps=int(max_episode_steps), **env_kwargs)
+        env = gym.make(
+            "GearVibration-v0",
+            excitation_frequency=frequencies[0],
+            max_episode_steps=int(max_episode_steps),
+            **env_kwargs,
+        )
     else:
         env = MultiFrequencyEnv(frequencies, int(max_episode_steps), **env_kwargs)
     return GearFeatureWrapper(env, config)

@@ -52,16 +52,25 @@ def parse_omega_range(text: str) -> np.ndarray:
         else:
             values = np.array([float(t) for t in text.split(",") if t.strip()])
     except ValueError:
-        raise ValueError(f"invalid frequency range {text!r}: use 'start:stop:step' (step > 0, "
-                         "stop >= start), a comma list or one value") from None
+        raise ValueError(
+            f"invalid frequency range {text!r}: use 'start:stop:step' (step > 0, "
+            "stop >= start), a comma list or one value"
+        ) from None
     values = np.round(values, 10)
     if values.size == 0 or np.any(values <= 0.0) or np.any(values > 20.0) or not np.all(np.isfinite(values)):
         raise ValueError(f"invalid frequency range {text!r}: frequencies must lie in (0, 20]")
     return values
 
 
-def _sweep_chunk(params: GearParams | None, frequencies: np.ndarray, burn_in_periods: int, record: int,
-                 substeps: int, first_burn_in_periods: int, queue: Any = None) -> tuple[np.ndarray, ...]:
+def _sweep_chunk(
+    params: GearParams | None,
+    frequencies: np.ndarray,
+    burn_in_periods: int,
+    record: int,
+    substeps: int,
+    first_burn_in_periods: int,
+    queue: Any = None,
+) -> tuple[np.ndarray, ...]:
     """Sequential continuation over ``frequencies``: each point starts from the previous final state."""
     n = len(frequencies)
     te = np.full((n, record), np.nan)
@@ -83,7 +92,7 @@ def _sweep_chunk(params: GearParams | None, frequencies: np.ndarray, burn_in_per
         else:
             x = xr
             y = scaled_transmission_error(system, rec)
-            z = elastic_coordinates(rec[SAMPLES_PER_MESH - 1:: SAMPLES_PER_MESH], system.params, system.p)
+            z = elastic_coordinates(rec[SAMPLES_PER_MESH - 1 :: SAMPLES_PER_MESH], system.params, system.p)
             te[i] = z[:, 0]
             amp[i] = amplitude_spectrum(y)
             pts[i] = count_distinct(z, POINT_TOL, cap=PERIOD_MAX)
@@ -124,12 +133,20 @@ def _check_sweep(frequencies: np.ndarray, directions: tuple[str, ...], checks: t
     return frequencies
 
 
-def bifurcation_sweep(params: GearParams | None, excitation_frequencies: np.ndarray, *,
-                      directions: tuple[str, ...] = ("up",), burn_in_periods: int = SWEEP_BURN_IN_PERIODS,
-                      record: int = 200, substeps: int = SUBSTEPS, jobs: int = 1,
-                      first_burn_in_periods: int | None = None, progress: bool = False,
-                      transient: int | None = None, first_transient: int | None = None,
-                      ) -> dict[str, BifurcationResult]:
+def bifurcation_sweep(
+    params: GearParams | None,
+    excitation_frequencies: np.ndarray,
+    *,
+    directions: tuple[str, ...] = ("up",),
+    burn_in_periods: int = SWEEP_BURN_IN_PERIODS,
+    record: int = 200,
+    substeps: int = SUBSTEPS,
+    jobs: int = 1,
+    first_burn_in_periods: int | None = None,
+    progress: bool = False,
+    transient: int | None = None,
+    first_transient: int | None = None,
+) -> dict[str, BifurcationResult]:
     """Bifurcation data over ``excitation_frequencies`` with continuation, for each sweep direction.
 
     In each direction ("up", "down") every point starts from the previous point's final state
@@ -144,11 +161,14 @@ def bifurcation_sweep(params: GearParams | None, excitation_frequencies: np.ndar
     """
     burn_in_periods, name = resolve_burn_in(burn_in_periods, transient, SWEEP_BURN_IN_PERIODS)
     if first_transient is not None:
-        first_burn_in_periods, _ = resolve_burn_in(first_burn_in_periods, first_transient, None,
-                                                   old="first_transient", new="first_burn_in_periods")
-    frequencies = _check_sweep(excitation_frequencies, directions,
-                               ((name, burn_in_periods, 0), ("record", record, 16), ("jobs", jobs, 1),
-                                ("substeps", substeps, 1)))
+        first_burn_in_periods, _ = resolve_burn_in(
+            first_burn_in_periods, first_transient, None, old="first_transient", new="first_burn_in_periods"
+        )
+    frequencies = _check_sweep(
+        excitation_frequencies,
+        directions,
+        ((name, burn_in_periods, 0), ("record", record, 16), ("jobs", jobs, 1), ("substeps", substeps, 1)),
+    )
     first = 3 * burn_in_periods if first_burn_in_periods is None else int(first_burn_in_periods)
     pieces = max(1, jobs // len(directions))
     tasks = []
@@ -173,10 +193,14 @@ def bifurcation_sweep(params: GearParams | None, excitation_frequencies: np.ndar
     for d in directions:
         parts = [r for (dd, _), r in zip(tasks, results, strict=True) if dd == d]
         out[d] = BifurcationResult(
-            excitation_frequencies=frequencies if d == "up" else frequencies[::-1], direction=d,
-            poincare_te=np.concatenate([p[0] for p in parts]), spectrum_freq=freq,
-            spectrum=np.concatenate([p[1] for p in parts]), points=np.concatenate([p[2] for p in parts]),
-            period=np.concatenate([p[3] for p in parts]))
+            excitation_frequencies=frequencies if d == "up" else frequencies[::-1],
+            direction=d,
+            poincare_te=np.concatenate([p[0] for p in parts]),
+            spectrum_freq=freq,
+            spectrum=np.concatenate([p[1] for p in parts]),
+            points=np.concatenate([p[2] for p in parts]),
+            period=np.concatenate([p[3] for p in parts]),
+        )
     return out
 
 

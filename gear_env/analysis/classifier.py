@@ -116,15 +116,16 @@ class Classification:
 
     def summary(self) -> str:
         per = f"period {self.period}" if self.period else f"no period <= {self.n_points // 4}"
-        return (f"Omega={self.excitation_frequency}: {self.state} ({per}; points "
-                f"{self.points_half}/{self.points_full} "
-                f"in N/2/N, {self.points_fine_half}/{self.points_fine_full} at {FINE_TOL:g}; "
-                f"lambda={self.lyapunov:+.4f} per mesh period "
-                f"[halves {self.lyapunov_halves[0]:+.4f}, {self.lyapunov_halves[1]:+.4f}]; "
-                f"0-1 K={self.zero_one_k:.2f}; peak f={self.peak_frequency:.4f} "
-                f"({self.peak_rational_bins:.1f} bins from {self.peak_fraction}), "
-                f"line fraction {self.line_fraction:.2f})"
-                + (f" -- {'; '.join(self.notes)}" if self.notes else ""))
+        return (
+            f"Omega={self.excitation_frequency}: {self.state} ({per}; points "
+            f"{self.points_half}/{self.points_full} "
+            f"in N/2/N, {self.points_fine_half}/{self.points_fine_full} at {FINE_TOL:g}; "
+            f"lambda={self.lyapunov:+.4f} per mesh period "
+            f"[halves {self.lyapunov_halves[0]:+.4f}, {self.lyapunov_halves[1]:+.4f}]; "
+            f"0-1 K={self.zero_one_k:.2f}; peak f={self.peak_frequency:.4f} "
+            f"({self.peak_rational_bins:.1f} bins from {self.peak_fraction}), "
+            f"line fraction {self.line_fraction:.2f})" + (f" -- {'; '.join(self.notes)}" if self.notes else "")
+        )
 
 
 def _measure(res: Classification, z: np.ndarray, logs: np.ndarray | None, tol: float) -> tuple:
@@ -142,7 +143,7 @@ def _measure(res: Classification, z: np.ndarray, logs: np.ndarray | None, tol: f
     if logs is not None and len(logs):
         logs = np.asarray(logs, dtype=np.float64)
         res.lyapunov = float(np.mean(logs))
-        res.lyapunov_halves = (float(np.mean(logs[: len(logs) // 2])), float(np.mean(logs[len(logs) // 2:])))
+        res.lyapunov_halves = (float(np.mean(logs[: len(logs) // 2])), float(np.mean(logs[len(logs) // 2 :])))
     seq = z[:, 0]
     freq, power = sequence_spectrum(seq)
     peaks = spectral_peaks(power, 10)
@@ -164,8 +165,7 @@ def _measure(res: Classification, z: np.ndarray, logs: np.ndarray | None, tol: f
     return freq, power, peaks
 
 
-def _torus_or_not(res: Classification, z: np.ndarray, freq: np.ndarray, peaks: list[int],
-                  lyap_known: bool) -> None:
+def _torus_or_not(res: Classification, z: np.ndarray, freq: np.ndarray, peaks: list[int], lyap_known: bool) -> None:
     """Aperiodic and not chaotic by the Lyapunov exponent: quasi-periodic if every torus check passes."""
     n = z.shape[0]
     # stationarity: the modulation about the dominant fraction p/q must not decay (a slow
@@ -176,7 +176,7 @@ def _torus_or_not(res: Classification, z: np.ndarray, freq: np.ndarray, peaks: l
         if d_top * n <= RATIONAL_BINS:
             q = max(int(frac_top.split("/")[1]), 1)
     mod = np.max(np.abs(z[q:] - z[:-q]), axis=1)
-    m1, m2 = float(np.mean(mod[: len(mod) // 2])), float(np.mean(mod[len(mod) // 2:]))
+    m1, m2 = float(np.mean(mod[: len(mod) // 2])), float(np.mean(mod[len(mod) // 2 :]))
     res.modulation_ratio = m2 / m1 if m1 > 0 else math.nan
     small_lyap = (not lyap_known) or max(abs(v) for v in res.lyapunov_halves) <= LYAP_TOL
     torus_checks = {
@@ -197,8 +197,9 @@ def _torus_or_not(res: Classification, z: np.ndarray, freq: np.ndarray, peaks: l
         res.notes.append("not a torus: " + ", ".join(f"fails '{k}'" for k in failed))
 
 
-def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float = POINT_TOL,
-                    excitation_frequency: float | None = None) -> Classification:
+def classify_series(
+    z: np.ndarray, logs: np.ndarray | None = None, *, tol: float = POINT_TOL, excitation_frequency: float | None = None
+) -> Classification:
     """Classify a Poincare record ``z`` (n, d) (scaled elastic coordinates; column 0 = TE) and
     the twin log growth ``logs`` (n,) (None: no Lyapunov criterion, e.g. synthetic signals).
     """
@@ -209,8 +210,9 @@ def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float
     if n < 64:
         raise ValueError(f"a Poincare record needs at least 64 points, got {n}")
     if not np.all(np.isfinite(z)):
-        return Classification(state="diverged", excitation_frequency=excitation_frequency, n_points=n,
-                              notes=["non-finite points"])
+        return Classification(
+            state="diverged", excitation_frequency=excitation_frequency, n_points=n, notes=["non-finite points"]
+        )
     res = Classification(state="unresolved", excitation_frequency=excitation_frequency, n_points=n)
     freq, _, peaks = _measure(res, z, logs, tol)
     lyap_known = not math.isnan(res.lyapunov)
@@ -234,11 +236,18 @@ def classify_series(z: np.ndarray, logs: np.ndarray | None = None, *, tol: float
     return res
 
 
-def classify(params: GearParams | None, excitation_frequency: float, *,
-             burn_in_periods: int = sections.BURN_IN_PERIODS,
-             n_points: int = 2048, substeps: int = SUBSTEPS, x0: np.ndarray | None = None, seed: int = 0,
-             return_data: bool = False, transient: int | None = None,
-             ) -> Classification | tuple[Classification, dict[str, Any]]:
+def classify(
+    params: GearParams | None,
+    excitation_frequency: float,
+    *,
+    burn_in_periods: int = sections.BURN_IN_PERIODS,
+    n_points: int = 2048,
+    substeps: int = SUBSTEPS,
+    x0: np.ndarray | None = None,
+    seed: int = 0,
+    return_data: bool = False,
+    transient: int | None = None,
+) -> Classification | tuple[Classification, dict[str, Any]]:
     """Classify the motion at ``Omega = excitation_frequency`` (the module docstring gives the criteria).
 
     Starts at the static equilibrium under ``F0`` (or ``x0``), discards ``burn_in_periods``

@@ -41,25 +41,35 @@ def plot_state(res: Classification, data: dict[str, Any], path: str | Path) -> N
     f = np.fft.rfftfreq(len(y), d=1.0 / system.samples_per_mesh)
     keep = f <= 4.0
     ax[0, 1].semilogy(f[keep], np.maximum(amp[keep], 1e-8), lw=0.8)
-    ax[0, 1].set(xlabel="frequency / mesh frequency", ylabel="TE amplitude", title="TE spectrum",
-                 ylim=(1e-6, None))
+    ax[0, 1].set(xlabel="frequency / mesh frequency", ylabel="TE amplitude", title="TE spectrum", ylim=(1e-6, None))
     ax[1, 0].plot(z[:, 0], z[:, 7], ".", ms=1.5, rasterized=True)
-    ax[1, 0].set(xlabel="$Y/\\delta_{st}$ at $s=0$", ylabel="$\\dot Y/(\\delta_{st}\\omega_n)$",
-                 title=f"Poincare section ({len(z)} points)")
+    ax[1, 0].set(
+        xlabel="$Y/\\delta_{st}$ at $s=0$",
+        ylabel="$\\dot Y/(\\delta_{st}\\omega_n)$",
+        title=f"Poincare section ({len(z)} points)",
+    )
     fq, pw = sequence_spectrum(z[:, 0])
     ax[1, 1].semilogy(fq, np.maximum(pw / max(pw.max(), 1e-300), 1e-16), lw=0.8)
-    ax[1, 1].set(xlabel="frequency (cycles per mesh period)", ylabel="relative power",
-                 title="Poincare-sequence spectrum", ylim=(1e-12, 2))
+    ax[1, 1].set(
+        xlabel="frequency (cycles per mesh period)",
+        ylabel="relative power",
+        title="Poincare-sequence spectrum",
+        ylim=(1e-12, 2),
+    )
     lam = res.lyapunov
-    fig.suptitle(f"$\\Omega$ = {res.excitation_frequency:.2f}: {res.state}   ($\\lambda$ = {lam:+.3f}/mesh "
-                 f"period, 0-1 K = {res.zero_one_k:.2f}, points {res.points_half}/{res.points_full})", fontsize=11)
+    fig.suptitle(
+        f"$\\Omega$ = {res.excitation_frequency:.2f}: {res.state}   ($\\lambda$ = {lam:+.3f}/mesh "
+        f"period, 0-1 K = {res.zero_one_k:.2f}, points {res.points_half}/{res.points_full})",
+        fontsize=11,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
 
 
-def plot_bifurcation(results: dict[str, BifurcationResult], path: str | Path,
-                     marks: tuple[float, ...] = (0.52, 1.05, 2.49)) -> None:
+def plot_bifurcation(
+    results: dict[str, BifurcationResult], path: str | Path, marks: tuple[float, ...] = (0.52, 1.05, 2.49)
+) -> None:
     """Poincare points of the TE against Omega, one colour per sweep direction."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -69,12 +79,17 @@ def plot_bifurcation(results: dict[str, BifurcationResult], path: str | Path,
         ax.plot(om, r.poincare_te.ravel(), ",", color=colours[d], alpha=0.6, rasterized=True)
     for m in marks:
         ax.axvline(m, color="0.5", lw=0.6, ls="--")
-    ax.set(xlabel="excitation frequency $\\Omega$", ylabel="$Y/\\delta_{st}$ at the Poincare section",
-           title="Bifurcation diagram (dashed: the standard frequencies 0.52, 1.05, 2.49)")
+    ax.set(
+        xlabel="excitation frequency $\\Omega$",
+        ylabel="$Y/\\delta_{st}$ at the Poincare section",
+        title="Bifurcation diagram (dashed: the standard frequencies 0.52, 1.05, 2.49)",
+    )
     from matplotlib.lines import Line2D
 
-    ax.legend(handles=[Line2D([], [], ls="", marker="o", ms=4, color=colours[d], label=f"sweep {d}")
-                       for d in results], loc="upper right")
+    ax.legend(
+        handles=[Line2D([], [], ls="", marker="o", ms=4, color=colours[d], label=f"sweep {d}") for d in results],
+        loc="upper right",
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -83,8 +98,7 @@ def plot_bifurcation(results: dict[str, BifurcationResult], path: str | Path,
 def plot_waterfall(results: dict[str, BifurcationResult], path: str | Path, f_max: float = 3.0) -> None:
     """TE amplitude spectrum against Omega as a log-colour map, one panel per sweep direction."""
     plt = _pyplot()
-    fig, axes = plt.subplots(len(results), 1, figsize=(8, 1.6 + 2.2 * len(results)), squeeze=False,
-                             sharex=True)
+    fig, axes = plt.subplots(len(results), 1, figsize=(8, 1.6 + 2.2 * len(results)), squeeze=False, sharex=True)
     for ax, r in zip(axes[:, 0], results.values(), strict=True):
         order = np.argsort(r.excitation_frequencies)
         keep = r.spectrum_freq <= f_max
@@ -94,9 +108,15 @@ def plot_waterfall(results: dict[str, BifurcationResult], path: str | Path, f_ma
         spec = np.log10(np.maximum(amp, 1e-6))
         om = r.excitation_frequencies[order]
         h = float(np.median(np.diff(om))) if len(om) > 1 else 0.01
-        im = ax.imshow(spec.T, origin="lower", aspect="auto", cmap="magma", vmin=-5,
-                       extent=(om[0] - h / 2, om[-1] + h / 2, 0.0, r.spectrum_freq[keep][m - 1]),
-                       interpolation="nearest")
+        im = ax.imshow(
+            spec.T,
+            origin="lower",
+            aspect="auto",
+            cmap="magma",
+            vmin=-5,
+            extent=(om[0] - h / 2, om[-1] + h / 2, 0.0, r.spectrum_freq[keep][m - 1]),
+            interpolation="nearest",
+        )
         fig.colorbar(im, ax=ax, label="log10 TE amp. / $\\delta_{st}$")
         ax.set(ylabel="freq. / mesh freq.", title=f"TE spectrum waterfall (sweep {r.direction})")
     axes[-1, 0].set_xlabel("excitation frequency $\\Omega$")

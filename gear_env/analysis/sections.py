@@ -26,6 +26,7 @@ import warnings
 import numba as nb
 import numpy as np
 
+from ..config import EnvConfig
 from ..dynamics import (
     N_STATE,
     STATUS_OK,
@@ -36,7 +37,6 @@ from ..dynamics import (
     remove_rigid_rotation,
     transmission_error,
 )
-from ..config import EnvConfig
 from ..params import GearParams
 
 __all__ = [
@@ -67,8 +67,9 @@ N_ELASTIC = 14
 BURN_IN_PERIODS = _ENV.burn_in_periods  # the default start of a classification
 
 
-def resolve_burn_in(burn_in_periods: int, transient: int | None, default: int, *,
-                    old: str = "transient", new: str = "burn_in_periods") -> tuple[int, str]:
+def resolve_burn_in(
+    burn_in_periods: int, transient: int | None, default: int, *, old: str = "transient", new: str = "burn_in_periods"
+) -> tuple[int, str]:
     """The burn-in to use and the argument name to quote in errors.
 
     ``transient`` is the deprecated name of ``burn_in_periods``: given, it warns
@@ -200,8 +201,16 @@ def _initial_twin(x: np.ndarray, E: np.ndarray, p: np.ndarray, d0: float, seed: 
     return x + v * (d0 / d)
 
 
-def twin_sections(system: GearSystem, x: np.ndarray, step: int, n_periods: int, *, lyapunov: bool = True,
-                  d0: float = LYAP_D0, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+def twin_sections(
+    system: GearSystem,
+    x: np.ndarray,
+    step: int,
+    n_periods: int,
+    *,
+    lyapunov: bool = True,
+    d0: float = LYAP_D0,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Poincare states (n, 16) and per-period twin log growth (n,) from ``x`` at ``step``.
 
     ``step`` must sit on a mesh-period boundary. Returns ``(sections, logs, final_state, step)``;
@@ -216,11 +225,13 @@ def twin_sections(system: GearSystem, x: np.ndarray, step: int, n_periods: int, 
     xp = _initial_twin(x, E, system.p, d0, seed) if lyapunov else np.zeros(0)
     sections = np.empty((n_periods, N_STATE))
     logs = np.empty(n_periods if lyapunov else 0)
-    step, n_done, status = _twin_kernel(x, xp, int(step), int(n_periods), system.steps_per_mesh, system.p,
-                                        system.grid, E, float(d0), sections, logs)
+    step, n_done, status = _twin_kernel(
+        x, xp, int(step), int(n_periods), system.steps_per_mesh, system.p, system.grid, E, float(d0), sections, logs
+    )
     if status != 0:
-        raise RuntimeError(f"motion diverged at Omega={system.excitation_frequency} after {n_done} "
-                           "recorded mesh periods")
+        raise RuntimeError(
+            f"motion diverged at Omega={system.excitation_frequency} after {n_done} recorded mesh periods"
+        )
     return sections, logs, x, step
 
 
@@ -235,9 +246,16 @@ def burn_in_state(system: GearSystem, burn_in_periods: int, x0: np.ndarray | Non
     return xf, step
 
 
-def poincare_section(params: GearParams | None, excitation_frequency: float, n_points: int = 2048,
-                     burn_in_periods: int = BURN_IN_PERIODS, substeps: int = SUBSTEPS, x0: np.ndarray | None = None,
-                     *, transient: int | None = None) -> np.ndarray:
+def poincare_section(
+    params: GearParams | None,
+    excitation_frequency: float,
+    n_points: int = 2048,
+    burn_in_periods: int = BURN_IN_PERIODS,
+    substeps: int = SUBSTEPS,
+    x0: np.ndarray | None = None,
+    *,
+    transient: int | None = None,
+) -> np.ndarray:
     """Scaled elastic coordinates (n_points, 14) at mesh phase 0 after ``burn_in_periods`` mesh periods.
 
     ``transient`` is the deprecated name of ``burn_in_periods``.
@@ -249,9 +267,16 @@ def poincare_section(params: GearParams | None, excitation_frequency: float, n_p
     return elastic_coordinates(sec, system.params, system.p)
 
 
-def lyapunov_exponent(params: GearParams | None, excitation_frequency: float, n_periods: int = 2048,
-                      burn_in_periods: int = BURN_IN_PERIODS, substeps: int = SUBSTEPS, seed: int = 0,
-                      *, transient: int | None = None) -> float:
+def lyapunov_exponent(
+    params: GearParams | None,
+    excitation_frequency: float,
+    n_periods: int = 2048,
+    burn_in_periods: int = BURN_IN_PERIODS,
+    substeps: int = SUBSTEPS,
+    seed: int = 0,
+    *,
+    transient: int | None = None,
+) -> float:
     """Largest Lyapunov exponent per mesh period (twin trajectories on the elastic coordinates).
 
     ``transient`` is the deprecated name of ``burn_in_periods``.

@@ -76,7 +76,7 @@ def line_fraction(power: np.ndarray, peaks: list[int], half: int = 3) -> float:
         return 1.0
     mask = np.zeros(power.shape, dtype=bool)
     for i in peaks:
-        mask[max(i - half, 1): i + half + 1] = True
+        mask[max(i - half, 1) : i + half + 1] = True
     return float(power[mask].sum() / total)
 
 
