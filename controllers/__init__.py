@@ -1,19 +1,9 @@
 """Controllers for GearVibration-v0: adaptive filters and the RL baseline, one predict protocol."""
 
-from .adaptive import (
-    AdaptiveFilterController,
-    FxLMS,
-    FxLMSNotch,
-    KernelController,
-    NoControl,
-    NotchFxLMS,
-    VelocityFeedback,
-    VSMFxLMS,
-    VSMFxLMSVelocityFeedback,
-    mesh_orders,
-)
+from .adaptive import KernelController, NoControl, VelocityFeedback, mesh_orders
 from .base import Controller
 from .evaluation import EpisodeRecord, run_episode
+from .fxlms import AdaptiveFilterController, FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS, VSMFxLMSVelocityFeedback
 from .registry import available, make, register
 from .secondary_path import SecondaryPath, identify_secondary_path
 

@@ -1,31 +1,19 @@
-r"""Filter controllers as policies: FxLMS, notch FxLMS, the combined structure, VSMFxLMS.
+r"""The kernel controller: the one class whose per-sample work is the compiled filter kernel.
 
-All of them are one class, :class:`AdaptiveFilterController`, configured differently (the
-equations, sign convention and stability bounds are in :mod:`controllers.kernel`; what each
-accepts is in :mod:`controllers.settings`):
-
-=================  ==========================================================================
-``fxlms``          broadband FxLMS (Eq. 10, 12), fixed step, reference ``"imc"``
-``notch-fxlms``    multi-band notch FxLMS on mesh orders (Eqs. 9, 13), fixed step
-``fxlms+notch``    the paper's parallel structure (Fig. 3), fixed steps
-``vsmfxlms``       the combined structure with the block-weighted versiera step (Eq. 15)
-                   and momentum (Eq. 22) on both weight sets: the paper's algorithm
-``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
-                   paper's algorithm; its secondary path is identified with the feedback on)
-=================  ==========================================================================
-
-:class:`VelocityFeedback` (``velocity-feedback``) and :class:`NoControl` (``none``) use the
-same compiled kernel with adaptation off. Every controller has ``reset()``,
-``predict(observation, state=None, episode_start=None, deterministic=True)`` and the
-compiled closed loop ``rollout_compiled(env_unwrapped, n_samples, first_obs) ->
-EpisodeRecord`` which :func:`controllers.run_episode` uses (identical records).
+:class:`KernelController` holds a controller's settings (:mod:`controllers.settings`), its
+secondary-path model, the kernel's configuration and state records (:mod:`controllers.kernel`),
+``reset``/``predict`` and the compiled closed loop ``rollout_compiled(env_unwrapped, n_samples,
+first_obs) -> EpisodeRecord`` that :func:`controllers.run_episode` uses (identical records to the
+predict loop). The adaptive filters of the paper are configurations of it, in
+:mod:`controllers.fxlms`; :class:`VelocityFeedback` (``velocity-feedback``) and
+:class:`NoControl` (``none``) are the same kernel with adaptation off.
 
 Example::
 
-    import controllers, gear_env
+    import controllers
     from gear_env.env import GearVibrationEnv
     env = GearVibrationEnv(excitation_frequency=0.52)
-    ctrl = controllers.make("vsmfxlms", env=env)    # identifies S on a copy of env (cached)
+    ctrl = controllers.make("vsmfxlms", env=env, preset="standard")  # identifies S on a copy (cached)
     rec = controllers.run_episode(ctrl, env, 8000, seed=0)
 """
 
@@ -47,12 +35,6 @@ from .settings import ControllerSettings, check_integer
 
 __all__ = [
     "KernelController",
-    "AdaptiveFilterController",
-    "FxLMS",
-    "NotchFxLMS",
-    "FxLMSNotch",
-    "VSMFxLMS",
-    "VSMFxLMSVelocityFeedback",
     "VelocityFeedback",
     "NoControl",
     "mesh_orders",
@@ -405,62 +387,6 @@ class KernelController(Controller):
             base.sample_time,
             base.system.samples_per_mesh,
         )
-
-
-class AdaptiveFilterController(KernelController):
-    """The one adaptive filter: broadband and/or notch FxLMS, step-size rule, momentum.
-
-    Subclasses differ only by ``_defaults`` (flat keyword defaults, dropped where they do not
-    apply); the keywords are those of :class:`controllers.settings.ControllerSettings`.
-    """
-
-    name = "adaptive"
-
-    def __init__(self, env=None, settings: ControllerSettings | None = None, **kwargs: Any) -> None:
-        super().__init__(env, settings, **kwargs)
-
-
-class FxLMS(AdaptiveFilterController):
-    """Broadband FxLMS (Eq. 12) on the internal-model reference, fixed step."""
-
-    name = "fxlms"
-    _defaults = {"broadband": True, "notch": False, "step_rule": "fixed", "step_size": 1e-3, "filter_length": 16}
-
-
-class NotchFxLMS(AdaptiveFilterController):
-    """Multi-band notch FxLMS (Eq. 13) on mesh orders (harmonics and sub-harmonics), fixed step."""
-
-    name = "notch-fxlms"
-    _defaults = {"broadband": False, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
-
-
-class FxLMSNotch(AdaptiveFilterController):
-    """The paper's parallel structure (Fig. 3): notch + broadband FxLMS, fixed steps."""
-
-    name = "fxlms+notch"
-    _defaults = {"broadband": True, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
-
-
-class VSMFxLMS(AdaptiveFilterController):
-    """The paper's VSMFxLMS: combined structure, block-weighted versiera step (Eq. 15), momentum (Eq. 22)."""
-
-    name = "vsmfxlms"
-    _defaults = {
-        "broadband": True,
-        "notch": True,
-        "step_rule": "versiera",
-        "alpha": 1.0,
-        "beta": 2e-3,
-        "block_length": 20,
-        "momentum": 0.5,
-    }
-
-
-class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
-    """Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm)."""
-
-    name = "vsmfxlms+vfb"
-    _defaults = dict(VSMFxLMS._defaults, velocity_gain=3e4)
 
 
 class VelocityFeedback(KernelController):

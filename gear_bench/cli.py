@@ -28,11 +28,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import claims as claims_mod
 from . import options as opt
-from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, EpisodeSpec, parse_frequencies
-from .runner import BACKENDS, Task, check_controllers, check_entry, label_of, load_plugins, run_tasks
-from .sweeps import PAPER_GRID, expand_grid, parse_grid_item
+from .episodes import REFERENCE_CONTROLLER
+from .plan import plan_run, plan_sweep
+from .runner import BACKENDS, check_entry, run_tasks
+from .sweeps import PAPER_GRID, parse_grid_item
 
 __all__ = ["main", "plan_run", "plan_sweep", "build_parser"]
 
@@ -40,195 +40,12 @@ DEFAULT_OUT = "gear-bench-results"
 DEFAULT_SWEEP_OUT = "gear-bench-sweep"
 
 
-# -- planning ---------------------------------------------------------------------------------------
 EXIT_OK, EXIT_TASK_FAILED, EXIT_BAD_ARGUMENTS = 0, 1, 2
 EXIT_HELP = (
     "exit status: 0 = every task ran (or was skipped: an optional dependency is missing); "
     "1 = a task failed (each failure is printed with its message; the report is still written); "
     "2 = a bad argument or config file."
 )
-
-
-def _spec(base: EpisodeSpec, episode: dict[str, Any] | None) -> EpisodeSpec:
-    if not episode:
-        return base
-    d = base.to_dict() | opt.episode_settings(dict(episode), "episode")
-    d["sensors"] = tuple(d["sensors"])
-    d["actuators"] = tuple(d["actuators"])
-    try:
-        return EpisodeSpec.from_dict(d)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"episode settings: {exc}") from None
-
-
-def _ref_task(spec: EpisodeSpec, seed: int, reference: str, plugins: tuple[str, ...]) -> Task:
-    return Task(reference, spec, seed, {}, plugins, label=reference, group="standard")
-
-
-def _entry(t: Task, ref: Task, **extra: Any) -> dict[str, Any]:
-    return {
-        "key": t.key,
-        "reference_key": ref.key,
-        "label": t.display,
-        "group": t.group,
-        "controller": t.controller,
-        "kwargs": t.kwargs,
-        "frequency": t.spec.frequency,
-        "seed": t.seed,
-        **extra,
-    }
-
-
-def plan_run(
-    *,
-    quick: bool = False,
-    controllers: Sequence[str] | None = None,
-    frequencies: Any = None,
-    seeds: Any = None,
-    overrides: dict[str, dict[str, Any]] | None = None,
-    episode: dict[str, Any] | None = None,
-    claims: bool = True,
-    plugins: Sequence[str] = (),
-    reference: str = REFERENCE_CONTROLLER,
-) -> tuple[list[Task], dict[str, Any]]:
-    """The tasks and manifest of ``gear-bench run``; raises ``ValueError`` on bad arguments.
-
-    A controller of the standard set runs its tuned settings (``controllers.presets``
-    ``"standard"``) at each frequency with its ``overrides`` merged on top, key by key; the
-    claims' runs are their literal settings on the class defaults.
-    """
-    import controllers as ctl
-
-    preset = QUICK if quick else STANDARD
-    plugins = tuple(plugins)
-    load_plugins(plugins)
-    registered = ctl.available()
-    if reference not in registered:
-        raise ValueError(
-            f"the uncontrolled reference controller {reference!r} is not registered; registered: {registered}"
-        )
-    not_registered: list[str] = []
-    if controllers is None:
-        names = [c for c in preset.controllers if c in registered]
-        not_registered = [c for c in preset.controllers if c not in registered]
-    else:
-        names = list(dict.fromkeys(controllers))
-        if not names:
-            raise ValueError("no controller given: name at least one, e.g. --controllers none,fxlms")
-        check_controllers(names, plugins)
-    overrides = dict(overrides or {})
-    for name in overrides:
-        if name not in names:
-            raise ValueError(f"--set names controller {name!r}, which is not in this run: {names}")
-    freqs = parse_frequencies(preset.frequencies if frequencies is None else frequencies)
-    seed_list = opt.check_seeds(preset.seeds if seeds is None else seeds, "seeds")
-    base = _spec(preset.spec, episode)
-    tasks: list[Task] = []
-    entries: list[dict[str, Any]] = []
-    for f in freqs:
-        spec = base.with_(frequency=f)
-        for s in seed_list:
-            ref = _ref_task(spec, s, reference, plugins)
-            if reference not in names:
-                tasks.append(ref)
-                entries.append(_entry(ref, ref, group="reference"))
-            for name in names:
-                kw = overrides.get(name, {})
-                t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="standard")
-                tasks.append(t)
-                entries.append(_entry(t, ref))
-            if claims:
-                for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
-                    if cf != f or cname not in registered:
-                        continue
-                    t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
-                    tasks.append(t)
-                    entries.append(_entry(t, ref, claim_run=run_name))
-    manifest = {
-        "kind": "run",
-        "preset": preset.name,
-        "reference": reference,
-        "spec": base.to_dict(),
-        "frequencies": list(freqs),
-        "seeds": list(seed_list),
-        "controllers": names,
-        "not_registered": not_registered,
-        "plugins": list(plugins),
-        "tasks": entries,
-    }
-    return tasks, manifest
-
-
-def plan_sweep(
-    *,
-    controller: str,
-    grid: dict[str, list[Any]],
-    fixed: dict[str, Any] | None = None,
-    quick: bool = False,
-    frequencies: Any = None,
-    seeds: Any = None,
-    episode: dict[str, Any] | None = None,
-    plugins: Sequence[str] = (),
-    reference: str = REFERENCE_CONTROLLER,
-    preset: str | None = None,
-) -> tuple[list[Task], dict[str, Any]]:
-    """The tasks and manifest of ``gear-bench sweep``; raises ``ValueError`` on bad arguments.
-
-    ``preset``: the tuned settings the fixed and swept keywords are merged onto (default
-    ``None``: the class defaults, as in the paper's Figs. 12-13).
-    """
-    if preset is not None:
-        from controllers.presets import PRESETS
-
-        if preset not in PRESETS:
-            raise ValueError(f"preset {preset!r} is unknown: choose from {sorted(PRESETS)} (or none)")
-    plugins = tuple(plugins)
-    check_controllers([controller, reference], plugins)
-    fixed = dict(fixed or {})
-    both = set(fixed) & set(grid)
-    if both:
-        raise ValueError(f"parameter(s) {sorted(both)} are both fixed and swept")
-    points = expand_grid(grid)
-    bench = QUICK if quick else STANDARD
-    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
-    seed_list = opt.check_seeds((1 if quick else bench.seeds) if seeds is None else seeds, "seeds")
-    base = _spec(bench.spec, episode)
-    tasks, entries = [], []
-    for f in freqs:
-        spec = base.with_(frequency=f)
-        for s in seed_list:
-            ref = _ref_task(spec, s, reference, plugins)
-            tasks.append(ref)
-            entries.append(_entry(ref, ref, group="reference"))
-            for pt in points:
-                kw = fixed | pt
-                t = Task(
-                    controller,
-                    spec,
-                    s,
-                    kw,
-                    plugins,
-                    label=label_of(controller, kw, preset),
-                    group="sweep",
-                    preset=preset,
-                )
-                tasks.append(t)
-                entries.append(_entry(t, ref, point=pt))
-    manifest = {
-        "kind": "sweep",
-        "preset": bench.name,
-        "reference": reference,
-        "controller": controller,
-        "controller_preset": preset,
-        "grid": grid,
-        "fixed": fixed,
-        "spec": base.to_dict(),
-        "frequencies": list(freqs),
-        "seeds": list(seed_list),
-        "plugins": list(plugins),
-        "tasks": entries,
-    }
-    return tasks, manifest
 
 
 # -- argument parsing ----------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import controllers
-from controllers.adaptive import FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS
+from controllers.fxlms import FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS
 from controllers.kernel import versiera_step
 from controllers.secondary_path import SecondaryPath, default_force_unit
 from gear_env.env import GearVibrationEnv

@@ -302,27 +302,11 @@ def identify_secondary_path(
     if force_unit is None:
         force_unit = default_force_unit(env)
     op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()
-    fir_settings = {
-        "n": n_samples,
-        "rms": injection_rms,
-        "seed": seed,
-        "taps": max_taps,
-        "len": max_length,
-        "tol": tail_tolerance,
-        "fu": force_unit,
-        "op": op_key,
-    }
-    fir_key, key = _cache_keys(
-        cfg,
-        fir_settings,
-        {
-            "ho": None if ho is None else ho.tolist(),
-            "hs": harmonic_samples,
-            "hset": harmonic_settle,
-            "hd": harmonic_design,
-            "hrms": harmonic_rms,
-        },
-    )
+    fir_settings = dict(n=n_samples, rms=injection_rms, seed=seed, taps=max_taps, len=max_length)
+    fir_settings.update(tol=tail_tolerance, fu=force_unit, op=op_key)
+    harmonic_settings = dict(ho=None if ho is None else ho.tolist(), hs=harmonic_samples, hset=harmonic_settle)
+    harmonic_settings.update(hd=harmonic_design, hrms=harmonic_rms)
+    fir_key, key = _cache_keys(cfg, fir_settings, harmonic_settings)
     disk = _disk_file(key, resolve_cache_dir(cache_dir)) if use_cache else None
     if use_cache and (sp := _cached(key, disk)) is not None:
         return sp
@@ -359,32 +343,12 @@ def identify_secondary_path(
             run, copy.system, J, start_step, ho, harmonic_rms, force_unit, settle, harmonic_samples, harmonic_design, e0
         )
     cost = _summarise_cost(fir_cost, fir_reused, hcost, copy.sample_time, t0)
-    meta = {
-        "excitation_frequency": copy.excitation_frequency,
-        "sensors": [copy.sensors[i] for i in err],
-        "actuators": list(copy.actuators),
-        "seed": seed,
-        "max_taps": max_taps,
-        "chosen_length": length,
-        "tail_tolerance": tail_tolerance,
-        "operating_controller": op_key,
-        "harmonic_design": harmonic_design,
-        "key": key,
-        "reused": False,
-    }
-    sp = SecondaryPath(
-        h[:, :, :length].copy(),
-        h,
-        copy.system.samples_per_mesh,
-        copy.sample_time,
-        float(force_unit),
-        decay,
-        truncated,
-        cost,
-        meta,
-        ho,
-        hm,
-    )
+    meta = dict(excitation_frequency=copy.excitation_frequency, sensors=[copy.sensors[i] for i in err])
+    meta.update(actuators=list(copy.actuators), seed=seed, max_taps=max_taps, chosen_length=length)
+    meta.update(tail_tolerance=tail_tolerance, operating_controller=op_key, harmonic_design=harmonic_design)
+    meta.update(key=key, reused=False)
+    spm, T = copy.system.samples_per_mesh, copy.sample_time
+    sp = SecondaryPath(h[:, :, :length].copy(), h, spm, T, float(force_unit), decay, truncated, cost, meta, ho, hm)
     copy.close()
     if use_cache:
         _store(sp, key, disk)

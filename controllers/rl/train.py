@@ -37,9 +37,7 @@ import argparse
 import functools
 import json
 import math
-import shlex
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +48,6 @@ from gear_env.config import EnvConfig
 from .checkpoints import (
     Clock,
     ResumeError,
-    list_checkpoints,
     load_newest_good,
     read_progress,
     save_checkpoint,
@@ -58,101 +55,13 @@ from .checkpoints import (
 )
 from .checkpoints import checkpoint_file as _ckpt_file
 from .monitoring import make_callbacks, plot_learning_curve, restore_evaluations, uncontrolled_cost
-from .settings import ConfigError, apply_overrides, load_config, split_config
+from .run import Run, prepare_run
+from .settings import ConfigError, apply_overrides, load_config
 from .wrappers import FeatureConfig, StandardEpisodes, make_env
 
 __all__ = ["main", "train", "build_parser", "load_config", "apply_overrides", "ConfigError"]
 
-OFF_POLICY = ("sac", "td3")
 EXIT_CONFIG, EXIT_FAILED, EXIT_INTERRUPTED = 2, 1, 130
-
-
-@dataclass
-class Run:
-    """One training run: its directory, validated settings and history."""
-
-    out: Path
-    args: argparse.Namespace
-    cfg: dict[str, Any]
-    trainer: dict[str, Any]
-    algo_kwargs: dict[str, Any]
-    commands: list[str]
-    resumed_from: list[dict[str, Any]] = field(default_factory=list)
-    resuming: bool = False
-
-    @property
-    def off_policy(self) -> bool:
-        return self.args.algo in OFF_POLICY
-
-    def write_json(self) -> None:
-        a = self.args
-        (self.out / "run.json").write_text(
-            json.dumps(
-                {
-                    "algo": a.algo,
-                    "seed": a.seed,
-                    "frequencies": a.frequencies,
-                    "config": self.cfg,
-                    "commands": self.commands,
-                    "resumed_from": self.resumed_from,
-                },
-                indent=2,
-            )
-        )
-
-
-# -- settings ------------------------------------------------------------------------------------
-def _run_directory(args) -> Path:
-    if args.output:
-        return Path(args.output)
-    return Path("runs") / f"{args.algo}_omega{'-'.join(f'{f:g}' for f in args.frequencies)}_seed{args.seed}"
-
-
-def _saved_run(out: Path, args) -> dict[str, Any]:
-    f = out / "run.json"
-    try:
-        saved = json.loads(f.read_text())
-        keys = {k: saved[k] for k in ("algo", "seed", "frequencies", "config", "commands")}
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ConfigError(f"{f}: cannot resume: the run description is missing or damaged ({exc})") from None
-    if not isinstance(keys["config"], dict) or not isinstance(keys["commands"], list):
-        raise ConfigError(f"{f}: cannot resume: config must be a mapping and commands a list")
-    if (keys["algo"], keys["seed"], keys["frequencies"]) != (args.algo, args.seed, args.frequencies):
-        raise ConfigError(
-            f"--resume: {out} was trained with algo={keys['algo']} seed={keys['seed']} "
-            f"frequencies={keys['frequencies']}; give the same options"
-        )
-    return {**keys, "resumed_from": list(saved.get("resumed_from", []))}
-
-
-def prepare_run(args) -> Run:
-    """Read and validate everything (nothing is written): a :class:`ConfigError` names what is wrong."""
-    out = _run_directory(args)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--output {str(out)!r} is a file, not a run directory")
-    has_checkpoint = bool(list_checkpoints(out / "checkpoints"))
-    if has_checkpoint and not args.resume:
-        raise ConfigError(
-            f"{out} already holds checkpoints: add --resume to continue that run, or choose another --output"
-        )
-    if args.resume and not has_checkpoint:
-        print(f"--resume: no checkpoint in {out / 'checkpoints'}, starting from scratch", file=sys.stderr)
-    command = "gear-train " + shlex.join(args.argv)
-    if has_checkpoint:
-        saved = _saved_run(out, args)
-        cfg, source = saved["config"], str(out / "run.json")
-        commands, resumed_from = saved["commands"] + [command], saved["resumed_from"]
-    else:
-        source = str(args.config) if args.config else str(Path(__file__).parent / "config" / f"{args.algo}.yaml")
-        cfg = load_config(args.algo, args.config)
-        if args.hyperparams:
-            cfg = apply_overrides(cfg, args.hyperparams)
-            source += " with --hyperparams " + " ".join(args.hyperparams)
-        commands, resumed_from = [command], []
-    if args.timesteps is not None:  # also extends a finished or killed run
-        cfg["n_timesteps"] = args.timesteps
-    trainer, algo_kwargs = split_config(cfg, args.algo, source)
-    return Run(out, args, cfg, trainer, algo_kwargs, commands, resumed_from, resuming=has_checkpoint)
 
 
 # -- environments and model --------------------------------------------------------------------------

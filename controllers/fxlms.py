@@ -1,0 +1,94 @@
+r"""The paper's filter controllers as policies: FxLMS, notch FxLMS, the combined structure, VSMFxLMS.
+
+All of them are one class, :class:`AdaptiveFilterController` (a
+:class:`~controllers.adaptive.KernelController`), configured differently: the equations, sign
+convention and stability bounds are in :mod:`controllers.kernel`; what each accepts is in
+:mod:`controllers.settings`.
+
+=================  ==========================================================================
+``fxlms``          broadband FxLMS (Eq. 10, 12), fixed step, reference ``"imc"``
+``notch-fxlms``    multi-band notch FxLMS on mesh orders (Eqs. 9, 13), fixed step
+``fxlms+notch``    the paper's parallel structure (Fig. 3), fixed steps
+``vsmfxlms``       the combined structure with the block-weighted versiera step (Eq. 15)
+                   and momentum (Eq. 22) on both weight sets: the paper's algorithm
+``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
+                   paper's algorithm; its secondary path is identified with the feedback on)
+=================  ==========================================================================
+
+The class defaults (``_defaults``) are the bare settings (``preset=None``): the fixed-step filters
+use the paper's larger step ``mu = 1e-3``; for VSMFxLMS the paper leaves ``alpha``, ``L`` and the
+momentum open, and these are choices (``alpha = 1``, ``L = 20``, ``eta = 0.5``, ``beta = 2e-3``).
+The tuned settings per operating point are the presets (:mod:`controllers.presets`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .adaptive import KernelController
+from .settings import ControllerSettings
+
+__all__ = [
+    "AdaptiveFilterController",
+    "FxLMS",
+    "NotchFxLMS",
+    "FxLMSNotch",
+    "VSMFxLMS",
+    "VSMFxLMSVelocityFeedback",
+]
+
+
+class AdaptiveFilterController(KernelController):
+    """The one adaptive filter: broadband and/or notch FxLMS, step-size rule, momentum.
+
+    Subclasses differ only by ``_defaults`` (flat keyword defaults, dropped where they do not
+    apply); the keywords are those of :class:`controllers.settings.ControllerSettings`.
+    """
+
+    name = "adaptive"
+
+    def __init__(self, env=None, settings: ControllerSettings | None = None, **kwargs: Any) -> None:
+        super().__init__(env, settings, **kwargs)
+
+
+class FxLMS(AdaptiveFilterController):
+    """Broadband FxLMS (Eq. 12) on the internal-model reference, fixed step."""
+
+    name = "fxlms"
+    _defaults = {"broadband": True, "notch": False, "step_rule": "fixed", "step_size": 1e-3, "filter_length": 16}
+
+
+class NotchFxLMS(AdaptiveFilterController):
+    """Multi-band notch FxLMS (Eq. 13) on mesh orders (harmonics and sub-harmonics), fixed step."""
+
+    name = "notch-fxlms"
+    _defaults = {"broadband": False, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
+
+
+class FxLMSNotch(AdaptiveFilterController):
+    """The paper's parallel structure (Fig. 3): notch + broadband FxLMS, fixed steps."""
+
+    name = "fxlms+notch"
+    _defaults = {"broadband": True, "notch": True, "step_rule": "fixed", "step_size": 1e-3}
+
+
+class VSMFxLMS(AdaptiveFilterController):
+    """The paper's VSMFxLMS: combined structure, block-weighted versiera step (Eq. 15), momentum (Eq. 22)."""
+
+    name = "vsmfxlms"
+    _defaults = {
+        "broadband": True,
+        "notch": True,
+        "step_rule": "versiera",
+        "alpha": 1.0,
+        "beta": 2e-3,
+        "block_length": 20,
+        "momentum": 0.5,
+    }
+
+
+class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
+    """Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm)."""
+
+    name = "vsmfxlms+vfb"
+    _defaults = dict(VSMFxLMS._defaults, velocity_gain=3e4)
