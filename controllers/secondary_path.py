@@ -5,20 +5,7 @@ the procedure, its estimators and its file format live in the :mod:`controllers.
 package.
 """
 
-from .identification import (
-    SecondaryPath,
-    clear_cache,
-    default_force_unit,
-    identification_config,
-    identify_secondary_path,
-    resolve_cache_dir,
-)
+from . import identification
+from .identification import *  # noqa: F403
 
-__all__ = [
-    "SecondaryPath",
-    "identify_secondary_path",
-    "identification_config",
-    "clear_cache",
-    "resolve_cache_dir",
-    "default_force_unit",
-]
+__all__ = list(identification.__all__)

@@ -49,6 +49,15 @@ EXIT_HELP = (
 
 
 # -- argument parsing ----------------------------------------------------------------------------------
+def _repeatable(p: argparse.ArgumentParser, flag: str, metavar: str, help_text: str) -> None:
+    """A flag that may be given several times (its values collect in a list)."""
+    p.add_argument(flag, action="append", default=[], metavar=metavar, help=help_text)
+
+
+def _subcommand(sub: Any, name: str, help_text: str, description: str) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=help_text, epilog=EXIT_HELP, description=description)
+
+
 def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument(
         "--quick",
@@ -70,20 +79,18 @@ def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
         default=None,
         help="Ray cluster address (e.g. auto or ray://host:10001); default: start a local Ray",
     )
-    p.add_argument(
+    _repeatable(
+        p,
         "--episode",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="change a setting of the standard episode, e.g. n_mesh_periods=200 or sensor_noise=0.01",
+        "KEY=VALUE",
+        "change a setting of the standard episode, e.g. n_mesh_periods=200 or sensor_noise=0.01",
     )
     p.add_argument("--config", help="YAML or TOML file with the same settings (command-line flags win)")
-    p.add_argument(
+    _repeatable(
+        p,
         "--plugin",
-        action="append",
-        default=[],
-        metavar="FILE.py|MODULE",
-        help="import a Python file or module that registers extra controllers (in every worker)",
+        "FILE.py|MODULE",
+        "import a Python file or module that registers extra controllers (in every worker)",
     )
     p.add_argument(
         "--reference",
@@ -102,11 +109,11 @@ def build_parser() -> argparse.ArgumentParser:
         "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,report}")
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "run",
-        help="run the standard benchmark and write the report",
-        epilog=EXIT_HELP,
-        description="Run every (or the given) registered controller on the standard episodes, "
+        "run the standard benchmark and write the report",
+        "Run every (or the given) registered controller on the standard episodes, "
         "plus the runs behind the paper's claims C1-C10; write results.csv, "
         "results.json, report.md and figures/ into --out; print the summary table. "
         "Finished episodes are cached in OUT/cache: a rerun computes only what is "
@@ -116,12 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         help="comma-separated controller names (default: every registered controller of the standard set)",
     )
-    p.add_argument(
+    _repeatable(
+        p,
         "--set",
-        action="append",
-        default=[],
-        metavar="NAME.KEY=VALUE",
-        help="a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable); it overrides "
+        "NAME.KEY=VALUE",
+        "a controller keyword argument, e.g. fxlms.step_size=1e-4 (repeatable); it overrides "
         "that key of the controller's tuned settings (controllers.presets 'standard'), "
         "the others stay",
     )
@@ -132,31 +138,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the extra episodes behind the claims table C1-C10 (default: on, off with --quick)",
     )
     _add_common(p, DEFAULT_OUT)
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "sweep",
-        help="sweep controller parameters over a grid per frequency (Figs. 12-13)",
-        epilog=EXIT_HELP,
-        description="Run a controller over the Cartesian product of parameter values at each "
+        "sweep controller parameters over a grid per frequency (Figs. 12-13)",
+        "Run a controller over the Cartesian product of parameter values at each "
         "frequency; write sweep_results.csv/.json and sweep.md with heat maps and "
         "40-group RMS figures. Default grid: the paper's step_size x momentum for "
         "fxlms.",
     )
     p.add_argument("--controller", default=None, help="controller to sweep (default: fxlms)")
-    p.add_argument(
+    _repeatable(
+        p,
         "--grid",
-        action="append",
-        default=[],
-        metavar="NAME=V1,V2,...",
-        help="a swept keyword argument and its values (repeatable; default: "
+        "NAME=V1,V2,...",
+        "a swept keyword argument and its values (repeatable; default: "
         f"{', '.join(f'{k}={v}' for k, v in PAPER_GRID.items())})",
     )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="a fixed keyword argument of the swept controller (repeatable)",
-    )
+    _repeatable(p, "--set", "KEY=VALUE", "a fixed keyword argument of the swept controller (repeatable)")
     p.add_argument(
         "--preset",
         default=None,
@@ -164,11 +163,11 @@ def build_parser() -> argparse.ArgumentParser:
         "none, the class defaults as in the paper's figures); --set and --grid override keys",
     )
     _add_common(p, DEFAULT_SWEEP_OUT)
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "report",
-        help="rebuild report.md / sweep.md and the tables from an output folder",
-        epilog=EXIT_HELP,
-        description="Rebuild results.csv, results.json, report.md (and sweep_*.csv/json, "
+        "rebuild report.md / sweep.md and the tables from an output folder",
+        "Rebuild results.csv, results.json, report.md (and sweep_*.csv/json, "
         "sweep.md) from the cached runs of an output folder. A damaged cache "
         "entry is reported and moved aside (rerun gear-bench run to recompute it).",
     )

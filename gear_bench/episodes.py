@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from gear_env.config import EnvConfig, check_integer
-from gear_env.params import GearParams
+from gear_env.params import GearParams, reject_unknown
 
 __all__ = [
     "EpisodeSpec",
@@ -182,16 +182,12 @@ _OWN = ("n_mesh_periods", "final_fraction", "n_groups")  # EpisodeSpec's own fie
 
 def _split_settings(d: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """Flat settings -> (EpisodeSpec's own fields, EnvConfig fields); unknown names raise ``ValueError``."""
+    reject_unknown(d, (*EpisodeSpec.setting_names(), "excitation_frequency"), "episode setting(s)")
     env = {k: v for k, v in d.items() if k not in _OWN}
     if "frequency" in env:
         if "excitation_frequency" in env:
             raise ValueError("give the excitation frequency once: frequency or excitation_frequency, not both")
         env["excitation_frequency"] = env.pop("frequency")
-    unknown = set(env) - set(EnvConfig.field_names())
-    if unknown:
-        raise ValueError(
-            f"unknown episode setting(s) {sorted(unknown)}: allowed are {sorted(EpisodeSpec.setting_names())}"
-        )
     return {k: d[k] for k in _OWN if k in d}, env
 
 

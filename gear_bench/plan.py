@@ -114,19 +114,8 @@ def plan_run(
                     t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
                     tasks.append(t)
                     entries.append(_entry(t, ref, claim_run=run_name))
-    manifest = {
-        "kind": "run",
-        "preset": preset.name,
-        "reference": reference,
-        "spec": base.to_dict(),
-        "frequencies": list(freqs),
-        "seeds": list(seed_list),
-        "controllers": names,
-        "not_registered": not_registered,
-        "plugins": list(plugins),
-        "tasks": entries,
-    }
-    return tasks, manifest
+    specific = {"controllers": names, "not_registered": not_registered}
+    return tasks, _manifest("run", preset.name, reference, base, freqs, seed_list, plugins, entries, specific)
 
 
 def plan_sweep(
@@ -184,18 +173,11 @@ def plan_sweep(
                 )
                 tasks.append(t)
                 entries.append(_entry(t, ref, point=pt))
-    manifest = {
-        "kind": "sweep",
-        "preset": bench.name,
-        "reference": reference,
-        "controller": controller,
-        "controller_preset": preset,
-        "grid": grid,
-        "fixed": fixed,
-        "spec": base.to_dict(),
-        "frequencies": list(freqs),
-        "seeds": list(seed_list),
-        "plugins": list(plugins),
-        "tasks": entries,
-    }
-    return tasks, manifest
+    specific = {"controller": controller, "controller_preset": preset, "grid": grid, "fixed": fixed}
+    return tasks, _manifest("sweep", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)
+
+
+def _manifest(kind, preset_name, reference, base, freqs, seeds, plugins, entries, specific) -> dict[str, Any]:
+    """The manifest of a run or a sweep: what was planned (``tasks``) and from which settings."""
+    head = {"kind": kind, "preset": preset_name, "reference": reference, **specific, "spec": base.to_dict()}
+    return {**head, "frequencies": list(freqs), "seeds": list(seeds), "plugins": list(plugins), "tasks": entries}

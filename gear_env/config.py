@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .dynamics import FORCE_NAMES, SENSOR_CODES
-from .params import GearParams
+from .params import GearParams, reject_unknown
 
 __all__ = ["EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "check_number", "check_integer"]
 
@@ -127,18 +127,12 @@ class EnvConfig:
     @classmethod
     def from_kwargs(cls, **settings: Any) -> EnvConfig:
         """Build from keyword settings; an unknown name raises ``ValueError`` listing the known ones."""
-        unknown = set(settings) - set(cls.field_names())
-        if unknown:
-            raise ValueError(f"unknown environment setting(s) {sorted(unknown)}: allowed are {list(cls.field_names())}")
+        reject_unknown(settings, cls.field_names(), "environment setting(s)")
         return cls(**settings)
 
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with ``changes`` (validated like the constructor)."""
-        unknown = set(changes) - set(self.field_names())
-        if unknown:
-            raise ValueError(
-                f"unknown environment setting(s) {sorted(unknown)}: allowed are {list(self.field_names())}"
-            )
+        reject_unknown(changes, self.field_names(), "environment setting(s)")
         return dataclasses.replace(self, **changes)
 
     def to_kwargs(self) -> dict[str, Any]:

@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_PARAMS",
     "KERNEL_LAYOUT",
     "load_toml",
+    "reject_unknown",
 ]
 
 
@@ -52,6 +53,13 @@ def load_toml(text: str, source: str = "<string>") -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{source} is not valid TOML: {' '.join(str(exc).split())}") from None
+
+
+def reject_unknown(given: Any, allowed: Any, what: str) -> None:
+    """``ValueError`` naming the entries of ``given`` that are not in ``allowed`` (``what``: e.g. "setting(s)")."""
+    unknown = set(given) - set(allowed)
+    if unknown:
+        raise ValueError(f"unknown {what} {sorted(unknown)}: allowed are {sorted(allowed)}")
 
 
 def _check(
@@ -395,10 +403,7 @@ class GearParams:
             sub_cls = type(getattr(DEFAULT_PARAMS, key))
             if not isinstance(value, dict):
                 raise ValueError(f"parameter group {key!r} must be a mapping, got {value!r}")
-            known = {f.name for f in fields(sub_cls)}
-            unknown = set(value) - known
-            if unknown:
-                raise ValueError(f"unknown field(s) {sorted(unknown)} in {key!r}; known: {sorted(known)}")
+            reject_unknown(value, {f.name for f in fields(sub_cls)}, f"field(s) of {key!r}")
             kwargs[key] = sub_cls(**value)
         return cls(**kwargs)
 

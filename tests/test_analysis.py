@@ -263,32 +263,12 @@ def test_package_exports_the_public_api():
     assert all(hasattr(analysis, name) for name in analysis.__all__)
     assert callable(analysis.classify) and analysis.classify is analysis.classifier.classify
     # the names of the former single module gear_env/analysis.py
-    for name in (
-        "SAMPLES_PER_MESH",
-        "POINT_TOL",
-        "PERIOD_MAX",
-        "LYAP_TOL",
-        "K_CHAOS",
-        "elastic_matrix",
-        "elastic_coordinates",
-        "make_system",
-        "twin_sections",
-        "poincare_section",
-        "lyapunov_exponent",
-        "detect_period",
-        "count_distinct",
-        "sequence_spectrum",
-        "rational_distance",
-        "zero_one_test",
-        "Classification",
-        "classify",
-        "classify_series",
-        "BifurcationResult",
-        "bifurcation_sweep",
-        "parse_omega_range",
-        "te_history",
-        "plot_state",
-        "plot_bifurcation",
-        "plot_waterfall",
-    ):
+    former = (
+        "SAMPLES_PER_MESH POINT_TOL PERIOD_MAX LYAP_TOL K_CHAOS elastic_matrix elastic_coordinates "
+        "make_system twin_sections poincare_section lyapunov_exponent detect_period count_distinct "
+        "sequence_spectrum rational_distance zero_one_test Classification classify classify_series "
+        "BifurcationResult bifurcation_sweep parse_omega_range te_history plot_state plot_bifurcation "
+        "plot_waterfall "
+    )
+    for name in former.split():
         assert name in analysis.__all__, name

@@ -66,20 +66,14 @@ def _check_force(name: str, v: Any, force_limit: float) -> float:
     return v
 
 
-def _check_arguments(
-    force_limit: float,
-    n_samples,
-    injection_rms,
-    max_taps,
-    max_length,
-    tail_tolerance,
-    harmonic_orders,
-    harmonic_samples,
-    harmonic_settle,
-    harmonic_design,
-    harmonic_rms,
-):
-    """Validated ``(injection_rms, harmonic_rms, orders or None)``; ``ValueError`` naming the argument."""
+def _check_arguments(force_limit: float, fir: tuple, harmonic: tuple):
+    """Validated ``(injection_rms, harmonic_rms, orders or None)``; ``ValueError`` naming the argument.
+
+    ``fir = (n_samples, injection_rms, max_taps, max_length, tail_tolerance)``,
+    ``harmonic = (harmonic_orders, harmonic_samples, harmonic_settle, harmonic_design, harmonic_rms)``.
+    """
+    n_samples, injection_rms, max_taps, max_length, tail_tolerance = fir
+    harmonic_orders, harmonic_samples, harmonic_settle, harmonic_design, harmonic_rms = harmonic
     _check_integers(
         n_samples=(n_samples, 256),
         max_taps=(max_taps, 4),
@@ -286,19 +280,9 @@ def identify_secondary_path(
     ``meta['reused']`` is True when it came from a cache.
     """
     cfg = identification_config(env)
-    injection_rms, harmonic_rms, ho = _check_arguments(
-        cfg.force_limit,
-        n_samples,
-        injection_rms,
-        max_taps,
-        max_length,
-        tail_tolerance,
-        harmonic_orders,
-        harmonic_samples,
-        harmonic_settle,
-        harmonic_design,
-        harmonic_rms,
-    )
+    fir = (n_samples, injection_rms, max_taps, max_length, tail_tolerance)
+    harmonic = (harmonic_orders, harmonic_samples, harmonic_settle, harmonic_design, harmonic_rms)
+    injection_rms, harmonic_rms, ho = _check_arguments(cfg.force_limit, fir, harmonic)
     if force_unit is None:
         force_unit = default_force_unit(env)
     op_key = None if operating_controller is None else getattr(operating_controller, "config_key", repr)()

@@ -120,45 +120,9 @@ with ``v_k`` the backward difference of sensor ``k`` optionally smoothed by a fi
 filter; gains are pre-scaled to force units per error unit.
 """
 
+from . import records
 from .loop import closed_loop, controller_sample, replay, run_updates
-from .records import (
-    NORM_MATRIX,
-    NORM_NONE,
-    NORM_ORDER,
-    REF_CHANNELS,
-    REF_IMC,
-    REF_SENSOR,
-    BroadbandConfig,
-    FeedbackConfig,
-    KernelConfig,
-    KernelState,
-    ModellingConfig,
-    NotchConfig,
-    StepRule,
-    TapLine,
-    new_state,
-)
+from .records import *  # noqa: F403  (the typed records, constants and new_state)
 from .rules import versiera_step
 
-__all__ = [
-    "closed_loop",
-    "controller_sample",
-    "replay",
-    "run_updates",
-    "versiera_step",
-    "new_state",
-    "StepRule",
-    "BroadbandConfig",
-    "NotchConfig",
-    "FeedbackConfig",
-    "ModellingConfig",
-    "KernelConfig",
-    "TapLine",
-    "KernelState",
-    "REF_IMC",
-    "REF_SENSOR",
-    "REF_CHANNELS",
-    "NORM_NONE",
-    "NORM_ORDER",
-    "NORM_MATRIX",
-]
+__all__ = ["closed_loop", "controller_sample", "replay", "run_updates", "versiera_step", *records.__all__]

@@ -47,6 +47,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gear_env.config import check_integer, check_number
+from gear_env.params import reject_unknown
 
 __all__ = ["FeatureConfig", "FeatureBuilder", "GearFeatureWrapper", "MultiFrequencyEnv", "StandardEpisodes", "make_env"]
 
@@ -87,10 +88,7 @@ class FeatureConfig:
     def from_dict(cls, d: dict[str, Any]) -> FeatureConfig:
         if not isinstance(d, dict):
             raise ValueError(f"the feature options must be a mapping, got {type(d).__name__} {d!r}")
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise ValueError(f"unknown feature option(s) {sorted(unknown)}: allowed are {sorted(known)}")
+        reject_unknown(d, {f.name for f in fields(cls)}, "feature option(s)")
         return cls(**d)
 
 

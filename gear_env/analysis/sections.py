@@ -246,23 +246,29 @@ def burn_in_state(system: GearSystem, burn_in_periods: int, x0: np.ndarray | Non
     return xf, step
 
 
+def _start(params, excitation_frequency, burn_in_periods, substeps, transient, x0):
+    """``(system, state, step)`` after the burn-in (``transient``: the deprecated name of ``burn_in_periods``)."""
+    burn_in_periods, _ = resolve_burn_in(burn_in_periods, transient, BURN_IN_PERIODS)
+    system = make_system(params, excitation_frequency, substeps)
+    x, step = burn_in_state(system, burn_in_periods, x0)
+    return system, x, step
+
+
 def poincare_section(
     params: GearParams | None,
     excitation_frequency: float,
     n_points: int = 2048,
     burn_in_periods: int = BURN_IN_PERIODS,
     substeps: int = SUBSTEPS,
-    x0: np.ndarray | None = None,
     *,
+    x0: np.ndarray | None = None,
     transient: int | None = None,
 ) -> np.ndarray:
     """Scaled elastic coordinates (n_points, 14) at mesh phase 0 after ``burn_in_periods`` mesh periods.
 
     ``transient`` is the deprecated name of ``burn_in_periods``.
     """
-    burn_in_periods, _ = resolve_burn_in(burn_in_periods, transient, BURN_IN_PERIODS)
-    system = make_system(params, excitation_frequency, substeps)
-    x, step = burn_in_state(system, burn_in_periods, x0)
+    system, x, step = _start(params, excitation_frequency, burn_in_periods, substeps, transient, x0)
     sec, _, _, _ = twin_sections(system, x, step, n_points, lyapunov=False)
     return elastic_coordinates(sec, system.params, system.p)
 
@@ -271,19 +277,17 @@ def lyapunov_exponent(
     params: GearParams | None,
     excitation_frequency: float,
     n_periods: int = 2048,
+    *,
     burn_in_periods: int = BURN_IN_PERIODS,
     substeps: int = SUBSTEPS,
     seed: int = 0,
-    *,
     transient: int | None = None,
 ) -> float:
     """Largest Lyapunov exponent per mesh period (twin trajectories on the elastic coordinates).
 
     ``transient`` is the deprecated name of ``burn_in_periods``.
     """
-    burn_in_periods, _ = resolve_burn_in(burn_in_periods, transient, BURN_IN_PERIODS)
-    system = make_system(params, excitation_frequency, substeps)
-    x, step = burn_in_state(system, burn_in_periods, None)
+    system, x, step = _start(params, excitation_frequency, burn_in_periods, substeps, transient, None)
     _, logs, _, _ = twin_sections(system, x, step, n_periods, lyapunov=True, seed=seed)
     return float(np.mean(logs))
 
