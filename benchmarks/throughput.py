@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import gear_env  # noqa: F401
+from gear_env.config import EnvConfig
 from gear_env.dynamics import GearSystem
 
 
@@ -51,7 +52,8 @@ def main() -> None:
     print(f"CartPole-v1 step rate      : {statistics.median(c_rates):10.0f} steps/s")
     print(f"ratio gear / cartpole      : {statistics.median(ratios):10.2f}   (target >= 0.65)")
 
-    sys = GearSystem(excitation_frequency=0.52, samples_per_mesh=20, substeps=10)
+    cfg = EnvConfig()  # the environment's sampling
+    sys = GearSystem(cfg.params, cfg.excitation_frequency, cfg.samples_per_mesh, cfg.substeps)
     x0 = sys.static_equilibrium()
     sys.run(x0, 10, record=False)  # compile
     n_samples = 20 * 1000
