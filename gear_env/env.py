@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import reprlib
 from typing import Any
 
 import gymnasium as gym
@@ -20,6 +21,52 @@ from .plant import CLOCK_DIVERGED, CLOCK_SAMPLE, CLOCK_STEP, OBS_BOUND, PlantSta
 __all__ = ["GearVibrationEnv", "EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state", "PlantState"]
 
 _START_CACHE: dict[tuple, tuple[np.ndarray, int]] = {}
+
+_KIND_WORDS = {"b": "bool", "c": "complex", "O": "non-numeric (object)", "U": "string", "S": "bytes"}
+_SHOW = reprlib.Repr()  # short reprs of refused values in error messages
+_SHOW.maxstring, _SHOW.maxlong, _SHOW.maxother = 40, 40, 80
+
+
+def _real_array(name: str, value: Any, shape: tuple[int, ...], bound: float | None = None) -> np.ndarray:
+    """``value`` as a float64 array of ``shape`` after checking it; nothing is modified.
+
+    ``TypeError`` unless ``value`` is a rectangular array (or nested sequence) of real numbers:
+    None, strings, bools (also in a list), complex and object arrays are refused. ``ValueError``
+    for the wrong shape or a NaN/inf. With ``bound``, values are clipped to ``[-bound, bound]``
+    in their own dtype first, so a huge finite value acts like the bound (without a warning).
+    """
+    what = f"{name} must be an array of real numbers of shape {shape}"
+    if value is None or isinstance(value, (str, bytes)):
+        raise TypeError(f"{what}, got {type(value).__name__} {_SHOW.repr(value)}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as e:  # ragged nesting, or no array at all
+        raise TypeError(f"{what}, got {type(value).__name__} that is not one: {e}") from None
+    kind = arr.dtype.kind
+    if kind not in "iuf":
+        raise TypeError(f"{what}, got {_KIND_WORDS.get(kind, str(arr.dtype))} values: {_SHOW.repr(value)}")
+    if not isinstance(value, np.ndarray) and any(isinstance(v, (bool, np.bool_)) for v in _leaves(value)):
+        raise TypeError(f"{what}, got bool values: {_SHOW.repr(value)}")
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf: {_SHOW.repr(value)}")
+    if bound is not None:
+        arr = np.clip(arr, -bound, bound)
+    with np.errstate(over="ignore"):
+        out = np.array(arr, dtype=np.float64)
+    if not np.all(np.isfinite(out)):  # a long double beyond the float64 range
+        raise ValueError(f"{name} has values beyond the float64 range: {_SHOW.repr(value)}")
+    return out
+
+
+def _leaves(value: Any):
+    """The scalars of a (nested) list or tuple, or ``value`` itself."""
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _leaves(v)
+    else:
+        yield value
 
 
 def starting_state(system: GearSystem, burn_in_periods: int) -> tuple[np.ndarray, int]:
@@ -74,7 +121,10 @@ class GearVibrationEnv(gym.Env):
     | 0   | y-force on the driving-gear (pinion) bearing | ``force_limit`` N | -1  | 1   |
     | 1   | y-force on the driven-gear bearing           | ``force_limit`` N | -1  | 1   |
 
-    ``actuators`` may list any of ``"x1", "y1", "x2", "y2"``.
+    ``actuators`` may list any of ``"x1", "y1", "x2", "y2"``. An action is any array or
+    (nested) sequence of real numbers of this shape; None, strings, bools, complex and object
+    values raise ``TypeError``, a wrong shape or a NaN/inf ``ValueError``. A refused action, like
+    refused ``reset`` options, leaves the environment (and ``np_random``) exactly as it was.
 
     ## Observation Space
 
@@ -162,6 +212,12 @@ class GearVibrationEnv(gym.Env):
     >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     >>> sorted(info)
     ['diverged', 'forces', 'mesh_phase', 'sensors', 'transmission_error']
+
+    ## Rendering
+
+    ``render_mode="rgb_array"``: the gear pair with its bearing displacements drawn enlarged
+    (``gear_env.render.DISPLACEMENT_MAGNIFICATION`` times) and the actuator forces as red
+    arrows, with scale bars for both, beside the last 400 samples of the sensor signals.
 
     ## Version History
 
@@ -272,27 +328,8 @@ class GearVibrationEnv(gym.Env):
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        x, step, pert = self._start(options)  # checks the options before anything changes
         super().reset(seed=seed)
-        options = {} if options is None else options
-        if not isinstance(options, dict):
-            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
-        unknown = set(options) - {"initial_state", "initial_perturbation"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset option(s) {sorted(unknown)}: "
-                "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'"
-            )
-        pert = self.initial_perturbation
-        if "initial_perturbation" in options:
-            pert = check_number("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
-        if "initial_state" in options:
-            x = np.asarray(options["initial_state"], dtype=np.float64)
-            if x.shape != (N_STATE,) or not np.all(np.isfinite(x)):
-                raise ValueError(f"initial_state must be {N_STATE} finite SI values, got shape {x.shape}")
-            x = x.copy()
-            step = 0
-        else:
-            x, step = starting_state(self.system, self.burn_in_periods)
         if pert > 0.0:
             x[[2, 5]] += self.np_random.normal(0.0, pert * self.params.static_deflection, size=2)
         plant = self.plant
@@ -306,13 +343,34 @@ class GearVibrationEnv(gym.Env):
         plant_measure(plant)
         return plant.obs.copy(), self._info()
 
+    def _start(self, options: dict | None) -> tuple[np.ndarray, int, float]:
+        """The reset's ``(state, step counter, perturbation)`` from checked ``options``."""
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = set(options) - {"initial_state", "initial_perturbation"}
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}: "
+                "allowed are 'initial_state' (16 SI values) and 'initial_perturbation'"
+            )
+        pert = self.initial_perturbation
+        if "initial_perturbation" in options:
+            pert = check_number("initial_perturbation", options["initial_perturbation"], 0.0, 10.0)
+        if "initial_state" in options:
+            return _real_array("initial_state", options["initial_state"], (N_STATE,)), 0, pert
+        return *starting_state(self.system, self.burn_in_periods), pert
+
     def step(self, action):
         plant = self.plant
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or inf: {a!r}; the state is unchanged")
+        a = action
+        # the common case, a float32/float64 array of the right shape, costs three cheap checks
+        if type(a) is not np.ndarray or a.dtype.char not in "fd" or a.shape != self.action_space.shape:
+            a = _real_array("action", a, self.action_space.shape, bound=1.0)
+        elif not all(map(math.isfinite, a.tolist())):
+            raise ValueError(f"action contains NaN or inf: {_SHOW.repr(a)}")
+        elif a.dtype.char == "f":
+            a = a.astype(np.float64)
         if plant.clock[CLOCK_DIVERGED]:
             raise RuntimeError("the episode has ended (the response diverged): call reset()")
         if self.sensor_noise > 0.0:

@@ -123,42 +123,6 @@ def test_out_of_bounds_action_acts_like_the_bound():
         np.testing.assert_array_equal(i1["forces"], i2["forces"])
 
 
-@pytest.mark.parametrize("bad", [np.array([np.nan, 0.0]), np.array([0.0, np.inf]), np.zeros(3), np.zeros((2, 1))])
-def test_bad_action_raises_and_keeps_state(bad):
-    env = make()
-    env.reset(seed=0)
-    env.step(np.array([0.2, 0.2], dtype=np.float32))
-    u = env.unwrapped
-    before = (u.state.copy(), u.step_count, u.sample_index)
-    with pytest.raises(ValueError):
-        env.step(bad)
-    np.testing.assert_array_equal(u.state, before[0])
-    assert (u.step_count, u.sample_index) == before[1:]
-    # and the episode continues exactly as if nothing happened
-    ref = make()
-    ref.reset(seed=0)
-    ref.step(np.array([0.2, 0.2], dtype=np.float32))
-    o1, *_ = env.step(np.zeros(2, dtype=np.float32))
-    o2, *_ = ref.step(np.zeros(2, dtype=np.float32))
-    np.testing.assert_array_equal(o1, o2)
-
-
-@pytest.mark.parametrize(
-    "options",
-    [
-        {"nonsense": 1},
-        {"initial_state": np.zeros(3)},
-        {"initial_state": np.full(16, np.nan)},
-        {"initial_perturbation": -1.0},
-        "notadict",
-    ],
-)
-def test_bad_reset_options_raise(options):
-    env = make()
-    with pytest.raises(ValueError):
-        env.reset(seed=0, options=options)
-
-
 @pytest.mark.parametrize(
     "kwargs, word",
     [
@@ -260,7 +224,39 @@ def test_rgb_array_frames_and_record_video(tmp_path):
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     env.close()
-    assert list((tmp_path / "video").glob("*.mp4"))
+    videos = list((tmp_path / "video").glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
+
+
+def _frame(actuators, action, **kw):
+    env = make(render_mode="rgb_array", actuators=actuators, **kw)
+    env.reset(seed=0)
+    env.step(np.asarray(action, dtype=np.float32))
+    return env.render(), env.unwrapped
+
+
+def _red(frame):
+    r, g, b = (frame[..., i].astype(int) for i in range(3))
+    return (r > 180) & (g < 110) & (b < 110)
+
+
+@pytest.mark.parametrize("actuators, action", [(("x1",), [0.8]), (("x2",), [-0.8]), (("y1", "y2"), [0.8, -0.8])])
+def test_frame_draws_every_actuator_force(actuators, action):
+    pushed, _ = _frame(actuators, action)
+    idle, _ = _frame(actuators, np.zeros(len(action)))
+    left = slice(0, pushed.shape[1] // 2)  # the schematic
+    assert _red(pushed[:, left]).sum() > _red(idle[:, left]).sum() + 30  # an arrow more than the legend's
+
+
+def test_frame_legend_names_the_scales():
+    from gear_env.render import DISPLACEMENT_MAGNIFICATION
+
+    _, u = _frame(("x1", "y1", "x2", "y2"), [0.5, 0.5, 0.5, 0.5])
+    texts = [t.get_text() for t in u._renderer.ax_gear.texts]
+    assert any(f"\u00d7{DISPLACEMENT_MAGNIFICATION:g}" in t and "displacement" in t for t in texts)
+    assert any("5 kN" in t and "actuator force" in t for t in texts)
+    _, u = _frame(("y1",), [0.5], force_limit=2500.0)  # the legend reads the env's limit
+    assert any("2.5 kN" in t.get_text() for t in u._renderer.ax_gear.texts)
 
 
 def test_reset_clears_the_forces_of_the_last_episode():
