@@ -15,7 +15,7 @@ would); the result of switching it on at once is in the JSON (for TE bounds >= +
 lands on a coexisting loud attractor). At 1.05 and 2.49 (not periodic) the script reports
 the unstable period-1 orbit found by Newton and what a periodic force on it would give.
 
-Run: ``python benchmarks/optimum_front.py [--harmonics 8] [--out benchmarks/results/optimum]``
+Run: ``python benchmarks/optimum_front.py [--force-harmonics 8] [--out benchmarks/results/optimum]``
 (about 2-3 minutes on one core).
 """
 
@@ -155,7 +155,7 @@ def _print_front(objective: str, rows: list[dict]) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--harmonics", type=int, default=8, help="mesh orders 1..H per actuator (default 8)")
+    ap.add_argument("--force-harmonics", type=int, default=8, help="force harmonics: mesh orders 1..H per actuator")
     ap.add_argument("--bounds", default=",".join(str(b) for b in BOUNDS), help="TE bounds, dB")
     ap.add_argument("--ramp-periods", type=int, default=50, help="mesh periods to ramp the force in")
     ap.add_argument("--seed", type=int, default=0)
@@ -165,11 +165,11 @@ def main(argv=None) -> None:
     bounds = [float(b) for b in a.bounds.split(",")]
     cfg = EnvConfig(excitation_frequency=0.52)
     spec = EpisodeSpec(cfg)
-    plant = PeriodicPlant(cfg, a.harmonics)
+    plant = PeriodicPlant(cfg, a.force_harmonics)
     ref = uncontrolled_orbit(plant)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = {"frequency": 0.52, "harmonics": a.harmonics, "ramp_periods": a.ramp_periods, "seed": a.seed}
+    result = {"frequency": 0.52, "harmonics": a.force_harmonics, "ramp_periods": a.ramp_periods, "seed": a.seed}
     result["uncontrolled_floquet_spectral_radius"] = ref.spectral_radius
     refs: dict = {}
     for objective, name in FILES.items():
@@ -181,7 +181,7 @@ def main(argv=None) -> None:
                 w.writerow({k: r[k] for k in COLUMNS})
         result[objective] = rows
         _print_front(objective, rows)
-    result["non_periodic"] = [_non_periodic(f, a.harmonics, a.seed) for f in (1.05, 2.49)]
+    result["non_periodic"] = [_non_periodic(f, a.force_harmonics, a.seed) for f in (1.05, 2.49)]
     for d in result["non_periodic"]:
         mu = max(math.hypot(*m) for m in d["orbit_floquet_multipliers"])
         o = d["optimum_on_orbit_change_db"]

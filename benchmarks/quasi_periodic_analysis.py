@@ -94,7 +94,7 @@ def motion() -> dict:
     y = _record(OMEGA, 1600)
     orders, a = amplitude_spectrum(y, 20)
     out["spectrum"] = {"orders": orders[: len(orders) // 4].tolist(), "amplitude": a[: len(orders) // 4].tolist()}
-    plant = PeriodicPlant(EnvConfig(excitation_frequency=OMEGA), harmonics=1)
+    plant = PeriodicPlant(EnvConfig(excitation_frequency=OMEGA), force_harmonics=1)
     p1 = uncontrolled_orbit(plant)
     mu2 = _period2_multipliers(plant, plant.start)
     out["period1_multipliers"] = _top(p1.multipliers)

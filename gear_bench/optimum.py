@@ -84,11 +84,11 @@ class Orbit:
 class PeriodicPlant:
     """The env's compiled plant over one mesh period, with a harmonic force on its actuators."""
 
-    def __init__(self, config: EnvConfig, harmonics: int = 6) -> None:
+    def __init__(self, config: EnvConfig, force_harmonics: int = 6) -> None:
         self.config = config
         self.system = GearSystem(config.params, config.excitation_frequency, config.samples_per_mesh, config.substeps)
         self.N = config.samples_per_mesh
-        self.H = int(harmonics)
+        self.H = int(force_harmonics)
         self.act_cols = [FORCE_NAMES.index("u_" + a) for a in config.actuators]
         self.J = len(self.act_cols)
         missing = [s for s in config.sensors if s not in _SENSOR_STATE]
@@ -400,7 +400,7 @@ def _episode(env: GearVibrationEnv, actions: np.ndarray, n_samples: int, seed: i
     return obs, te, forces
 
 
-def time_domain_check(spec, coef, harmonics: int, seed: int = 0, reference=None, ramp_periods: int = 0) -> dict:
+def time_domain_check(spec, coef, force_harmonics: int, seed: int = 0, reference=None, ramp_periods: int = 0):
     """The benchmark's metrics of the periodic force ``coef`` applied in the real env.
 
     ``spec`` is a :class:`gear_bench.episodes.EpisodeSpec` (the standard episode: 400 mesh
@@ -412,9 +412,9 @@ def time_domain_check(spec, coef, harmonics: int, seed: int = 0, reference=None,
     and peak (N), and ``reference`` for reuse.
     """
     env = GearVibrationEnv(spec.env)
-    basis = harmonic_basis(spec.env.samples_per_mesh, harmonics)
+    basis = harmonic_basis(spec.env.samples_per_mesh, force_harmonics)
     J = len(spec.env.actuators)
-    actions = basis @ np.asarray(coef, dtype=np.float64).reshape(J, 2 * harmonics).T
+    actions = basis @ np.asarray(coef, dtype=np.float64).reshape(J, 2 * force_harmonics).T
     n, win = spec.n_samples, spec.final_window_samples
     if reference is None:
         reference = _episode(env, np.zeros_like(actions), n, seed)

@@ -11,7 +11,7 @@ from gear_env.env import GearVibrationEnv
 
 @pytest.fixture(scope="module")
 def plant():
-    return PeriodicPlant(EnvConfig(excitation_frequency=0.52), harmonics=2)
+    return PeriodicPlant(EnvConfig(excitation_frequency=0.52), force_harmonics=2)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def test_zero_force_orbit_is_the_envs_uncontrolled_steady_state(plant, ref):
 
 
 def test_period_one_orbit_is_unstable_at_1_05():
-    orbit = uncontrolled_orbit(PeriodicPlant(EnvConfig(excitation_frequency=1.05), harmonics=1))
+    orbit = uncontrolled_orbit(PeriodicPlant(EnvConfig(excitation_frequency=1.05), force_harmonics=1))
     assert orbit.residual < 1e-9
     assert orbit.spectral_radius > 1.2  # the flip multiplier near -1.53: the motion is not period-1
 
