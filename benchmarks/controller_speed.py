@@ -104,7 +104,7 @@ def update_ratios(repeats: int) -> None:
                 s[c, c, 0] = 1.0
             sp = SecondaryPath(s, s, 20, env.sample_time, default_force_unit(env), 1, 0.0)
             f = controllers.make(
-                "fxlms", env=env, secondary_path=sp, filter_length=L, step_size=1e-4, reference="sensor"
+                "fxlms", env=env, preset=None, secondary_path=sp, filter_length=L, step_size=1e-4, reference="sensor"
             )
             obs = np.zeros((m, chans + 6), dtype=np.float32)
             obs[:, :chans] = rng.normal(size=(m, chans)) * 0.1

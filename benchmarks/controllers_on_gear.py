@@ -81,7 +81,7 @@ def run_frequency(omega: float) -> list[dict]:
     rows = []
     for label, name, kw in configs(omega):
         t0 = time.perf_counter()
-        c = controllers.make(name, env=env, **kw)
+        c = controllers.make(name, env=env, preset=None, **kw)
         t_id = time.perf_counter() - t0
         rec = controllers.run_episode(c, env, SAMPLES, seed=0)
         row = {

@@ -36,10 +36,10 @@ def main() -> None:
     kw = preset_kwargs(a.name, a.omega)
     ident = kw.pop("identification", {})
     # the offline models: at the operating point (reference) and at another one (the poor model)
-    true_c = controllers.make(a.name, env=env, identification=ident, **kw)
+    true_c = controllers.make(a.name, env=env, preset=None, identification=ident, **kw)
     true_c.prepare(env, a.seed)
     other = GearVibrationEnv(excitation_frequency=a.model_omega)
-    poor_c = controllers.make(a.name, env=other, identification=ident, **kw)
+    poor_c = controllers.make(a.name, env=other, preset=None, identification=ident, **kw)
     poor_c.prepare(other, a.seed)
     s_true, s_poor = true_c.secondary_path, poor_c.secondary_path
     L = s_true.fir.shape[2]
@@ -83,7 +83,7 @@ def main() -> None:
         ),
     ]
     for label, sp, extra in rows:
-        c = controllers.make(a.name, env=env, secondary_path=sp, **kw, **extra)
+        c = controllers.make(a.name, env=env, preset=None, secondary_path=sp, **kw, **extra)
         rec = controllers.run_episode(c, env, a.samples, seed=a.seed)
         f = rec.forces[q]
         de, dte = 20 * np.log10(rms(rec) / r0), 20 * np.log10(te_rms(rec) / te0)

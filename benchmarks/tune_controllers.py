@@ -81,7 +81,7 @@ def score(name: str, kw: dict, env, spec, ref_stats) -> dict:
     import controllers
     from gear_bench import metrics
 
-    c = controllers.make(name, env=env, **kw)
+    c = controllers.make(name, env=env, preset=None, **kw)
     cost = c.prepare(env, 0) if hasattr(c, "prepare") else {}
     rec = controllers.run_episode(c, env, spec.n_samples, 0)
     st = metrics.episode_stats(rec, env, spec)

@@ -287,7 +287,37 @@ class KernelController(Controller):
         act = run_updates(observation.astype(np.float32)[None, :], self._cfg, self._state, self._noise_rows(1))
         self._vpos += int(self.online_modelling)
         self.diverged = bool(self._state.diverged[0])
+        if self.diverged:
+            self._warn_diverged()
         return act[0]
+
+    def _warn_diverged(self) -> None:
+        """The divergence guard stopped the filter during ``predict`` use: say so, once per controller.
+
+        (The compiled rollout stays silent: its callers, the benchmark and the tuning scripts,
+        read ``diverged`` and record it, e.g. the ``controller_diverged`` column.)
+        """
+        fix = f"the tuned settings (controllers.make({self.name!r}, env=env): preset 'standard')"
+        self._warn_once(
+            "diverged",
+            f"controller {self.name!r}: the divergence guard stopped the adaptive filter after "
+            f"{int(self._state.n[0])} samples (non-finite or too large weights or output); its weights "
+            "are zeroed and it adds no force for the rest of the episode (no reduction). "
+            f"Use {fix} or a smaller step_size / beta.",
+        )
+
+    def _lane_shared(self) -> tuple[Any, ...]:
+        """The lanes share the env, the settings, the secondary path and what is derived from it."""
+        self._ensure_path()  # identify once, for every lane
+        return (
+            *super()._lane_shared(),
+            self.env_unwrapped,
+            self.settings,
+            self.secondary_path,
+            self._sh0,
+            self._harm,
+            self._cfg,
+        )
 
     @property
     def kernel_records(self) -> tuple:

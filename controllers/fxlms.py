@@ -18,7 +18,8 @@ convention and stability bounds are in :mod:`controllers.kernel`; what each acce
 The class defaults (``_defaults``) are the bare settings (``preset=None``): the fixed-step filters
 use the paper's larger step ``mu = 1e-3``; for VSMFxLMS the paper leaves ``alpha``, ``L`` and the
 momentum open, and these are choices (``alpha = 1``, ``L = 20``, ``eta = 0.5``, ``beta = 2e-3``).
-The tuned settings per operating point are the presets (:mod:`controllers.presets`).
+The tuned settings per operating point are the presets (:mod:`controllers.presets`), the default
+of ``controllers.make(name, env=env)``; ``preset="paper"`` gives the paper's literal steps.
 """
 
 from __future__ import annotations
@@ -49,6 +50,16 @@ class AdaptiveFilterController(KernelController):
 
     def __init__(self, env=None, settings: ControllerSettings | None = None, **kwargs: Any) -> None:
         super().__init__(env, settings, **kwargs)
+
+    @classmethod
+    def from_preset(cls, preset: dict[str, Any], /, env=None, **kwargs: Any) -> AdaptiveFilterController:
+        """Build with a preset's keys layered over the class defaults, under ``kwargs``.
+
+        The preset acts as more class defaults (``ControllerSettings.from_flat``): a keyword
+        overrides a preset key, a preset key that no longer applies is dropped, a keyword
+        that does not apply raises (``controllers.make(name, env=env, preset=...)``).
+        """
+        return cls(env, ControllerSettings.from_flat({**cls._defaults, **preset}, **kwargs))
 
 
 class FxLMS(AdaptiveFilterController):

@@ -11,6 +11,15 @@ output and the notes; a target missed is reported there.
 
 Step sizes are in the paper's scales (error in ``b_c``, force in ``F_u = m_1 b_c omega_n^2``).
 
+``"paper"`` holds the paper's literal values, the same at every frequency (key ``None``): the
+step ``mu = 1e-3`` of the fixed-step filters and the versiera bound ``beta = 1e-3`` of VSMFxLMS
+(the settings of the claims' runs, :mod:`gear_bench.claims`). The paper states no ``alpha``,
+block length ``L`` or momentum: those stay the class defaults (:mod:`controllers.fxlms`).
+
+``controllers.make(name, env=env)`` uses ``"standard"`` at the tuned frequency nearest to the
+env's (:func:`nearest_preset_kwargs`; a ``UserWarning`` when it is farther than
+:data:`TUNED_TOLERANCE`); ``preset=None`` gives the bare class defaults.
+
 >>> from controllers.presets import preset_kwargs
 >>> preset_kwargs("velocity-feedback", 0.52)["gain"] > 0
 True
@@ -21,10 +30,18 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["PRESETS", "preset_kwargs", "preset_frequencies"]
+__all__ = ["PRESETS", "TUNED_TOLERANCE", "preset_kwargs", "preset_frequencies", "nearest_preset_kwargs"]
 
-# preset name -> controller name -> Omega -> kwargs
-PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
+TUNED_TOLERANCE = 0.02  # |Omega - tuned Omega| beyond which make() warns that the preset is not tuned here
+
+# preset name -> controller name -> Omega (None: every frequency) -> kwargs
+PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
+    "paper": {
+        "fxlms": {None: {"step_size": 1e-3}},
+        "notch-fxlms": {None: {"step_size": 1e-3}},
+        "fxlms+notch": {None: {"step_size": 1e-3}},
+        "vsmfxlms": {None: {"beta": 1e-3}},
+    },
     "standard": {
         "velocity-feedback": {
             0.52: {"gain": 30000.0},
@@ -145,8 +162,23 @@ PRESETS: dict[str, dict[str, dict[float, dict[str, Any]]]] = {
 
 
 def preset_frequencies(name: str, preset: str = "standard") -> tuple[float, ...]:
-    """Frequencies at which ``name`` has tuned settings in ``preset`` (empty if none)."""
-    return tuple(sorted(PRESETS.get(preset, {}).get(name, {})))
+    """Frequencies at which ``name`` has tuned settings in ``preset`` (empty if none or frequency-independent)."""
+    return tuple(sorted(f for f in PRESETS.get(preset, {}).get(name, {}) if f is not None))
+
+
+def _table(name: str, preset: str) -> dict[float | None, dict[str, Any]]:
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)} (or preset=None: class defaults)")
+    table = PRESETS[preset]
+    if name not in table:
+        raise ValueError(f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}")
+    return table[name]
+
+
+def _copy(kw: dict[str, Any]) -> dict[str, Any]:
+    return {
+        k: (list(v) if isinstance(v, (list, tuple)) else dict(v) if isinstance(v, dict) else v) for k, v in kw.items()
+    }
 
 
 def preset_kwargs(name: str, frequency: float, preset: str = "standard") -> dict[str, Any]:
@@ -155,14 +187,28 @@ def preset_kwargs(name: str, frequency: float, preset: str = "standard") -> dict
     Raises ``ValueError`` for an unknown preset, or a controller / frequency it does not cover
     (the settings of one operating point are not guessed for another).
     """
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
-    table = PRESETS[preset]
-    if name not in table:
-        raise ValueError(f"preset {preset!r} has no settings for controller {name!r}; it covers {sorted(table)}")
-    for f, kw in table[name].items():
+    table = _table(name, preset)
+    if None in table:
+        return _copy(table[None])
+    for f, kw in table.items():
         if math.isclose(f, float(frequency), rel_tol=0.0, abs_tol=1e-6):
-            return {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in kw.items()}
+            return _copy(kw)
     raise ValueError(
-        f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; tuned at {sorted(table[name])}"
+        f"preset {preset!r} has no settings for {name!r} at Omega = {frequency:g}; tuned at {sorted(table)}"
     )
+
+
+def nearest_preset_kwargs(name: str, frequency: float, preset: str = "standard") -> tuple[dict[str, Any], float | None]:
+    """``(kwargs, tuned_frequency)``: the settings of ``name`` tuned nearest to ``frequency`` (a copy).
+
+    ``tuned_frequency`` is ``None`` for a frequency-independent entry (``"paper"``). Raises
+    ``ValueError`` for an unknown preset or a controller it does not cover.
+
+    >>> nearest_preset_kwargs("velocity-feedback", 0.5)
+    ({'gain': 30000.0}, 0.52)
+    """
+    table = _table(name, preset)
+    if None in table:
+        return _copy(table[None]), None
+    f = min(table, key=lambda t: (abs(t - float(frequency)), t))
+    return _copy(table[f]), f

@@ -1,4 +1,4 @@
-"""Name -> controller factory registry: ``controllers.make("vsmfxlms", env=env, step_size=1e-3)``.
+"""Name -> controller factory registry: ``controllers.make("vsmfxlms", env=env, beta=1e-3)``.
 
 Registration is one-way: ``controllers/__init__`` registers the adaptive filters, plug-ins call
 :func:`register`, and factories whose import is expensive (the RL baseline imports torch when a
@@ -9,8 +9,11 @@ first :func:`make` of that name. Nothing registered here imports this module bac
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Callable
 from typing import Any
+
+from .presets import PRESETS, TUNED_TOLERANCE, nearest_preset_kwargs, preset_frequencies
 
 __all__ = ["register", "make", "available", "LAZY_FACTORIES"]
 
@@ -46,18 +49,49 @@ def _factory(name: str) -> Callable[..., Any]:
     return factory
 
 
-def make(name: str, *, preset: str | None = None, **kwargs: Any) -> Any:
+_DEFAULT_PRESET = "standard"
+_UNSET: Any = object()
+
+
+def make(name: str, *, preset: str | None = _UNSET, **kwargs: Any) -> Any:
     """Build the controller registered as ``name`` with keyword arguments ``kwargs``.
 
-    ``preset`` (e.g. ``"standard"``, see :mod:`controllers.presets`): start from the settings
-    tuned for the excitation frequency of ``kwargs["env"]``; explicit ``kwargs`` override them.
+    ``preset`` (see :mod:`controllers.presets`): start from the settings of that preset at the
+    tuned frequency nearest to the excitation frequency of ``kwargs["env"]`` (a ``UserWarning``
+    when it is farther than ``presets.TUNED_TOLERANCE``). Default: ``"standard"`` when an
+    ``env`` is given, for the controllers it covers (the others, e.g. ``none`` and ``rl``,
+    are built as before); ``"paper"``: the paper's literal step sizes; ``None``: the bare
+    class defaults. A preset's keys act as class defaults under ``kwargs``: a keyword overrides
+    a preset key, a preset key that no longer applies is dropped, and a keyword that does
+    not apply raises (:meth:`controllers.settings.ControllerSettings.from_flat`).
     """
     factory = _factory(name)
-    if preset is not None:
-        from .presets import preset_kwargs
+    env = kwargs.get("env")
+    if preset is _UNSET:
+        preset = _DEFAULT_PRESET if env is not None else None
+        if name not in PRESETS[_DEFAULT_PRESET]:
+            preset = None
+    if preset is None:
+        return factory(**kwargs)
+    if env is None or not hasattr(env, "unwrapped"):
+        raise ValueError("a preset is chosen by the env's excitation frequency: pass env= (or preset=None)")
+    tuned = _preset_settings(name, env.unwrapped.excitation_frequency, preset)
+    layered = getattr(factory, "from_preset", None)
+    if layered is None:  # a plain factory: its keywords always apply
+        return factory(**{**tuned, **kwargs})
+    return layered(tuned, **kwargs)
 
-        env = kwargs.get("env")
-        if env is None or not hasattr(env, "unwrapped"):
-            raise ValueError("a preset is chosen by the env's excitation frequency: pass env=")
-        kwargs = {**preset_kwargs(name, env.unwrapped.excitation_frequency, preset), **kwargs}
-    return factory(**kwargs)
+
+def _preset_settings(name: str, frequency: float, preset: str) -> dict[str, Any]:
+    """The preset's settings of ``name`` nearest to ``frequency``; warns when off the tuned grid."""
+    tuned, at = nearest_preset_kwargs(name, frequency, preset)
+    if at is not None and abs(at - frequency) > TUNED_TOLERANCE:
+        warnings.warn(
+            f"controllers.make({name!r}): preset {preset!r} is tuned at Omega = "
+            f"{list(preset_frequencies(name, preset))}; the env's excitation_frequency = {frequency:g} is "
+            f"{abs(at - frequency):.3g} from the nearest ({at:g}), whose settings are used. Tune them "
+            "for this frequency (benchmarks/tune_controllers.py) or pass your own (preset=None: class defaults).",
+            UserWarning,
+            stacklevel=3,
+        )
+    return tuned

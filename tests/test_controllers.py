@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -205,13 +207,20 @@ def test_diverging_filter_stops_and_never_outputs_nan(env):
         step_size=50.0,
         max_weight=1e6,
     )
-    E = simulate(ctrl, -s, lambda i, Phi: np.array([np.sin(Phi), 0.0]), 300)  # wrong-sign plant
+    with pytest.warns(RuntimeWarning, match="'notch-fxlms': the divergence guard stopped") as caught:
+        E = simulate(ctrl, -s, lambda i, Phi: np.array([np.sin(Phi), 0.0]), 300)  # wrong-sign plant
     assert ctrl.diverged and ctrl.info["diverged"]
     assert np.all(np.isfinite(E))
     a, _ = ctrl.predict(obs_vector([np.nan, 1.0], 0.0))
     assert np.all(a == 0.0)
     ctrl.reset()
     assert not ctrl.diverged and np.all(ctrl.weights["notch"] == 0.0)
+    # once per controller: not at every sample, not again after a reset
+    assert sum("divergence guard" in str(w.message) for w in caught) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate(ctrl, -s, lambda i, Phi: np.array([np.sin(Phi), 0.0]), 300)
+    assert ctrl.diverged
 
 
 def test_same_seed_same_actions_and_reset_clears_state(env):
@@ -248,7 +257,7 @@ def test_same_seed_same_actions_and_reset_clears_state(env):
 
 def test_velocity_feedback_is_minus_gain_times_backward_difference(env):
     g = 2e4
-    ctrl = controllers.make("velocity-feedback", env=env, gain=g)
+    ctrl = controllers.make("velocity-feedback", env=env, preset=None, gain=g)
     bc, T, fl = env.params.displacement_scale, env.sample_time, env.force_limit
     y = np.array([[0.0, 0.0], [0.01, -0.02], [0.03, -0.01]])
     out = [ctrl.predict(obs_vector(v, 0.0))[0] for v in y]

@@ -120,7 +120,7 @@ def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, dela
         )
         if delay == 0:
             kw["harmonic_model"] = "fir"
-    c = controllers.make(name, env=e, **kw)
+    c = controllers.make(name, env=e, preset=None, **kw)
     slow = controllers.run_episode(c, e, 600, seed=5, fast=False)
     state_slow, count_slow = e.state.copy(), e.step_count
     e = new_env()
@@ -154,6 +154,7 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     c = controllers.make(
         "vsmfxlms",
         env=env,
+        preset=None,
         harmonics=1,
         subharmonic_denominator=2,
         identification=ident,
@@ -169,6 +170,7 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     c2 = controllers.make(
         "vsmfxlms",
         env=env,
+        preset=None,
         harmonics=1,
         subharmonic_denominator=2,
         identification=ident,
@@ -184,6 +186,7 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     c3 = controllers.make(
         "vsmfxlms",
         env=env,
+        preset=None,
         harmonics=1,
         subharmonic_denominator=2,
         identification=ident,
@@ -195,7 +198,13 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
     np.testing.assert_array_equal(c3._harm, c._harm)
     # another identification seed is another identification
     c4 = controllers.make(
-        "vsmfxlms", env=env, harmonics=1, subharmonic_denominator=2, identification=ident, identification_seed=99
+        "vsmfxlms",
+        env=env,
+        preset=None,
+        harmonics=1,
+        subharmonic_denominator=2,
+        identification=ident,
+        identification_seed=99,
     )
     c4.prepare(env, 0)
     assert len(calls) == 2
@@ -203,7 +212,9 @@ def test_identification_happens_once_in_prepare_and_is_reused(env, tmp_path, mon
 
 def test_lazy_identification_when_prepare_is_skipped(env):
     clear_cache()
-    c = controllers.make("fxlms", env=env, identification={"n_samples": 1024, "max_taps": 128, "max_length": 32})
+    c = controllers.make(
+        "fxlms", env=env, preset=None, identification={"n_samples": 1024, "max_taps": 128, "max_length": 32}
+    )
     assert c.secondary_path is None
     controllers.run_episode(c, env, 20, seed=0)
     assert c.secondary_path is not None and c.prepared_cost["fir_samples"] == 3 * 1024
@@ -246,10 +257,12 @@ def test_preset_lookup(env):
     # explicit keywords override the preset
     c = controllers.make("velocity-feedback", env=env, preset="standard", gain=123.0)
     assert c.velocity_gain[0] == 123.0
-    with pytest.raises(ValueError, match="no settings"):
-        controllers.make(
+    # off the tuned grid: the nearest tuned frequency's settings (1.05), with a warning
+    with pytest.warns(UserWarning, match=r"excitation_frequency = 0.8 is 0.25 from the nearest \(1.05\)"):
+        c = controllers.make(
             "vsmfxlms", env=GearVibrationEnv(excitation_frequency=0.8, burn_in_periods=10), preset="standard"
         )
+    assert c.settings.step.beta == preset_kwargs("vsmfxlms", 1.05)["beta"]
     with pytest.raises(ValueError, match="unknown preset"):
         controllers.make("vsmfxlms", env=env, preset="fancy")
 

@@ -12,7 +12,9 @@ The controller is called with RAW env observations, like every other controller.
 the training observation pipeline (:class:`controllers.rl.wrappers.FeatureBuilder` with the
 configuration stored in ``metadata.json``, then the saved ``VecNormalize`` statistics) and
 scales the policy's action by ``action_scale`` exactly as the training wrapper did. The
-history lives in the controller and is cleared by ``reset()``.
+history (the last errors and actions) lives in the controller, one per env index of a batched
+``predict`` (a lane, see :mod:`controllers.base`; the lanes share the SB3 model and the
+normalisation statistics), and is cleared by ``reset()`` or a true ``episode_start``.
 
 .. warning::
    ``model.zip`` holds pickled Python objects and loading it can execute arbitrary code.
@@ -273,6 +275,10 @@ class RLController(Controller):
         self._fresh = True
         self._last_action[:] = 0.0
 
+    def _lane_shared(self) -> tuple[Any, ...]:
+        """The lanes share the model and its data; each has its own feature history."""
+        return (*super()._lane_shared(), self.model, self.normalization, self.metadata, self.feature_config)
+
     def predict(
         self,
         observation: np.ndarray,
@@ -280,8 +286,8 @@ class RLController(Controller):
         episode_start: np.ndarray | None = None,
         deterministic: bool | None = None,
     ) -> tuple[np.ndarray, Any]:
-        self._deterministic_now = self.deterministic if deterministic is None else bool(deterministic)
-        return super().predict(observation, state, episode_start, self._deterministic_now)
+        det = self.deterministic if deterministic is None else bool(deterministic)
+        return super().predict(observation, state, episode_start, det)
 
     def policy_features(self, observation: np.ndarray) -> np.ndarray:
         """Advance the observation pipeline by one raw observation; returns the model's input."""
