@@ -114,7 +114,10 @@ class Controller:
         return lanes[i - 1]
 
     def _lane_shared(self) -> tuple[Any, ...]:
-        """Objects the lanes share instead of copying: nothing that an episode changes."""
+        """Objects the lanes share instead of copying: nothing that an episode changes.
+
+        A subclass holding an env, a model or other large read-only data extends this tuple.
+        """
         return (self.__dict__.setdefault("_notices", {}),)
 
     def _warn_once(self, key: str, message: str) -> None:

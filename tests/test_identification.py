@@ -99,6 +99,7 @@ def test_cache_returns_the_same_result(env):
     ],
 )
 @pytest.mark.parametrize("noise,delay", [(0.0, 0), (0.05, 2)])
+@pytest.mark.filterwarnings("ignore:controller 'vsmfxlms'. the divergence guard:RuntimeWarning")  # class defaults
 def test_compiled_rollout_equals_python_predict_loop(path, name, kw, noise, delay):
     def new_env():  # fresh env per path: reset's first observation reuses the last noise sample
         return GearVibrationEnv(
