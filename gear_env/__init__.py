@@ -5,6 +5,7 @@
     import gymnasium as gym
     import gear_env  # noqa: F401
     env = gym.make("GearVibration-v0", excitation_frequency=1.05)
+    envs = gym.make_vec("GearVibration-v0", num_envs=16, vectorization_mode="vector_entry_point")
 """
 
 from gymnasium.envs.registration import register, registry
@@ -22,5 +23,6 @@ if "GearVibration-v0" not in registry:
     register(
         id="GearVibration-v0",
         entry_point="gear_env.env:GearVibrationEnv",
+        vector_entry_point="gear_env.vector:GearVibrationVectorEnv",
         max_episode_steps=MAX_EPISODE_STEPS,
     )

@@ -1,0 +1,358 @@
+r"""Batched ``GearVibration-v0``: N gears stepped in one compiled call (a Gymnasium ``VectorEnv``).
+
+::
+
+    import gymnasium as gym
+    import gear_env  # noqa: F401
+    envs = gym.make_vec("GearVibration-v0", num_envs=16, vectorization_mode="vector_entry_point")
+    obs, info = envs.reset(seed=0)          # env i reset with seed 0 + i, like SyncVectorEnv
+    obs, rewards, terminated, truncated, info = envs.step(envs.action_space.sample())
+
+:class:`GearVibrationVectorEnv` gives, env for env and seed for seed, exactly the results of
+``SyncVectorEnv`` over ``gym.make("GearVibration-v0", ...)`` (the same observations, rewards,
+terminations, ``TimeLimit`` truncations at ``max_episode_steps`` and infos, bit for bit, with
+sensor noise and actuator delay): it holds N ordinary
+:class:`~gear_env.env.GearVibrationEnv` whose plant records (``env.plant``, a
+:class:`~gear_env.plant.PlantState`) are rows of batch arrays (structure of arrays: ``x`` is
+``(N, 16)``, ``obs`` ``(N, K + 2H)`` ...). ``reset`` is each env's own ``reset`` (its
+``np_random``, its options, its validation); ``step`` draws each env's sensor noise from its own
+``np_random`` exactly as the single env does, then advances all N plants in one compiled call
+that runs the one plant step, :func:`gear_env.plant.plant_step`, on each row. With
+``parallel=True`` the rows are spread over the cores (numba ``prange``; ``NUMBA_NUM_THREADS``
+sets how many); the results are the same.
+
+Autoreset: ``autoreset_mode`` ``NEXT_STEP`` (the default, as ``SyncVectorEnv``'s: the step after
+an episode ends resets that env and returns its first observation with reward 0 and
+``terminated = truncated = False``) or ``SAME_STEP`` (the ending step returns the reset
+observation; ``info["final_obs"]`` and ``info["final_info"]`` hold the last ones, as in
+Gymnasium). Infos follow the vector-env convention: ``info[key]`` an array over the envs and
+``info["_" + key]`` its mask.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numba as nb
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import MAX_EPISODE_STEPS
+from .config import EnvConfig
+from .env import GearVibrationEnv
+from .plant import CLOCK_DIVERGED, CLOCK_STEP, OBS_BOUND, PlantState, plant_step
+
+__all__ = ["GearVibrationVectorEnv"]
+
+_INFO_KEYS = ("mesh_phase", "transmission_error", "forces", "sensors", "diverged")
+# columns of _Batch.status
+_AUTORESET, _TERMINATED, _TRUNCATED, _DIVERGED = 0, 1, 2, 3
+
+
+class _Batch(NamedTuple):
+    """Everything the compiled batch step reads and writes (one record: one cheap call)."""
+
+    plant: PlantState  # env 0's plant record: the constants shared by all rows
+    x: np.ndarray  # (N, 16); rows of the single envs' plant records ...
+    clock: np.ndarray
+    delay: np.ndarray
+    noise: np.ndarray
+    u4: np.ndarray
+    sensors: np.ndarray
+    obs: np.ndarray
+    te: np.ndarray
+    work: np.ndarray  # ... (N, 5, 16)
+    status: np.ndarray  # bool (N, 4): autoreset at the next step, terminated, truncated, diverged
+    todo: np.ndarray  # bool (N,): rows to reset (in Python) after this step
+    elapsed: np.ndarray  # int64 (N,): samples since reset (the TimeLimit count)
+    limit: int  # max_episode_steps, 0 for none
+    next_step: bool  # NEXT_STEP autoreset (else SAME_STEP)
+    weights: np.ndarray  # (2,): reward_weights
+    rewards: np.ndarray  # (N,)
+    info: np.ndarray  # (N, 2 + J + K): mesh phase, transmission error, forces, sensors
+
+
+@nb.njit(cache=True, inline="always")
+def _step_row(b, i, actions):
+    """Row ``i``: the single env's ``step`` and ``TimeLimit`` (or, NEXT_STEP, mark it for reset)."""
+    st = b.status
+    if b.next_step and st[i, _AUTORESET]:
+        b.rewards[i] = 0.0
+        st[i, _AUTORESET] = st[i, _TERMINATED] = st[i, _TRUNCATED] = False
+        b.todo[i] = True
+        return
+    t = b.plant
+    plant = PlantState(
+        t.p,
+        t.grid,
+        t.substeps,
+        t.act_idx,
+        t.force_limit,
+        t.codes,
+        t.zero,
+        t.scale,
+        t.harmonics,
+        b.x[i],
+        b.clock[i],
+        b.delay[i],
+        b.noise[i],
+        b.u4[i],
+        b.sensors[i],
+        b.obs[i],
+        b.te[i],
+        b.work[i],
+    )
+    div, mse, effort = plant_step(plant, actions[i])
+    w_e = b.weights[0]
+    w_u = b.weights[1]
+    reward = -(OBS_BOUND**2) * w_e if div else -w_e * mse
+    if w_u:
+        reward -= w_u * effort
+    b.rewards[i] = reward
+    b.elapsed[i] += 1
+    st[i, _TERMINATED] = div
+    st[i, _TRUNCATED] = b.limit > 0 and b.elapsed[i] >= b.limit
+    st[i, _DIVERGED] = plant.clock[CLOCK_DIVERGED] != 0
+    ended = st[i, _TERMINATED] or st[i, _TRUNCATED]
+    st[i, _AUTORESET] = ended and b.next_step
+    b.todo[i] = ended and not b.next_step
+    _info_row(b, i)
+
+
+@nb.njit(cache=True, inline="always")
+def _info_row(b, i):
+    t = b.plant
+    info = b.info
+    info[i, 0] = t.grid[b.clock[i, CLOCK_STEP] % (t.grid.shape[0] - 1)]
+    info[i, 1] = b.te[i, 0]
+    J = t.act_idx.shape[0]
+    for j in range(J):
+        info[i, 2 + j] = b.u4[i, t.act_idx[j]]
+    for k in range(b.sensors.shape[1]):
+        info[i, 2 + J + k] = b.sensors[i, k]
+
+
+@nb.njit(cache=True)
+def _step_batch(b, actions):
+    """The step of every row, one after the other."""
+    for i in range(b.x.shape[0]):
+        _step_row(b, i, actions)
+
+
+@nb.njit(cache=True, parallel=True)
+def _step_batch_parallel(
+    p, grid, substeps, act_idx, force_limit, codes, zero, scale, harmonics, x, clock, delay, noise, u4, sensors,
+    obs, te, work, status, todo, elapsed, limit, next_step, weights, rewards, info, actions,
+):  # fmt: skip
+    """:func:`_step_batch` with the rows spread over the cores (the record's fields one by one:
+    a parallel loop cannot take the record itself)."""
+    for i in nb.prange(x.shape[0]):
+        t = PlantState(
+            p, grid, substeps, act_idx, force_limit, codes, zero, scale, harmonics,
+            x[0], clock[0], delay[0], noise[0], u4[0], sensors[0], obs[0], te[0], work[0],
+        )  # fmt: skip
+        b = _Batch(
+            t, x, clock, delay, noise, u4, sensors, obs, te, work,
+            status, todo, elapsed, limit, next_step, weights, rewards, info,
+        )  # fmt: skip
+        _step_row_call(b, i, actions)
+
+
+@nb.njit(cache=True)
+def _step_row_call(b, i, actions):
+    """:func:`_step_row` as a call (inlined into a parallel loop, its locals would look like reductions)."""
+    _step_row(b, i, actions)
+
+
+@nb.njit(cache=True)
+def _refresh_info(b, i):
+    """Info row and divergence flag of row ``i`` after a reset."""
+    b.status[i, _DIVERGED] = b.clock[i, CLOCK_DIVERGED] != 0
+    _info_row(b, i)
+
+
+def _batch_arrays(plant: PlantState, n: int) -> dict[str, np.ndarray]:
+    """Zeroed batch arrays: one row per env for each state array of ``plant``."""
+    names = ("x", "clock", "delay", "noise", "u4", "sensors", "obs", "te", "work")
+    return {k: np.zeros((n, *getattr(plant, k).shape), dtype=getattr(plant, k).dtype) for k in names}
+
+
+def _entry_point(dispatcher, *args):
+    """Compile ``dispatcher`` for ``args`` and return its compiled entry point for exactly these types.
+
+    Calling the entry point skips numba's per-call type resolution (slow for a record argument);
+    it is only called with arguments of these types.
+    """
+    dispatcher(*args)
+    return dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point
+
+
+class GearVibrationVectorEnv(VectorEnv):
+    """``num_envs`` gear pairs with the settings ``config`` / ``**settings`` (module docstring).
+
+    Parameters
+    ----------
+    num_envs : int
+    config : EnvConfig or None
+        The settings of every env (``**settings`` override fields, as for the single env).
+    max_episode_steps : int or None
+        ``TimeLimit`` truncation (``gym.make_vec`` passes the registered 8000); None: none.
+    autoreset_mode : AutoresetMode or str
+        ``NEXT_STEP`` (default) or ``SAME_STEP``.
+    parallel : bool
+        Spread the rows over the cores (numba ``prange``).
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        config: EnvConfig | None = None,
+        *,
+        max_episode_steps: int | None = MAX_EPISODE_STEPS,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        parallel: bool = False,
+        render_mode: str | None = None,
+        **settings: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r} is invalid: it must be an integer >= 1")
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or int(max_episode_steps) < 1):
+            raise ValueError(f"max_episode_steps = {max_episode_steps!r} is invalid: give an integer >= 1 or None")
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode = {mode} is not supported: use NEXT_STEP or SAME_STEP")
+        if render_mode is not None:
+            raise ValueError("the vector env does not render: use render_mode=None (render single envs)")
+        first = GearVibrationEnv(config, **settings)
+        self.config = first.config
+        self.num_envs = int(num_envs)
+        self.envs = [first] + [GearVibrationEnv(self.config) for _ in range(self.num_envs - 1)]
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.parallel = bool(parallel)
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        arrays = _batch_arrays(first.plant, self.num_envs)
+        for i, env in enumerate(self.envs):  # each env's plant record: row i of the batch arrays
+            env.plant = env.plant._replace(**{k: v[i] for k, v in arrays.items()})
+        n, n_info = self.num_envs, 2 + len(self.config.actuators) + len(self.config.sensors)
+        self._b = _Batch(
+            first.plant,
+            **arrays,
+            status=np.zeros((n, 4), dtype=np.bool_),
+            todo=np.zeros(n, dtype=np.bool_),
+            elapsed=np.zeros(n, dtype=np.int64),
+            limit=0 if self.max_episode_steps is None else self.max_episode_steps,
+            next_step=mode == AutoresetMode.NEXT_STEP,
+            weights=np.array(self.config.reward_weights, dtype=np.float64),
+            rewards=np.zeros(n),
+            info=np.zeros((n, n_info)),
+        )
+        self._ones = np.ones(n, dtype=np.bool_)
+        self._kernel = None  # the compiled step's entry point, made at the first step
+        self._needs_reset = True
+
+    # -- Gymnasium VectorEnv API -----------------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        """Reset every env (or those of ``options["reset_mask"]``); seeds as ``SyncVectorEnv``'s."""
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed lists must have num_envs = {self.num_envs} entries, got {len(seeds)}")
+        options = dict(options) if options else {}
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = self._ones
+        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+            raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},)")
+        for i in np.flatnonzero(mask):
+            self._reset_row(i, seed=seeds[i], options=options or None)
+        self._b.status[mask, :3] = False
+        self._needs_reset = False
+        return self._b.obs.copy(), self._infos(mask)
+
+    def step(self, actions):
+        """Step every env (NEXT_STEP: reset those whose episode ended at the last step)."""
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step()")
+        b = self._b
+        a = np.ascontiguousarray(actions, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
+            raise ValueError("actions contain NaN or inf; the state is unchanged")
+        if self.config.sensor_noise > 0.0:
+            self._draw_noise()
+        args = (*b.plant[:9], *b[1:], a) if self.parallel else (b, a)
+        if self._kernel is None:
+            self._kernel = _entry_point(_step_batch_parallel if self.parallel else _step_batch, *args)
+        else:
+            self._kernel(*args)
+        infos: dict[str, Any] = {}
+        if b.todo.any():
+            for i in np.flatnonzero(b.todo):
+                if not b.next_step:  # SAME_STEP: the last observation and info go to final_*
+                    final = {"final_obs": b.obs[i].copy(), "final_info": self.envs[i]._info()}
+                    infos = self._add_info(infos, final, i)
+                self._reset_row(i)
+            b.todo[:] = False
+        infos.update(self._infos(self._ones))
+        st = b.status
+        return b.obs.copy(), b.rewards.copy(), st[:, _TERMINATED].copy(), st[:, _TRUNCATED].copy(), infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """``name`` of every single env (called if callable), like ``SyncVectorEnv.call``."""
+        out = []
+        for env in self.envs:
+            v = getattr(env, name)
+            out.append(v(*args, **kwargs) if callable(v) else v)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def _reset_row(self, i: int, **reset_args: Any) -> None:
+        self.envs[i].reset(**reset_args)
+        self._b.elapsed[i] = 0
+        _refresh_info(self._b, i)
+
+    def _draw_noise(self) -> None:
+        """Each env that steps now: its sensor noise from its own ``np_random``, as the single env draws it."""
+        b = self._b
+        sigma, k = self.config.sensor_noise, b.noise.shape[1]
+        resetting = b.status[:, _AUTORESET] if b.next_step else ~self._ones
+        for i in np.flatnonzero(~resetting):
+            b.noise[i] = self.envs[i].np_random.normal(0.0, sigma, size=k)
+
+    def _infos(self, mask: np.ndarray) -> dict[str, Any]:
+        """The single envs' infos in the vector convention (the rows of ``mask``, others zero)."""
+        b = self._b
+        info = b.info.copy()
+        diverged = b.status[:, _DIVERGED].copy()
+        if mask is not self._ones:
+            info[~mask] = 0.0
+            diverged[~mask] = False
+        J = len(self.config.actuators)
+        values = (info[:, 0], info[:, 1], info[:, 2 : 2 + J], info[:, 2 + J :], diverged)
+        infos: dict[str, Any] = {}
+        for key, v in zip(_INFO_KEYS, values, strict=True):
+            infos[key] = v
+            infos["_" + key] = mask.copy()
+        return infos
