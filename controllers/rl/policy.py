@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..base import Controller
+from .fast_policy import FastActor
 from .wrappers import FeatureBuilder, FeatureConfig
 
 __all__ = [
@@ -209,6 +210,11 @@ class RLController(Controller):
         Default for ``predict`` (the mean action of SAC/PPO, TD3's actor output).
     device : str
         Torch device (``"cpu"``).
+    fast_eval : bool
+        Deterministic actions from :class:`controllers.rl.fast_policy.FastActor` (the actor MLP in
+        numpy, >= 10x faster than SB3's ``predict``, equal to float32 round-off, not bit for bit)
+        when it can represent the model; False (default): SB3's ``predict``, bit-identical to
+        the published results.
 
     The policy learned forces in newtons: when the env's ``force_limit`` differs from the
     training env's (``metadata["env"]["force_limit"]``) the action is rescaled by their ratio
@@ -218,7 +224,12 @@ class RLController(Controller):
     name = "rl"
 
     def __init__(
-        self, env=None, model_path: str | Path | None = None, deterministic: bool = True, device: str = "cpu"
+        self,
+        env=None,
+        model_path: str | Path | None = None,
+        deterministic: bool = True,
+        device: str = "cpu",
+        fast_eval: bool = False,
     ) -> None:
         path = DEFAULT_MODEL if model_path is None else Path(model_path)
         if path.is_file() and path.suffix == ".zip":
@@ -267,6 +278,7 @@ class RLController(Controller):
         self.trained_frequencies = tuple(self.metadata.get("frequencies", ()))
         self._last_action = np.zeros(self.n_actions)
         self._fresh = True
+        self.fast_actor = FastActor.from_model(self.model) if fast_eval else None
 
     def _reset(self) -> None:
         super()._reset()
@@ -295,7 +307,15 @@ class RLController(Controller):
     def _predict(self, observation: np.ndarray) -> np.ndarray:
         x = self.policy_features(observation)
         det = getattr(self, "_deterministic_now", self.deterministic)
-        a, _ = self.model.predict(x, deterministic=det)
+        a = self.policy_action(x, det)
         a = np.clip(np.asarray(a, dtype=np.float64).reshape(-1), -1.0, 1.0)
         self._last_action[:] = a
         return (self.feature_config.action_scale * self.force_ratio) * a
+
+    # -- features -> policy action: SB3's predict, or the fast numpy actor (fast_eval) -------------
+    def policy_action(self, features: np.ndarray, deterministic: bool) -> np.ndarray:
+        """The policy's action for the model input ``features`` (before clipping and scaling)."""
+        if deterministic and self.fast_actor is not None:
+            return self.fast_actor(features)
+        a, _ = self.model.predict(features, deterministic=deterministic)
+        return a
