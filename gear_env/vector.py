@@ -26,7 +26,16 @@ an episode ends resets that env and returns its first observation with reward 0 
 ``terminated = truncated = False``) or ``SAME_STEP`` (the ending step returns the reset
 observation; ``info["final_obs"]`` and ``info["final_info"]`` hold the last ones, as in
 Gymnasium). Infos follow the vector-env convention: ``info[key]`` an array over the envs and
-``info["_" + key]`` its mask.
+``info["_" + key]`` its mask. For stable-baselines3 use :class:`controllers.rl.vec_env.GearVecEnv`.
+
+Speed: one step is one compiled call (its record argument passed through numba's compiled
+entry point, skipping the per-call type resolution) plus a few array copies for the returned
+values; each row runs the single env's scalar RK4 (not SIMD lanes across envs), so on one core
+the batch approaches the plant step's own rate, and ``parallel=True`` goes past it on several
+cores (worth it for batches of about 16 and more on an otherwise idle machine: on oversubscribed
+cores the threads wait for each other). With ``sensor_noise > 0`` the noise is drawn in Python,
+one ``np_random.normal`` call per env and step (as the single env draws it). ``benchmarks/
+vector_throughput.py`` measures all of it against ``SyncVectorEnv``.
 """
 
 from __future__ import annotations
@@ -186,7 +195,10 @@ def _entry_point(dispatcher, *args):
     it is only called with arguments of these types.
     """
     dispatcher(*args)
-    return dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point
+    try:
+        return dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point
+    except (AttributeError, KeyError):  # another numba's internals: the dispatcher is as exact, only slower
+        return dispatcher
 
 
 class GearVibrationVectorEnv(VectorEnv):
