@@ -7,6 +7,8 @@
     gear-bench run --controllers none,fxlms --frequencies 0.52 --seeds 2 --set fxlms.step_size=1e-4
     gear-bench run --backend ray --address auto
     gear-bench sweep --controller fxlms --grid step_size=1e-6,1e-3 --grid momentum=0,0.5,0.8
+    gear-bench fronts                    # each controller's effort knob swept: error vs TE fronts
+    gear-bench claims-scan               # the claims C1-C10 at displacement scales b_c = 1 ... 100 um
     gear-bench report gear-bench-results
 
 Exit status: 0 when every task ran (or was skipped: an optional dependency is missing), 1 when
@@ -25,6 +27,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -108,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Benchmark vibration controllers of the gear pair on standard episodes "
         "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,report}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,fronts,claims-scan,report}")
     p = _subcommand(
         sub,
         "run",
@@ -163,6 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
         "none, the class defaults as in the paper's figures); --set and --grid override keys",
     )
     _add_common(p, DEFAULT_SWEEP_OUT)
+    _add_fronts(sub)
+    _add_claims_scan(sub)
     p = _subcommand(
         sub,
         "report",
@@ -171,10 +176,50 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep.md) from the cached runs of an output folder. A damaged cache "
         "entry is reported and moved aside (rerun gear-bench run to recompute it).",
     )
-    p.add_argument("dir", help="output folder of gear-bench run or sweep")
+    p.add_argument("dir", help="output folder of gear-bench run, sweep, fronts or claims-scan")
+    p.add_argument("--fronts", help="folder of a gear-bench fronts result for the summary's headline (default: DIR)")
+    p.add_argument(
+        "--claims-scan", help="folder of a gear-bench claims-scan result for the claims table (default: DIR)"
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return parser
+
+
+def _add_fronts(sub: Any) -> None:
+    p = _subcommand(
+        sub,
+        "fronts",
+        "sweep each controller's effort knob: error against transmission-error fronts",
+        "Sweep each controller's effort-like knob (gear_bench/fronts.py KNOBS) on top of its "
+        "standard preset at each frequency; write fronts.csv/.json, fronts.md (best error at TE "
+        "change <= 0/+3/+6 dB, dominated controllers, gap to the optimum) and figures/front_*.png. "
+        "Shares the cache (and default folder) with gear-bench run: its report then heads the "
+        "summary with each controller's best point at TE change <= 0 dB.",
+    )
+    p.add_argument("--controllers", help="comma-separated controller names (default: those of the knob table)")
+    _repeatable(p, "--knob", "NAME.KEY=V1,V2,...", "replace a controller's knobs, e.g. fxlms.step_size=1e-4,1e-3")
+    p.add_argument(
+        "--optimum",
+        default=None,
+        help="optimum front: a file optimum_front_<Omega>.csv or a folder of them, or none "
+        "(default: benchmarks/results/optimum of the source tree, if there)",
+    )
+    _add_common(p, DEFAULT_OUT)
+
+
+def _add_claims_scan(sub: Any) -> None:
+    p = _subcommand(
+        sub,
+        "claims-scan",
+        "judge the claims C1-C10 at several displacement scales b_c",
+        "Run only the claim runs (and their references) at each displacement scale b_c; write "
+        "claims_scan.csv and claims_scan.md (claims x scales). Shares the cache (and default "
+        "folder) with gear-bench run, whose claims table then says at which scales each claim "
+        "is reproduced.",
+    )
+    p.add_argument("--scales", default=None, help="displacement scales in um (default: 1,3,5,10,20,30,100)")
+    _add_common(p, DEFAULT_OUT)
 
 
 def _pick(cli: Any, cfg: dict[str, Any], key: str, default: Any = None) -> Any:
@@ -240,6 +285,44 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
     return _execute(a, cfg, out, tasks, manifest, "sweep.json", write_sweep_report)
 
 
+def _cmd_fronts(a: argparse.Namespace) -> int:
+    from .fronts import DEFAULT_OPTIMUM, plan_fronts
+    from .fronts_report import MANIFEST, write_fronts_report
+
+    cfg = opt.read_config(a.config, opt.FRONTS_KEYS)
+    given: dict[str, dict[str, list[Any]]] = {}  # a controller's --knob flags replace its knobs
+    for item in a.knob:
+        target, _, values = item.partition("=")
+        name, dot, key = target.strip().rpartition(".")
+        if not dot or not name:
+            raise ValueError(f"--knob {item!r}: write CONTROLLER.KEY=V1,V2, e.g. fxlms.leakage=0,1e-3")
+        given.setdefault(name, {})[key] = parse_grid_item(f"{key}={values}")[1]
+    knobs = dict(cfg.get("knobs") or {}) | given
+    controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers else cfg.get("controllers")
+    optimum = _pick(a.optimum, cfg, "optimum", str(DEFAULT_OPTIMUM))
+    optimum = None if str(optimum).lower() == "none" else optimum
+    out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
+    quick = a.quick or cfg.get("quick", False)
+    tasks, manifest = plan_fronts(quick=quick, controllers=controllers, knobs=knobs, optimum=optimum, **_common(a, cfg))
+    return _execute(a, cfg, out, tasks, manifest, MANIFEST, write_fronts_report)
+
+
+def _cmd_claims_scan(a: argparse.Namespace) -> int:
+    from .claims_scan import MANIFEST, plan_claims_scan, write_scan_report
+
+    cfg = opt.read_config(a.config, opt.SCAN_KEYS)
+    common = _common(a, cfg)
+    if common.pop("frequencies") is not None:
+        raise ValueError("claims-scan runs the claims' own frequencies: drop --frequencies")
+    out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
+    scales = _pick(a.scales, cfg, "scales")
+    tasks, manifest = plan_claims_scan(scales=scales, quick=a.quick or cfg.get("quick", False), **common)
+    return _execute(a, cfg, out, tasks, manifest, MANIFEST, write_scan_report)
+
+
+_WRITTEN = {"run.json": "report.md", "sweep.json": "sweep.md"}
+
+
 def _execute(a, cfg, out: Path, tasks, manifest, manifest_name: str, writer) -> int:
     jobs = a.jobs if a.jobs is not None else cfg.get("jobs")
     backend = a.backend if a.backend != "joblib" else cfg.get("backend", "joblib")
@@ -267,7 +350,7 @@ def _execute(a, cfg, out: Path, tasks, manifest, manifest_name: str, writer) -> 
         _print_claims(out)
     print(
         f"\nwall time {manifest['run_wall_s']:.1f} s ({manifest['n_computed']} episodes computed); "
-        f"written: {out}/{'report.md' if manifest_name == 'run.json' else 'sweep.md'}",
+        f"written: {out}/{_WRITTEN.get(manifest_name, manifest['kind'].replace('-', '_') + '.md')}",
         file=sys.stderr,
     )
     return _report_failures(out, manifest, a.command)
@@ -326,6 +409,10 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 def _cmd_report(a: argparse.Namespace) -> int:
+    from .claims_scan import MANIFEST as SCAN
+    from .claims_scan import write_scan_report
+    from .fronts_report import MANIFEST as FRONTS
+    from .fronts_report import write_fronts_report
     from .report import load_manifest, write_report
     from .runner import set_aside_damaged
     from .sweeps import write_sweep_report
@@ -334,7 +421,9 @@ def _cmd_report(a: argparse.Namespace) -> int:
     if not out.is_dir():
         raise ValueError(f"{str(out)!r} is not a folder")
     status, done = EXIT_OK, False
-    for name, writer in (("run.json", write_report), ("sweep.json", write_sweep_report)):
+    run_writer = partial(write_report, fronts=a.fronts, claims_scan=a.claims_scan)
+    writers = ((FRONTS, write_fronts_report), (SCAN, write_scan_report), ("run.json", run_writer))
+    for name, writer in (*writers, ("sweep.json", write_sweep_report)):
         if not (out / name).is_file():
             continue
         manifest = load_manifest(out, name)
@@ -345,7 +434,7 @@ def _cmd_report(a: argparse.Namespace) -> int:
         status = max(status, _report_failures(out, manifest, "report"))
         done = True
     if not done:
-        raise ValueError(f"{str(out)!r} holds neither run.json nor sweep.json: is it a gear-bench output folder?")
+        raise ValueError(f"{str(out)!r} holds no manifest of gear-bench run, sweep, fronts or claims-scan")
     return status
 
 
@@ -353,7 +442,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": _cmd_run, "sweep": _cmd_sweep, "report": _cmd_report}[args.command](args)
+        commands = {"run": _cmd_run, "sweep": _cmd_sweep, "fronts": _cmd_fronts, "claims-scan": _cmd_claims_scan}
+        return (commands | {"report": _cmd_report})[args.command](args)
     except (ValueError, ImportError) as exc:
         message = " ".join(str(exc).split())
         parser.exit(EXIT_BAD_ARGUMENTS, f"gear-bench {args.command}: error: {message}\n")

@@ -7,6 +7,7 @@ seed, or from the seed means of :func:`.tables.aggregate`; :func:`make_figures` 
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ from .episodes import EpisodeSpec
 from .runner import load_arrays
 from .tables import aggregate
 
-__all__ = ["pyplot", "fig_groups", "make_figures"]
+__all__ = ["pyplot", "fig_groups", "fig_front", "make_figures"]
 
 
 def pyplot():
@@ -85,6 +86,58 @@ def _fig_fft(plt, path, title, series, ref, spec):
         ax.set_ylabel("amplitude [b_c]")
 
     _stacked_figure(plt, path, title, series, panel, "frequency [mesh orders]")
+
+
+def fig_front(plt, path, frequency, by_controller, optimum_rows=()):
+    """Error change against TE change, one curve per controller and knob (points of :mod:`.fronts`).
+
+    Knob values in their order joined by a line, the tuned point a star, unstable points crosses;
+    the uncontrolled episode at the origin; the optimum's rows, if any, a dashed black line.
+    """
+    fig, ax = plt.subplots(figsize=(7.5, 5.2))
+    for b in (0.0, 3.0, 6.0):
+        ax.axvline(b, color="0.85", lw=0.8, zorder=0)
+    ax.axhline(0.0, color="0.85", lw=0.8, zorder=0)
+    for i, (name, pts) in enumerate(by_controller.items()):
+        color = f"C{i % 10}"
+        knobs = list(dict.fromkeys(p.knob for p in pts if p.knob != "tuned"))
+        for j, knob in enumerate(knobs):
+            ok = [p for p in pts if p.knob == knob and p.stable]
+            ax.plot(
+                [p.te_db for p in ok],
+                [p.error_db for p in ok],
+                ("-", "--", ":")[j % 3],
+                marker="o",
+                ms=3.5,
+                lw=1.0,
+                color=color,
+                label=f"{name} ({knob})",
+            )
+        bad = [p for p in pts if not p.stable and math.isfinite(p.te_db) and math.isfinite(p.error_db)]
+        ax.plot([p.te_db for p in bad], [p.error_db for p in bad], "x", color=color, ms=5)
+        for p in pts:
+            if p.knob == "tuned" and p.stable:
+                ax.plot(
+                    p.te_db,
+                    p.error_db,
+                    "*",
+                    ms=11,
+                    color=color,
+                    mec="k",
+                    mew=0.5,
+                    label=None if knobs else f"{name} (tuned)",
+                )
+    if len(optimum_rows):
+        opt = sorted((r["te_change_db"], r["error_change_db"]) for r in optimum_rows)
+        ax.plot(*zip(*opt, strict=True), "k--", marker="D", ms=3, lw=1.2, label="optimum (offline)")
+    ax.plot(0.0, 0.0, "o", color="k", ms=6, mfc="w", label="uncontrolled", zorder=5)
+    ax.set_xlabel("transmission-error RMS change [dB]")
+    ax.set_ylabel("error RMS change, y1 [dB]")
+    ax.set_title(f"Omega = {frequency:g}: trade-off fronts (seed means; star = tuned point, x = unstable)", fontsize=9)
+    ax.legend(fontsize=7, loc="best", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def fig_groups(plt, path, title, series, ylabel="group RMS [b_c]"):

@@ -32,6 +32,8 @@ __all__ = [
     "read_config",
     "RUN_KEYS",
     "SWEEP_KEYS",
+    "FRONTS_KEYS",
+    "SCAN_KEYS",
 ]
 
 MAX_SEEDS = 1000
@@ -309,6 +311,27 @@ SWEEP_KEYS: dict[str, Check] = {
     "fixed": lambda v, w: _keyword_args(v, w),
     "preset": _preset,
 }
+
+
+def _knobs(value: Any, where: str) -> dict[str, dict[str, list[Any]]]:
+    value = _mapping(value, where, "a mapping controller -> {knob: [values]}")
+    return {_as_str(k, where): _grid(v, f"{where}.{k}") for k, v in value.items()}
+
+
+def _scales(value: Any, where: str) -> Any:
+    from .claims_scan import parse_scales
+
+    parse_scales(value, where)
+    return value
+
+
+FRONTS_KEYS: dict[str, Check] = {
+    **_COMMON,
+    "controllers": controller_names,
+    "knobs": _knobs,
+    "optimum": _as_str,
+}
+SCAN_KEYS: dict[str, Check] = {**_COMMON, "scales": _scales}
 
 
 def read_config(path: str | None, keys: dict[str, Check]) -> dict[str, Any]:

@@ -37,10 +37,23 @@ def claims_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return claims_mod.evaluate_claims(getter)
 
 
-def write_report(out: str | Path, progress: bool = True, figures: bool = True) -> str:
-    """Write results and ``report.md`` for the run in ``out``; return the plain-text summary table."""
+def write_report(
+    out: str | Path, progress: bool = True, figures: bool = True, fronts: Any = None, claims_scan: Any = None
+) -> str:
+    """Write results and ``report.md`` for the run in ``out``; return the plain-text summary table.
+
+    ``fronts`` / ``claims_scan``: folders of a ``gear-bench fronts`` / ``claims-scan`` result
+    (default: ``out``); when one holds its result, the summary table starts with each
+    controller's best point at TE change <= 0 dB, and the claims table says at which
+    displacement scales each claim is reproduced. ``results.csv`` does not change.
+    """
+    from .claims_scan import reproduced_at
+    from .fronts_report import load_headline
+
     out = Path(out)
     manifest, rows = load_rows(out, "run.json")
+    headline = load_headline(fronts or out)
+    scan = reproduced_at(claims_scan or out)
     write_tables(out, rows, "results")
     spec = EpisodeSpec.from_dict(manifest["spec"])
     md = [f"# gear-bench report ({manifest['preset']})\n"]
@@ -53,7 +66,12 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
     if manifest.get("preset") == "quick":
         md.append("**Quick run**: short episodes and one seed, for smoke tests; do not draw conclusions.\n")
     md.append("## Summary (seed means)\n")
-    md.append(summary_table(rows) + "\n")
+    if headline is not None:
+        md.append(
+            "The first two columns: the controller's best point at transmission-error change <= 0 dB "
+            f"over its effort knob (`gear-bench fronts`, {fronts or out}); the others: its tuned point.\n"
+        )
+    md.append(summary_table(rows, headline=headline) + "\n")
     notes = _notes(rows, manifest)
     if notes:
         md.append("## Notes\n")
@@ -70,13 +88,17 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
         md.append(
             "*The claim runs were not part of this run (`gear-bench run --claims`): every claim is not evaluated.*\n"
         )
-    md.append("| claim | paper | criterion | numbers | verdict |")
-    md.append("|---|---|---|---|---|")
+    scan_head = " reproduced at b_c = |" if scan is not None else ""
+    md.append("| claim | paper | criterion | numbers | verdict |" + scan_head)
+    md.append("|---|---|---|---|---|" + ("---|" if scan is not None else ""))
     for c in claims_rows(rows):
         md.append(
             f"| **{c['id']}** {c['text']} | {c['figure']} | {c['criterion']} | {c['numbers']} | "
-            f"**{_verdict(c['verdict'])}** |"
+            f"**{_verdict(c['verdict'])}** |" + (f" {scan.get(c['id'], 'not scanned')} |" if scan is not None else "")
         )
+    if scan is not None:
+        where = Path(claims_scan or out) / "claims_scan.md"
+        md.append(f"\nThe last column: the claim at each displacement scale of `gear-bench claims-scan` ({where}).")
     md.append("")
     if figures:
         md.append("## Figures\n")
@@ -106,7 +128,7 @@ def write_report(out: str | Path, progress: bool = True, figures: bool = True) -
         "samples and injected force). Full rows: `results.csv`, `results.json`.\n"
     )
     (out / "report.md").write_text("\n".join(md))
-    return summary_table(rows, markdown=False)
+    return summary_table(rows, markdown=False, headline=headline)
 
 
 def _notes(rows: list[dict[str, Any]], manifest: dict[str, Any]) -> list[str]:

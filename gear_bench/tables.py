@@ -191,24 +191,49 @@ def _cell(agg: dict[str, Any], key: str, fmt: str) -> str:
     return "n/a" if v is None or not math.isfinite(number(v)) else fmt.format(v)
 
 
-def summary_table(rows: list[dict[str, Any]], group: str = "standard", markdown: bool = True) -> str:
-    """The summary table: seed means per controller and frequency."""
+HEADLINE_COLUMNS = ("best RMS dB at DTE <= 0 (fronts)", "its DTE dB, setting")
+
+
+def _headline_cells(best: dict[str, Any] | None) -> list[str]:
+    if not best:
+        return ["-", "-"]
+    te = best["te_change_db"]
+    return [f"{best['error_change_db']:+.1f}", f"{te:+.1f}, {best['setting']}" if te is not None else best["setting"]]
+
+
+def summary_table(
+    rows: list[dict[str, Any]],
+    group: str = "standard",
+    markdown: bool = True,
+    headline: dict[tuple[str, float], dict[str, Any] | None] | None = None,
+) -> str:
+    """The summary table: seed means per controller and frequency.
+
+    ``headline`` (``{(controller, Omega): best point}`` of ``gear-bench fronts``, see
+    :func:`gear_bench.fronts_report.load_headline`): when given, each row starts with the
+    controller's best point at TE change <= 0 dB, beside its tuned point (the other columns).
+    """
     sel = [r for r in rows if r["group"] == group]
     agg = aggregate(sel)
     labels = list(dict.fromkeys(r["label"] for r in sel))
+    controller = {r["label"]: r["controller"] for r in sel}
     freqs = sorted({float(r["frequency"]) for r in sel})
-    header = ["controller", "Omega", "seeds"] + [h for _, h, _ in SUMMARY_COLUMNS] + ["diverged", "filter div."]
+    extra = list(HEADLINE_COLUMNS) if headline is not None else []
+    header = ["controller", "Omega", "seeds"] + extra + [h for _, h, _ in SUMMARY_COLUMNS] + ["diverged", "filter div."]
     lines = []
     for f in freqs:
         for lab in labels:
             a = agg.get((lab, f))
             if a is None:
                 continue
+            head = [lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
+            if headline is not None:
+                head += _headline_cells(headline.get((controller[lab], f)))
             if a["n_ok"] == 0:
-                cells = [lab, f"{f:g}", f"0/{a['n']}"] + ["-"] * len(SUMMARY_COLUMNS) + [a["status"], "-"]
+                cells = head + ["-"] * len(SUMMARY_COLUMNS) + [a["status"], "-"]
             else:
                 cells = (
-                    [lab, f"{f:g}", f"{a['n_ok']}/{a['n']}"]
+                    head
                     + [_cell(a, k, fmt) for k, _, fmt in SUMMARY_COLUMNS]
                     + [f"{a['diverged_n']}/{a['n_ok']}", f"{a['controller_diverged_n']}/{a['n_ok']}"]
                 )

@@ -1,0 +1,278 @@
+"""Trade-off fronts: each controller's error reduction against its transmission-error change.
+
+One tuned point per controller does not compare controllers: a smaller effort weight buys
+error reduction with transmission error (TE). ``gear-bench fronts`` sweeps each controller's
+effort-like knob (:data:`KNOBS`, the one table of them) **on top of its standard preset** at
+each frequency (the runner's preset merge: the preset's other keys stay) and scores every
+setting on the standard episodes and seeds, through the same runner and cache as
+``gear-bench run``. A controller without a knob (the RL model) is its tuned point.
+
+Definitions (all numbers are seed means of the standard metrics, :mod:`.metrics`):
+
+- a **point** is one setting at one frequency: error change ``e`` = ``rms_reduction_db``
+  (first sensor, AC, final window) and TE change ``t`` = ``dte_rms_change_db``, with the
+  force RMS and the saturation share beside it; it is **stable** when no seed was unstable
+  (``unstable``: diverged, filter stopped, or late growth > 6 dB). Unstable points are drawn
+  but never count below.
+- the **front** of a controller: its stable points that no other stable point of it beats
+  (``t' <= t`` and ``e' <= e``, one strictly).
+- its **best point at TE change <= T**: the stable point with the lowest ``e`` among those
+  with ``t <= T`` (T = 0, +3, +6 dB: :data:`TE_BOUNDS`); none when no point qualifies.
+- controller A is **dominated** by B (another controller, or the uncontrolled reference at
+  the origin ``(0, 0)``) when every stable point of A is beaten by a stable point of B:
+  ``t_B <= t_A`` and ``e_B < e_A``. Equivalently, B's envelope ``E_B(t) = min{e_B : t_B <= t}``
+  lies strictly below A's at every TE level A reaches: B gives more reduction for no more
+  TE everywhere on A's front. A front that reaches lower TE than any point of B is not
+  dominated by B (B offers nothing there). A controller without a stable point is not
+  called dominated (it has no front).
+- the **optimum** (an offline reference, ``benchmarks/results/optimum/optimum_front_<Omega>.csv``
+  when it exists): at a TE level ``t`` its envelope ``O(t)`` = the lowest
+  ``error_change_db`` of its rows with ``te_change_db <= t + OPTIMUM_TOLERANCE_DB``; a point's
+  **gap** ``e - O(t)`` (dB at equal TE, >= 0 when the optimum is better) and a controller's
+  gap at bound T = its best ``e`` at ``t <= T`` minus ``O(T)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import options as opt
+from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, parse_frequencies
+from .plan import _entry, _manifest, _ref_task, _spec
+from .runner import Task, _preset, check_controllers, label_of, load_plugins
+
+__all__ = [
+    "KNOBS",
+    "TE_BOUNDS",
+    "OPTIMUM_TOLERANCE_DB",
+    "DEFAULT_OPTIMUM",
+    "Point",
+    "plan_fronts",
+    "front",
+    "best_at",
+    "dominates",
+    "dominated_by",
+    "load_optimum",
+    "optimum_at",
+    "optimum_gap",
+]
+
+EFFORTS = (0.0, 5e-4, 2e-3, 5e-3, 0.014, 0.05, 0.2, 1.0)
+# controller -> knob (a keyword of controllers.make) -> values, each applied on top of the standard preset
+KNOBS: dict[str, dict[str, tuple[Any, ...]]] = {
+    "velocity-feedback": {"gain": (3e3, 1e4, 3e4, 1e5, 3e5, 1e6)},  # N s/m
+    "fxlms": {"leakage": (0.0, 1e-5, 1e-4, 1e-3, 1e-2, 0.1)},  # (1 - lambda) w per sample
+    "notch-fxlms": {"notch_effort": EFFORTS},  # rho of mean(e^2) + rho |w|^2
+    "fxlms+notch": {"notch_effort": EFFORTS},
+    "vsmfxlms": {"notch_effort": EFFORTS},
+    "vsmfxlms+vfb": {"notch_effort": EFFORTS, "velocity_gain": (0.0, 3e3, 1e4, 3e4, 66666.66666666667, 1e5, 3e5)},
+    "rl": {},  # its tuned model only
+}
+TE_BOUNDS: tuple[float, ...] = (0.0, 3.0, 6.0)
+OPTIMUM_TOLERANCE_DB = 0.05  # TE tolerance of the optimum's rows (the solver meets its bound to this)
+DEFAULT_OPTIMUM = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "optimum"
+TUNED = "tuned"  # the knob name of a controller's tuned point (its preset alone)
+
+
+# -- planning ---------------------------------------------------------------------------------------------
+def _knob_table(controllers: Sequence[str] | None, knobs: dict[str, dict[str, list[Any]]] | None):
+    table = {c: dict(k) for c, k in KNOBS.items()}
+    for name, kn in (knobs or {}).items():
+        table[name] = {k: tuple(v) for k, v in kn.items()}  # a given controller's knobs replace the table's
+    names = list(table) if controllers is None else list(dict.fromkeys(controllers))
+    for name in names:
+        table.setdefault(name, {})
+    return names, table
+
+
+def _points_of(name: str, knobs: dict[str, tuple[Any, ...]], f: float) -> list[tuple[str, Any, dict[str, Any]]]:
+    """``(knob, value, kwargs)`` of a controller at ``f``: its tuned point, then every knob value.
+
+    A value equal to the preset's is given as no keyword, so it is the tuned point's task (one key).
+    """
+    preset = _preset(name, f, "standard") or {}
+    out: list[tuple[str, Any, dict[str, Any]]] = [(TUNED, None, {})]
+    for knob, values in knobs.items():
+        for v in values:
+            out.append((knob, v, {} if knob in preset and preset[knob] == v else {knob: v}))
+    return out
+
+
+def plan_fronts(
+    *,
+    quick: bool = False,
+    controllers: Sequence[str] | None = None,
+    knobs: dict[str, dict[str, list[Any]]] | None = None,
+    frequencies: Any = None,
+    seeds: Any = None,
+    episode: dict[str, Any] | None = None,
+    plugins: Sequence[str] = (),
+    reference: str = REFERENCE_CONTROLLER,
+    optimum: str | None = str(DEFAULT_OPTIMUM),
+) -> tuple[list[Task], dict[str, Any]]:
+    """The tasks and manifest of ``gear-bench fronts``; raises ``ValueError`` on bad arguments.
+
+    ``controllers``: default the controllers of :data:`KNOBS` (``--quick``: those of the quick
+    set); ``knobs``: ``{controller: {knob: values}}`` replacing that controller's table entry.
+    Each entry of the manifest names its ``point`` (``controller|knob|value``).
+    """
+    import controllers as ctl
+
+    bench = QUICK if quick else STANDARD
+    plugins = tuple(plugins)
+    load_plugins(plugins)
+    if controllers is None and quick:
+        controllers = [c for c in QUICK.controllers if c in KNOBS]
+    names, table = _knob_table(controllers, knobs)
+    names = [n for n in names if n != reference]
+    if not names:
+        raise ValueError("no controller to sweep: name at least one besides the reference")
+    registered = ctl.available()
+    if controllers is None:
+        names = [n for n in names if n in registered]
+    check_controllers([*names, reference], plugins)
+    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
+    seed_list = opt.check_seeds(bench.seeds if seeds is None else seeds, "seeds")
+    base = _spec(bench.spec, episode)
+    tasks, entries = [], []
+    for f in freqs:
+        spec = base.with_(frequency=f)
+        for s in seed_list:
+            ref = _ref_task(spec, s, reference, plugins)
+            tasks.append(ref)
+            entries.append(_entry(ref, ref, group="reference", point=f"{reference}|{TUNED}|"))
+            for name in names:
+                for knob, value, kw in _points_of(name, table[name], f):
+                    t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="fronts")
+                    tasks.append(t)
+                    point = f"{name}|{knob}|{'' if value is None else value!r}"
+                    entries.append(_entry(t, ref, point=point, knob=knob, value=value))
+    knob_list = {n: {k: list(v) for k, v in table[n].items()} for n in names}
+    specific = {"controllers": names, "knobs": knob_list, "optimum": optimum}
+    return tasks, _manifest("fronts", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)
+
+
+# -- the analysis ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Point:
+    """One setting of a controller at one frequency, seed means (see the module docstring)."""
+
+    controller: str
+    knob: str
+    value: Any
+    frequency: float
+    error_db: float
+    te_db: float
+    force_rms: float = math.nan
+    saturation: float = math.nan
+    n_seeds: int = 0
+    unstable_n: int = 0
+    tuned: bool = False  # the preset alone (a knob value equal to the preset's is the tuned point too)
+
+    @property
+    def stable(self) -> bool:
+        return self.n_seeds > 0 and self.unstable_n == 0 and math.isfinite(self.error_db) and math.isfinite(self.te_db)
+
+    @property
+    def setting(self) -> str:
+        """``notch_effort=0.005``, ``tuned`` for the preset alone, ``gain=30000, tuned`` for both."""
+        if self.knob == TUNED:
+            return TUNED
+        text = f"{self.knob}={self.value:g}" if _real(self.value) else f"{self.knob}={self.value}"
+        return text + ", tuned" if self.tuned else text
+
+
+def _real(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _beats(b: Point, a: Point, strict_error: bool = False) -> bool:
+    if strict_error:
+        return b.te_db <= a.te_db and b.error_db < a.error_db
+    return b.te_db <= a.te_db and b.error_db <= a.error_db and (b.te_db < a.te_db or b.error_db < a.error_db)
+
+
+def front(points: Sequence[Point]) -> list[Point]:
+    """The stable points no other stable point beats, sorted by TE change."""
+    ok = [p for p in points if p.stable]
+    return sorted((p for p in ok if not any(_beats(q, p) for q in ok)), key=lambda p: (p.te_db, p.error_db))
+
+
+def best_at(points: Sequence[Point], te_bound: float) -> Point | None:
+    """The stable point with the lowest error change among those with TE change <= ``te_bound``."""
+    ok = [p for p in points if p.stable and p.te_db <= te_bound]
+    return min(ok, key=lambda p: (p.error_db, p.te_db, p.knob == TUNED)) if ok else None
+
+
+def dominates(b_points: Sequence[Point], a_points: Sequence[Point]) -> bool:
+    """Every stable point of A is beaten (``t_B <= t_A``, ``e_B < e_A``) by a stable point of B."""
+    a_ok, b_ok = [p for p in a_points if p.stable], [p for p in b_points if p.stable]
+    return bool(a_ok) and all(any(_beats(b, a, strict_error=True) for b in b_ok) for a in a_ok)
+
+
+def dominated_by(by_controller: dict[str, list[Point]], reference: str = REFERENCE_CONTROLLER) -> dict[str, list[str]]:
+    """``{controller: [controllers that dominate it]}`` at one frequency; the reference is the origin."""
+    origin = [Point(reference, TUNED, None, math.nan, 0.0, 0.0, n_seeds=1)]
+    out = {}
+    for a, pts in by_controller.items():
+        rivals = {b: q for b, q in by_controller.items() if b != a} | {reference: origin}
+        out[a] = [b for b, q in rivals.items() if dominates(q, pts)]
+    return out
+
+
+# -- the optimum ----------------------------------------------------------------------------------------------
+_OPT_NAME = re.compile(r"^optimum_front_(\d+(?:\.\d+)?)\.csv$")
+
+
+def _optimum_files(path: str | Path | None) -> list[Path]:
+    if path is None:
+        return []
+    p = Path(path)
+    if p.is_dir():
+        return sorted(q for q in p.iterdir() if _OPT_NAME.match(q.name))
+    if p.is_file():
+        if not _OPT_NAME.match(p.name):
+            raise ValueError(f"optimum file {str(p)!r}: name it optimum_front_<Omega>.csv, e.g. optimum_front_0.52.csv")
+        return [p]
+    return []  # not there (yet): no optimum
+
+
+def load_optimum(path: str | Path | None) -> dict[float, list[dict[str, float]]]:
+    """``{Omega: rows}`` of the optimum fronts in ``path`` (a file or a folder; none if missing)."""
+    out: dict[float, list[dict[str, float]]] = {}
+    for p in _optimum_files(path):
+        f = float(_OPT_NAME.match(p.name).group(1))
+        with open(p, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        need = ("te_change_db", "error_change_db")
+        if not rows or any(k not in rows[0] for k in need):
+            raise ValueError(f"optimum file {str(p)!r} needs the columns {list(need)} and at least one row")
+        out[f] = [{k: _num(v) for k, v in r.items()} for r in rows]
+    return out
+
+
+def _num(v: Any) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def optimum_at(rows: Sequence[dict[str, float]], te: float) -> float:
+    """The optimum's envelope ``O(te)``: its lowest error change at TE change <= ``te`` (NaN: none)."""
+    ok = [r["error_change_db"] for r in rows if r["te_change_db"] <= te + OPTIMUM_TOLERANCE_DB]
+    ok = [e for e in ok if math.isfinite(e)]
+    return min(ok) if ok else math.nan
+
+
+def optimum_gap(point: Point | None, rows: Sequence[dict[str, float]], te: float | None = None) -> float:
+    """``e - O(t)``: how far the point lies above the optimum at equal TE (at ``te`` if given)."""
+    if point is None or not rows:
+        return math.nan
+    return point.error_db - optimum_at(rows, point.te_db if te is None else te)
