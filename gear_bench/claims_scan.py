@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -59,39 +58,28 @@ def parse_scales(value: Any, where: str = "--scales") -> tuple[float, ...]:
 
 
 def plan_claims_scan(
-    *,
-    scales: Any = None,
-    quick: bool = False,
-    seeds: Any = None,
-    episode: dict[str, Any] | None = None,
-    plugins: Sequence[str] = (),
-    reference: str = REFERENCE_CONTROLLER,
+    *, scales: Any = None, episode: dict[str, Any] | None = None, **settings: Any
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench claims-scan``: the claim runs at every scale.
 
+    ``settings``: ``quick``, ``seeds``, ``plugins``, ``reference`` as for :func:`.plan.plan_run`.
     Each manifest entry carries its ``scale_um``. A user's ``params`` in ``episode`` stay,
     with ``displacement_scale`` set per scale.
     """
+    if "frequencies" in settings or "controllers" in settings:
+        raise ValueError("the claims scan runs the claims' own controllers and frequencies")
     scale_list = parse_scales(SCALES_UM if scales is None else scales, "scales")
+    reference = settings.get("reference", REFERENCE_CONTROLLER)
     tasks: list[Task] = []
     entries: list[dict[str, Any]] = []
     manifest: dict[str, Any] = {}
     for b in scale_list:
         ep = dict(episode or {})
         ep["params"] = dict(ep.get("params") or {}) | {"displacement_scale": b * 1e-6}
-        t, manifest = plan_run(
-            quick=quick,
-            controllers=[reference],
-            frequencies=claims_mod.ALL,
-            seeds=seeds,
-            episode=ep,
-            claims=True,
-            plugins=plugins,
-            reference=reference,
-        )
+        t, manifest = plan_run(controllers=[reference], frequencies=claims_mod.ALL, episode=ep, claims=True, **settings)
         tasks += t
         entries += [e | {"scale_um": b} for e in manifest["tasks"]]
-    base = _spec((QUICK if quick else STANDARD).spec, episode)
+    base = _spec((QUICK if settings.get("quick") else STANDARD).spec, episode)
     manifest.update(kind="claims-scan", scales_um=list(scale_list), spec=base.to_dict(), tasks=entries)
     return tasks, manifest
 

@@ -199,13 +199,11 @@ def _add_fronts(sub: Any) -> None:
     )
     p.add_argument("--controllers", help="comma-separated controller names (default: those of the knob table)")
     _repeatable(p, "--knob", "NAME.KEY=V1,V2,...", "replace a controller's knobs, e.g. fxlms.step_size=1e-4,1e-3")
-    p.add_argument(
-        "--optimum",
-        default=None,
-        help="optimum front: a file optimum_front_<Omega>.csv or a folder of them, or none "
-        "(default: benchmarks/results/optimum of the source tree, if there)",
-    )
+    p.add_argument("--optimum", help="a file optimum_front_<Omega>.csv, a folder of them, or none " + OPT_DEFAULT)
     _add_common(p, DEFAULT_OUT)
+
+
+OPT_DEFAULT = "(default: benchmarks/results/optimum of the source tree, if there)"
 
 
 def _add_claims_scan(sub: Any) -> None:

@@ -42,9 +42,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import options as opt
-from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, parse_frequencies
-from .plan import _entry, _manifest, _ref_task, _spec
+from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD
+from .plan import _entry, _manifest, episode_grid, with_references
 from .runner import Task, _preset, check_controllers, label_of, load_plugins
 
 __all__ = [
@@ -137,22 +136,17 @@ def plan_fronts(
     if controllers is None:
         names = [n for n in names if n in registered]
     check_controllers([*names, reference], plugins)
-    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
-    seed_list = opt.check_seeds(bench.seeds if seeds is None else seeds, "seeds")
-    base = _spec(bench.spec, episode)
+    freqs, seed_list, base = episode_grid(bench, frequencies, seeds, episode)
     tasks, entries = [], []
-    for f in freqs:
-        spec = base.with_(frequency=f)
-        for s in seed_list:
-            ref = _ref_task(spec, s, reference, plugins)
-            tasks.append(ref)
-            entries.append(_entry(ref, ref, group="reference", point=f"{reference}|{TUNED}|"))
-            for name in names:
-                for knob, value, kw in _points_of(name, table[name], f):
-                    t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="fronts")
-                    tasks.append(t)
-                    point = f"{name}|{knob}|{'' if value is None else value!r}"
-                    entries.append(_entry(t, ref, point=point, knob=knob, value=value))
+    for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
+        tasks.append(ref)
+        entries.append(_entry(ref, ref, group="reference", point=f"{reference}|{TUNED}|"))
+        for name in names:
+            for knob, value, kw in _points_of(name, table[name], spec.frequency):
+                t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="fronts")
+                tasks.append(t)
+                point = f"{name}|{knob}|" + ("" if value is None else repr(value))
+                entries.append(_entry(t, ref, point=point, knob=knob, value=value))
     knob_list = {n: {k: list(v) for k, v in table[n].items()} for n in names}
     specific = {"controllers": names, "knobs": knob_list, "optimum": optimum}
     return tasks, _manifest("fronts", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)

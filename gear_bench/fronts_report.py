@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .episodes import EpisodeSpec
-from .fronts import TE_BOUNDS, TUNED, Point, best_at, dominated_by, front, load_optimum, optimum_gap
+from .fronts import DEFAULT_OPTIMUM, TE_BOUNDS, TUNED, Point, best_at, dominated_by, front, load_optimum, optimum_gap
 from .tables import aggregate, load_rows
 
 __all__ = ["MANIFEST", "collect_points", "write_fronts_report", "load_headline", "POINT_COLUMNS"]
@@ -33,6 +33,7 @@ POINT_COLUMNS = (
     "force_rms_N",
     "saturation_fraction",
     "unstable_seeds",
+    "tuned",
     "on_front",
     "optimum_gap_db",
 )
@@ -41,14 +42,14 @@ POINT_COLUMNS = (
 def collect_points(out: Path) -> tuple[dict[str, Any], dict[float, dict[str, list[Point]]]]:
     """The manifest and ``{Omega: {controller: [points]}}`` (seed means) of a fronts folder."""
     manifest, rows = load_rows(out, MANIFEST)
-    meta: dict[str, dict[str, Any]] = {}
+    meta: dict[tuple[str, float], dict[str, Any]] = {}
     for entry, row in zip(manifest["tasks"], rows, strict=True):
         row["point"] = entry["point"]
-        meta[entry["point"]] = entry
+        meta[(entry["point"], float(entry["frequency"]))] = entry
     agg = aggregate([r for r in rows if r["group"] == "fronts"], by="point")
     out_pts: dict[float, dict[str, list[Point]]] = defaultdict(lambda: defaultdict(list))
     for (pid, f), a in agg.items():
-        e = meta[pid]
+        e = meta[(pid, f)]
         p = Point(
             e["controller"],
             e.get("knob") or TUNED,
@@ -79,6 +80,7 @@ def _summary(by_ctl: dict[str, list[Point]], opt_rows, reference: str) -> list[d
             if opt_rows:
                 row[f"optimum_gap_{b:g}"] = optimum_gap(best, opt_rows, b)
         row["tuned"] = _as_dict(tuned)
+        row["front"] = [_as_dict(p) for p in front(pts)]
         if opt_rows:
             gaps = [optimum_gap(p, opt_rows) for p in front(pts)]
             gaps = [g for g in gaps if math.isfinite(g)]
@@ -108,7 +110,7 @@ def _point_rows(points: dict[float, dict[str, list[Point]]], optimum) -> list[di
             for p in pts:
                 gap = optimum_gap(p, optimum.get(f, [])) if p.stable else math.nan
                 vals = (p.controller, p.knob, p.value, f, p.n_seeds, p.error_db, p.te_db, p.force_rms, p.saturation)
-                rows.append(dict(zip(POINT_COLUMNS, (*vals, p.unstable_n, id(p) in on, gap), strict=True)))
+                rows.append(dict(zip(POINT_COLUMNS, (*vals, p.unstable_n, p.tuned, id(p) in on, gap), strict=True)))
     return rows
 
 
@@ -119,17 +121,21 @@ def _cell(v: float, fmt: str = "{:+.1f}") -> str:
 def _best_cell(d: dict[str, Any] | None) -> str:
     if d is None:
         return "-"
-    return f"{_cell(d['error_change_db'])} at {_cell(d['te_change_db'])} ({d['setting']})"
+    note = "" if d["stable"] else ", unstable"
+    return f"{_cell(d['error_change_db'])} at {_cell(d['te_change_db'])} ({d['setting']}{note})"
 
 
 def _table(summary: list[dict[str, Any]], has_optimum: bool) -> list[str]:
     head = ["controller"] + [f"best at TE <= {b:+g} dB" for b in TE_BOUNDS] + ["tuned point", "dominated by"]
     if has_optimum:
-        head += [f"gap to optimum at TE <= {b:+g}" for b in TE_BOUNDS] + ["closest approach"]
+        head += [f"gap to optimum at TE <= {b:+g}" for b in TE_BOUNDS] + ["least gap on its front"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in summary:
         cells = [f"`{r['controller']}`"] + [_best_cell(r[f"best_{b:g}"]) for b in TE_BOUNDS]
-        cells += [_best_cell(r["tuned"]), ", ".join(f"`{d}`" for d in r["dominated_by"]) or "-"]
+        dom = ", ".join(f"`{d}`" for d in r["dominated_by"]) or (
+            "-" if r["best_6"] or r["front"] else "no stable point"
+        )
+        cells += [_best_cell(r["tuned"]), dom]
         if has_optimum:
             cells += [_cell(r[f"optimum_gap_{b:g}"]) for b in TE_BOUNDS] + [_cell(r["optimum_gap_min"])]
         lines.append("| " + " | ".join(cells) + " |")
@@ -200,14 +206,23 @@ def _header(manifest: dict[str, Any], optimum) -> list[str]:
         cell = "; ".join(f"`{k}`: {', '.join(f'{v:g}' for v in vs)}" for k, vs in knobs.items()) or "tuned point only"
         md.append(f"| `{name}` | {cell} |")
     md.append("")
-    where = ", ".join(f"{f:g}" for f in optimum)
+    where, source = ", ".join(f"{f:g}" for f in optimum), _shown(manifest.get("optimum"))
     md.append(
-        f"Optimum (offline, not causal): {manifest.get('optimum')} at Omega = {where}; gap = error dB above the "
-        "optimum at equal TE.\n"
+        f"Optimum (offline, not causal): `{source}` at Omega = {where}; gap = error dB above the optimum at equal TE.\n"
         if optimum
-        else f"No optimum front found ({manifest.get('optimum')}): no gaps to it.\n"
+        else f"No optimum front found (`{source}`): no gaps to it.\n"
     )
     return md
+
+
+def _shown(path: str | None) -> str:
+    """A path inside the source tree relative to it (the committed reports do not name a checkout)."""
+    if path is None:
+        return "none"
+    try:
+        return str(Path(path).resolve().relative_to(DEFAULT_OPTIMUM.parents[2]))
+    except ValueError:
+        return str(path)
 
 
 def _jsonable(v: Any) -> Any:

@@ -149,32 +149,42 @@ def plan_sweep(
         raise ValueError(f"parameter(s) {sorted(both)} are both fixed and swept")
     points = expand_grid(grid)
     bench = QUICK if quick else STANDARD
-    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
-    seed_list = opt.check_seeds((1 if quick else bench.seeds) if seeds is None else seeds, "seeds")
-    base = _spec(bench.spec, episode)
+    freqs, seed_list, base = episode_grid(bench, frequencies, seeds, episode)
     tasks, entries = [], []
+    for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
+        tasks.append(ref)
+        entries.append(_entry(ref, ref, group="reference"))
+        for pt in points:
+            kw = fixed | pt
+            t = Task(
+                controller,
+                spec,
+                s,
+                kw,
+                plugins,
+                label=label_of(controller, kw, preset),
+                group="sweep",
+                preset=preset,
+            )
+            tasks.append(t)
+            entries.append(_entry(t, ref, point=pt))
+    specific = {"controller": controller, "controller_preset": preset, "grid": grid, "fixed": fixed}
+    return tasks, _manifest("sweep", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)
+
+
+def episode_grid(bench, frequencies: Any, seeds: Any, episode: dict[str, Any] | None):
+    """``(frequencies, seeds, base spec)`` of a plan: the given ones, checked, or the preset's."""
+    freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
+    seed_list = opt.check_seeds(bench.seeds if seeds is None else seeds, "seeds")
+    return freqs, seed_list, _spec(bench.spec, episode)
+
+
+def with_references(base: EpisodeSpec, freqs, seed_list, reference: str, plugins: tuple[str, ...]):
+    """``(spec, seed, reference task)`` for every frequency and seed, in that order."""
     for f in freqs:
         spec = base.with_(frequency=f)
         for s in seed_list:
-            ref = _ref_task(spec, s, reference, plugins)
-            tasks.append(ref)
-            entries.append(_entry(ref, ref, group="reference"))
-            for pt in points:
-                kw = fixed | pt
-                t = Task(
-                    controller,
-                    spec,
-                    s,
-                    kw,
-                    plugins,
-                    label=label_of(controller, kw, preset),
-                    group="sweep",
-                    preset=preset,
-                )
-                tasks.append(t)
-                entries.append(_entry(t, ref, point=pt))
-    specific = {"controller": controller, "controller_preset": preset, "grid": grid, "fixed": fixed}
-    return tasks, _manifest("sweep", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)
+            yield spec, s, _ref_task(spec, s, reference, plugins)
 
 
 def _manifest(kind, preset_name, reference, base, freqs, seeds, plugins, entries, specific) -> dict[str, Any]:
