@@ -75,7 +75,7 @@ def plan_claims_scan(
     manifest: dict[str, Any] = {}
     for b in scale_list:
         ep = dict(episode or {})
-        ep["params"] = dict(ep.get("params") or {}) | {"displacement_scale": b * 1e-6}
+        ep["params"] = dict(ep.get("params") or {}) | {"displacement_scale": b / 1e6}
         t, manifest = plan_run(controllers=[reference], frequencies=claims_mod.ALL, episode=ep, claims=True, **settings)
         tasks += t
         entries += [e | {"scale_um": b} for e in manifest["tasks"]]

@@ -30,7 +30,7 @@ def test_plan_runs_the_claim_tasks_at_each_scale():
     n_claim = len(claims_mod.claim_tasks_needed())
     assert len(at[10.0]) == n_claim + len(claims_mod.ALL)  # the claim runs and one reference per frequency
     t10 = next(t for t in tasks if t.key in at[10.0])
-    assert t10.config()["gear_params"]["displacement_scale"] == pytest.approx(1e-5)
+    assert t10.config()["gear_params"]["displacement_scale"] == 1e-5  # as typed: the same key as a run's
     assert manifest["kind"] == "claims-scan" and manifest["scales_um"] == [1.0, 10.0]
     # a user's other gear parameters stay
     _, m = cs.plan_claims_scan(scales="3", seeds=1, episode={"params": {"bearing": {"stiffness": 6e8}}})
@@ -58,7 +58,7 @@ def test_claims_scan_command_and_report_column(tmp_path, capsys):
     assert "gear-bench claims-scan --scales 1,10" in md and "Not reproduced at any scale" in md
     # the run at 10 um in the same folder reuses the scan's cache and judges the claims alike
     ep = json.dumps({"displacement_scale": 1e-5})
-    assert main(["run", "--controllers", "none", "--episode", f"params={ep}", *base]) in (0, 1)
+    assert main(["run", "--controllers", "none", "--claims", "--episode", f"params={ep}", *base]) in (0, 1)
     assert "0 episodes computed" in capsys.readouterr().err
     report = (out / "report.md").read_text()
     assert "reproduced at b_c =" in report
