@@ -6,9 +6,9 @@ plant by shooting (:mod:`gear_bench.optimum`), then applied in the real env for 
 400 mesh periods and scored with ``gear_env.metrics`` on the final window: the CSV holds those
 time-domain numbers. Two objectives:
 
-- ``first``: the benchmark's metric (``y1`` only) -> ``optimum_front_0.52.csv``;
+- ``first``: the benchmark's metric (``y1`` only) -> ``optimum_front_y1_only_0.52.csv``;
 - ``all``: both sensors pooled (what the adaptive filters and the env's reward minimise)
-  -> ``optimum_front_all_sensors_0.52.csv``.
+  -> ``optimum_front_0.52.csv`` (the reference ``gear-bench fronts`` draws).
 
 The force is ramped in over ``--ramp-periods`` mesh periods (as a converging controller
 would); the result of switching it on at once is in the JSON (for TE bounds >= +7 dB that
@@ -46,7 +46,7 @@ COLUMNS = [
     "force_peak_N",
     "harmonics",
 ]
-FILES = {"first": "optimum_front_0.52.csv", "all": "optimum_front_all_sensors_0.52.csv"}
+FILES = {"first": "optimum_front_y1_only_0.52.csv", "all": "optimum_front_0.52.csv"}
 
 
 def _front(plant, ref, bounds, objective):
