@@ -37,6 +37,18 @@ def claims_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return claims_mod.evaluate_claims(getter)
 
 
+# the reason for the 1.05 verdicts (measured by benchmarks/quasi_periodic_analysis.py; docs/quasi_periodic.md)
+QUASI_PERIODIC_NOTE = (
+    "At Omega = 1.05 the uncontrolled motion is a self-excited torus (sidebands at +-0.092 mesh orders "
+    "around the order-0.5 line, not locked to the mesh, born from the instability of the period-2 orbit) "
+    "whose dynamics change when it is acted upon: the identified path's phase at order 0.5 moves by 110 "
+    "degrees with the injection amplitude and by 116 degrees with the inner velocity feedback, and the notch "
+    "weights wind up while the output is clipped (`notch-fxlms` |w| 7.9 -> 242, `vsmfxlms` 44 -> 1093 in 400 "
+    "mesh periods). The feedforward assumption of FxLMS is false there, and every pure adaptive filter fails; "
+    "the filter around an inner velocity feedback works (see docs/quasi_periodic.md)."
+)
+
+
 def write_report(
     out: str | Path, progress: bool = True, figures: bool = True, fronts: Any = None, claims_scan: Any = None
 ) -> str:
@@ -72,6 +84,8 @@ def write_report(
             f"over its effort knob (`gear-bench fronts`, {fronts or out}); the others: its tuned point.\n"
         )
     md.append(summary_table(rows, headline=headline) + "\n")
+    if any(abs(float(f) - 1.05) < 1e-9 for f in manifest["frequencies"]):
+        md.append(QUASI_PERIODIC_NOTE + "\n")
     notes = _notes(rows, manifest)
     if notes:
         md.append("## Notes\n")
