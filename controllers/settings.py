@@ -131,7 +131,10 @@ class StepRuleSettings:
     """Step rule of the weight sets: ``"fixed"`` (``step_size``) or ``"versiera"`` (``alpha``, ``beta``, Eq. 15).
 
     ``notch_*`` values default to the broadband ones; ``momentum`` eta (Eq. 22), ``leakage``
-    lambda, ``normalised`` (NLMS), ``regularisation`` eps, ``max_weight`` (divergence guard).
+    lambda, ``normalised`` (NLMS), ``regularisation`` eps, ``max_weight`` (divergence guard),
+    ``anti_windup`` kappa in [0, 1]: the share of the filters' clipped excess taken out of their
+    weights per clipped sample (back-calculation, :func:`controllers.kernel.rules.anti_windup_update`;
+    0 is off, the old behaviour: the weights integrate the clipped part and wind up).
     """
 
     rule: str = "fixed"
@@ -147,6 +150,7 @@ class StepRuleSettings:
     leakage: float = 0.0
     regularisation: float = 1e-6
     max_weight: float = 1e9
+    anti_windup: float = 0.0
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -180,6 +184,7 @@ class StepRuleSettings:
         s(self, "leakage", check_number("leakage", self.leakage, 0.0, 1.0, hi_open=True))
         s(self, "regularisation", check_number("regularisation", self.regularisation, 0.0, 1e12, lo_open=True))
         s(self, "max_weight", check_number("max_weight", self.max_weight, 0.0, 1e300, lo_open=True))
+        s(self, "anti_windup", check_number("anti_windup", self.anti_windup, 0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -270,6 +275,7 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
     "leakage": ("step", "leakage"),
     "regularisation": ("step", "regularisation"),
     "max_weight": ("step", "max_weight"),
+    "anti_windup": ("step", "anti_windup"),
     "velocity_gain": ("feedback", "velocity_gain"),
     "displacement_gain": ("feedback", "displacement_gain"),
     "velocity_filter": ("feedback", "velocity_filter"),

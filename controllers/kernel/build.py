@@ -133,6 +133,7 @@ def kernel_config(
         float(step.regularisation if step else 1e-6),
         float(step.max_weight if step else 1e9),
         float(umax),
+        float(step.anti_windup if step else 0.0),
         broadband,
         notch,
         feedback,

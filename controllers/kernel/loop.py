@@ -29,7 +29,7 @@ from .references import (
     push_reference,
     unwrap_mesh_phase,
 )
-from .rules import broadband_update, notch_update
+from .rules import anti_windup_update, broadband_update, clipped_shares, notch_update
 
 __all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "run_updates"]
 
@@ -54,7 +54,8 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 
     ``out_j = clip(y_bj + y_nj + u_fb,j + v_j, +-umax) / umax``. The broadband / internal model
     sees as its output the clipped total minus the notch part (modelled harmonically) minus
-    the feedback (part of the identified plant).
+    the feedback (part of the identified plant). ``excess[j]`` gets the notch and broadband shares of
+    the clipped excess (see :func:`~controllers.kernel.rules.anti_windup_update`).
     """
     J, Ls = cfg.n_act, cfg.path_length
     osm = cfg.modelling.on
@@ -75,6 +76,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
             st.v.buf[j, pv] = vj
             st.v.buf[j, pv + Ls] = vj
             total += vj
+        clipped_shares(st, j, total, umax)
         if total > umax:
             total = umax
         elif total < -umax:
@@ -129,8 +131,10 @@ def controller_sample(cfg, st, ob, vnoise, it):
         diverged = True
     if diverged:
         stop_filters(st)
-    # inner feedback, modelling noise, force limit
+    # inner feedback, modelling noise, force limit; anti-windup
     _actuator_command(cfg, st, ob, vnoise, it, n)
+    if cfg.anti_windup > 0.0 and adapt and not diverged:  # the clipped part stops integrating
+        anti_windup_update(cfg, st)
     for k in range(cfg.n_err):
         v = float(ob[cfg.err_idx[k]])
         st.e_prev[k] = v if math.isfinite(v) else 0.0

@@ -117,6 +117,7 @@ class KernelConfig(NamedTuple):
     eps: float  # regularisation of the normalisations
     max_weight: float  # divergence guard
     umax: float  # force limit in force units
+    anti_windup: float  # kappa of the back-calculation anti-windup (0: off)
     broadband: BroadbandConfig
     notch: NotchConfig
     feedback: FeedbackConfig
@@ -158,6 +159,7 @@ class KernelState(NamedTuple):
     gv: np.ndarray  # (2 J orders,) scratch: notch gradient
     dv: np.ndarray  # (2 J orders,) scratch: notch direction
     out: np.ndarray  # (J,) the action of the sample, units of the force limit
+    excess: np.ndarray  # (J, 2) notch and broadband shares of the clipped excess of the sample (anti-windup)
     n: np.ndarray  # int64 (1,) samples since reset
     phase: np.ndarray  # (2,) unwrapped mesh phase Phi, last wrapped phase
     mu: np.ndarray  # (2,) last step sizes [broadband, notch]
@@ -200,6 +202,7 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
         np.zeros(2 * J * No),
         np.zeros(2 * J * No),
         np.zeros(J),
+        np.zeros((J, 2)),
         np.zeros(1, dtype=np.int64),
         np.zeros(2),
         np.zeros(2),

@@ -144,3 +144,73 @@ def notch_update(cfg, st, head):
                 wnew = momentum_step(w, dq, mu, keep, nc.momentum, st.wn_prev[j, o, c])
                 st.wn_prev[j, o, c] = w
                 st.wn[j, o, c] = wnew
+
+
+@nb.njit(**KERNEL)
+def clipped_shares(st, j, total, umax):
+    """The weight sets' shares of the excess of the unclipped command ``total`` (anti-windup).
+
+    ``d = sign(s) min(|s| - umax, p_n + p_b)`` with ``p_s = max(0, sign(s) y_s)`` how far set
+    ``s`` (notch ``y_n``, broadband ``y_b``) pushes into the limit; set ``s`` gets
+    ``d_s = d p_s / (p_n + p_b)``. Zero while ``|s| <= umax``.
+    """
+    st.excess[j, 0] = 0.0
+    st.excess[j, 1] = 0.0
+    over = abs(total) - umax
+    if over <= 0.0:
+        return
+    sgn = 1.0 if total > 0.0 else -1.0
+    pn = max(0.0, sgn * st.notch_out[j])
+    pb = max(0.0, sgn * st.out[j])
+    if pn + pb <= 0.0:
+        return
+    d = sgn * min(over, pn + pb)
+    st.excess[j, 0] = d * pn / (pn + pb)
+    st.excess[j, 1] = d * pb / (pn + pb)
+
+
+@nb.njit(**KERNEL)
+def anti_windup_update(cfg, st):
+    """Back-calculation anti-windup: the filters' clipped share is taken out of their weights.
+
+    With ``s_j`` the unclipped total command and ``y_fj = y_bj + y_nj`` the filters' output, the
+    filters' share of the excess is ``d_j = sign(s_j) min(|s_j| - umax, p_nj + p_bj)`` with
+    ``p_sj = max(0, sign(s_j) y_sj)`` (0 while ``|s_j| <= umax``; never more than the filters'
+    own push, so feedback or noise that saturates alone leaves the filters untouched). It is
+    shared between the weight sets that push into the limit, ``d_sj = d_j p_sj / (p_nj + p_bj)``
+    (:func:`clipped_shares`; a set pushing the other way is left alone, so the two sets cannot
+    wind up against each other), and each set ``s`` with regressor ``phi_sj`` (notch:
+    ``[sin(o Phi), cos(o Phi)]_o``, broadband: ``[x_r(n - t)]_rt``) takes it out by a projection::
+
+        w_sj <- w_sj - kappa d_sj phi_sj / (eps + |phi_sj|^2)      (w_prev too: momentum does not carry it)
+
+    which lowers the set's output at this regressor by ``kappa d_sj`` (``0 < kappa <= 1``;
+    ``kappa = 1``: back to the limit): the clipped part of the output stops integrating, as
+    back-calculation in a saturated PI controller. Acts only on samples that clip.
+    """
+    bc, nc = cfg.broadband, cfg.notch
+    px = st.x.head[0]
+    for j in range(cfg.n_act):
+        dn = st.excess[j, 0]
+        if nc.on and dn != 0.0:
+            pw = 0.0
+            for o in range(nc.n_orders):
+                pw += st.trig[o, 0] ** 2 + st.trig[o, 1] ** 2
+            g = cfg.anti_windup * dn / (cfg.eps + pw)
+            for o in range(nc.n_orders):
+                for c in range(2):
+                    dw = g * st.trig[o, c]
+                    st.wn[j, o, c] -= dw
+                    st.wn_prev[j, o, c] -= dw
+        db = st.excess[j, 1]
+        if bc.on and db != 0.0:
+            pw = 0.0
+            for r in range(bc.n_ref):
+                for t in range(bc.length):
+                    pw += st.x.buf[r, px + t] ** 2
+            g = cfg.anti_windup * db / (cfg.eps + pw)
+            for r in range(bc.n_ref):
+                for t in range(bc.length):
+                    dw = g * st.x.buf[r, px + t]
+                    st.wb[j, r, t] -= dw
+                    st.wb_prev[j, r, t] -= dw
