@@ -98,7 +98,7 @@ TWO_PI = 2.0 * math.pi
 DIVERGENCE_DISPLACEMENT = 5.0e-4  # m, bearing displacement or |Y|: far outside any bearing/mesh clearance
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _dead_zone(v, half):
     if v > half:
         return v - half
@@ -107,7 +107,7 @@ def _dead_zone(v, half):
     return 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _pair_stiffness(p, xi):
     """Per-pair stiffness at contact position ``xi`` (in base pitches from entry, 0..eps)."""
     if p[_smooth] == 0.0:
@@ -117,7 +117,7 @@ def _pair_stiffness(p, xi):
     return p[_kp] * (1.0 - a * u * u) / (1.0 - a / 3.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def geometric_transmission_error(x, off, p):
     """``y1 - y2 + rb1 th1 - rb2 th2`` of state ``x``: positions (``off = 0``, m) or velocities (8, m/s).
 
@@ -126,7 +126,7 @@ def geometric_transmission_error(x, off, p):
     return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def transmission_error_at(x, s, p):
     """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m) of ``x``.
 
@@ -268,7 +268,7 @@ def is_diverged(x, p):
     return abs(geometric_transmission_error(x, 0, p)) > lim
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
     """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store it in ``record[i]``
     (not when ``record`` has 0 rows), then check it: returns ``(step, diverged)``."""

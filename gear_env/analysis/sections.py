@@ -143,7 +143,7 @@ def te_history(system: GearSystem, x: np.ndarray, step: int, n_periods: int) -> 
 
 
 # -- compiled twin-trajectory kernel ------------------------------------------------------------
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _renormalise(x, xp, E, d0, diff):
     """Scaled elastic distance ``d = |E (xp - x)|``; moves ``xp`` back to distance ``d0``.
 
