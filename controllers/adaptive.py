@@ -132,7 +132,6 @@ class KernelController(Controller):
             self.orders = mesh_orders(ns.harmonics, ns.subharmonic_denominator)
         else:
             self.orders = np.asarray(ns.orders, dtype=np.float64)
-        self._Lw = settings.broadband.filter_length if self.broadband else 16
 
     def _configure_feedback(self, base, settings: ControllerSettings) -> None:
         """Collocated feedback: actuator j <- the displacement sensor of the same name."""

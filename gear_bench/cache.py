@@ -48,7 +48,7 @@ def short_message(exc: BaseException, limit: int = 300) -> str:
     return msg if len(msg) <= limit else msg[: limit - 3] + "..."
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
+def atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with open(tmp, "wb") as fh:
         fh.write(data)
@@ -64,8 +64,8 @@ def save_result(cache: Path, result: dict[str, Any], arrays: dict[str, np.ndarra
 
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
-        _atomic_write_bytes(cache / f"{key}.npz", buf.getvalue())
-    _atomic_write_bytes(cache / f"{key}.json", json.dumps(result, indent=1, sort_keys=True).encode())
+        atomic_write_bytes(cache / f"{key}.npz", buf.getvalue())
+    atomic_write_bytes(cache / f"{key}.json", json.dumps(result, indent=1, sort_keys=True).encode())
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+VERDICT_WORDS = {True: "reproduced", False: "not reproduced", None: "not evaluated"}  # a claim's verdict, in words
+
 __all__ = ["ClaimRun", "Claim", "CLAIM_RUNS", "CLAIMS", "THRESHOLDS", "claim_tasks_needed", "evaluate_claims"]
 
 

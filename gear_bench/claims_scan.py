@@ -34,7 +34,6 @@ __all__ += ["reproduced_at"]
 
 SCALES_UM: tuple[float, ...] = (1.0, 3.0, 5.0, 10.0, 20.0, 30.0, 100.0)
 MANIFEST = "claims_scan_manifest.json"
-_WORD = {True: "reproduced", False: "not reproduced", None: "not evaluated"}
 _MARK = {"reproduced": "**yes**", "not reproduced": "no", "not evaluated": "n/e"}
 
 
@@ -116,9 +115,10 @@ def write_scan_report(out: str | Path, progress: bool = True, figures: bool = Tr
         w.writerow(["claim", "scale_um", "verdict", "numbers"])
         for b in scales:
             for c in by_scale[b]:
-                w.writerow([c["id"], f"{b:g}", _WORD[c["verdict"]], c["numbers"]])
+                w.writerow([c["id"], f"{b:g}", claims_mod.VERDICT_WORDS[c["verdict"]], c["numbers"]])
     verdicts = {
-        c["id"]: {b: _WORD[r["verdict"]] for b in scales for r in by_scale[b] if r["id"] == c["id"]} for c in claims
+        c["id"]: {b: claims_mod.VERDICT_WORDS[r["verdict"]] for b in scales for r in by_scale[b] if r["id"] == c["id"]}
+        for c in claims
     }
     md = [
         "# The claims C1-C10 against the displacement scale b_c\n",

@@ -31,7 +31,9 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from . import claims as claims_mod
 from . import options as opt
+from .cache import atomic_write_bytes
 from .episodes import REFERENCE_CONTROLLER
 from .plan import plan_run, plan_sweep
 from .runner import BACKENDS, check_entry, run_tasks
@@ -394,16 +396,12 @@ def _print_claims(out: Path) -> None:
     rows = build_rows(out, manifest)
     print("\nclaims:")
     for c in claims_rows(rows):
-        v = {True: "reproduced", False: "NOT reproduced", None: "not evaluated"}[c["verdict"]]
+        v = claims_mod.VERDICT_WORDS[c["verdict"]].replace("not ", "NOT ")
         print(f"  {c['id']:<4} {v:<15} {c['numbers']}")
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
-    import os
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=str))
-    os.replace(tmp, path)
+    atomic_write_bytes(path, json.dumps(data, indent=1, default=str).encode())
 
 
 def _cmd_report(a: argparse.Namespace) -> int:

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from .episodes import QUICK, REFERENCE_CONTROLLER, STANDARD
+from .metrics import number
 from .plan import _entry, _manifest, episode_grid, with_references
 from .runner import Task, _preset, check_controllers, label_of, load_plugins
 
@@ -247,15 +248,8 @@ def load_optimum(path: str | Path | None) -> dict[float, list[dict[str, float]]]
         need = ("te_change_db", "error_change_db")
         if not rows or any(k not in rows[0] for k in need):
             raise ValueError(f"optimum file {str(p)!r} needs the columns {list(need)} and at least one row")
-        out[f] = [{k: _num(v) for k, v in r.items()} for r in rows]
+        out[f] = [{k: number(v) for k, v in r.items()} for r in rows]
     return out
-
-
-def _num(v: Any) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def optimum_at(rows: Sequence[dict[str, float]], te: float) -> float:

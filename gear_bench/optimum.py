@@ -201,10 +201,6 @@ def _ac_ms(y: np.ndarray) -> float:
     return float(np.mean((y - y.mean()) ** 2))
 
 
-def _ac_ms_grad(y: np.ndarray, dy: np.ndarray) -> np.ndarray:
-    return 2.0 * (y - y.mean()) @ dy / y.shape[0]
-
-
 @dataclass
 class OptimumPoint:
     """One point of the optimum's front (shooting values; the time-domain check adds its own)."""

@@ -23,10 +23,6 @@ from .tables import aggregate, build_rows, load_manifest, load_rows, number, sum
 __all__ = ["build_rows", "aggregate", "write_report", "summary_table", "load_manifest", "load_rows", "claims_rows"]
 
 
-def _verdict(v: bool | None) -> str:
-    return {True: "reproduced", False: "not reproduced", None: "not evaluated"}[v]
-
-
 def claims_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     agg = aggregate(rows, by="claim_run")
 
@@ -108,7 +104,8 @@ def write_report(
     for c in claims_rows(rows):
         md.append(
             f"| **{c['id']}** {c['text']} | {c['figure']} | {c['criterion']} | {c['numbers']} | "
-            f"**{_verdict(c['verdict'])}** |" + (f" {scan.get(c['id'], 'not scanned')} |" if scan is not None else "")
+            f"**{claims_mod.VERDICT_WORDS[c['verdict']]}** |"
+            + (f" {scan.get(c['id'], 'not scanned')} |" if scan is not None else "")
         )
     if scan is not None:
         where = Path(claims_scan or out) / "claims_scan.md"

@@ -16,7 +16,18 @@ from gymnasium import spaces
 
 from .config import ACTUATOR_NAMES, SENSOR_NAMES, EnvConfig, check_number
 from .dynamics import FORCE_NAMES, N_STATE, SENSOR_CODES, SENSOR_TIME_POWER, GearSystem
-from .plant import CLOCK_DIVERGED, CLOCK_SAMPLE, CLOCK_STEP, OBS_BOUND, PlantState, plant_measure, plant_step
+from .plant import (
+    CLOCK_DIVERGED,
+    CLOCK_SAMPLE,
+    CLOCK_STEP,
+    OBS_BOUND,
+    PlantState,
+    plant_measure,
+    plant_step,
+    step_reward,
+)
+
+_step_reward = step_reward.py_func  # the one reward formula, as plain Python here (no dispatch per step)
 
 __all__ = ["GearVibrationEnv", "EnvConfig", "ACTUATOR_NAMES", "SENSOR_NAMES", "starting_state", "PlantState"]
 
@@ -376,10 +387,7 @@ class GearVibrationEnv(gym.Env):
         if self.sensor_noise > 0.0:
             plant.noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=plant.noise.shape[0])
         div, mse, effort = plant_step(plant, a)
-        w_e, w_u = self.reward_weights
-        reward = -(OBS_BOUND**2) * w_e if div else -w_e * mse
-        if w_u:
-            reward -= w_u * effort
+        reward = _step_reward(div, mse, effort, *self.reward_weights)
         if self.render_mode is not None:
             self._history.append(plant.obs[: len(self.sensors)].copy())
             del self._history[:-400]

@@ -30,13 +30,35 @@ import numpy as np
 
 from .dynamics import N_STATE, measure, sample_step, transmission_error_at
 
-__all__ = ["PlantState", "OBS_BOUND", "plant_step", "plant_observe", "CLOCK_STEP", "CLOCK_SAMPLE", "CLOCK_DIVERGED"]
+__all__ = [
+    "PlantState",
+    "OBS_BOUND",
+    "plant_step",
+    "step_reward",
+    "plant_observe",
+    "CLOCK_STEP",
+    "CLOCK_SAMPLE",
+    "CLOCK_DIVERGED",
+]
 
 OBS_BOUND = 1000.0  # bound of the dimensionless sensor part of the observation (clipped)
 # entries of PlantState.clock
 CLOCK_STEP = 0  # global RK4 step counter (gives the mesh phase)
 CLOCK_SAMPLE = 1  # control samples since reset
 CLOCK_DIVERGED = 2  # 1 once the response left the physical range
+
+
+@nb.njit(cache=True)
+def step_reward(diverged, mse, effort, w_e, w_u):
+    """The reward of one step: ``-w_e mean_k(e_k^2) - w_u mean_j(a_j^2)``; ``-w_e OBS_BOUND^2`` on divergence.
+
+    The one definition: the batched env calls it compiled, ``GearVibrationEnv.step`` as plain
+    Python (``step_reward.py_func``, no dispatch cost; the same float64 arithmetic).
+    """
+    reward = -(OBS_BOUND**2) * w_e if diverged else -w_e * mse
+    if w_u:
+        reward -= w_u * effort
+    return reward
 
 
 class PlantState(NamedTuple):

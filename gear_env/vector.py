@@ -51,7 +51,7 @@ from gymnasium.vector.utils import batch_space
 from . import MAX_EPISODE_STEPS
 from .config import EnvConfig
 from .env import GearVibrationEnv
-from .plant import CLOCK_DIVERGED, CLOCK_STEP, OBS_BOUND, PlantState, plant_step
+from .plant import CLOCK_DIVERGED, CLOCK_STEP, PlantState, plant_step, step_reward
 
 __all__ = ["GearVibrationVectorEnv"]
 
@@ -114,12 +114,7 @@ def _step_row(b, i, actions):
         b.work[i],
     )
     div, mse, effort = plant_step(plant, actions[i])
-    w_e = b.weights[0]
-    w_u = b.weights[1]
-    reward = -(OBS_BOUND**2) * w_e if div else -w_e * mse
-    if w_u:
-        reward -= w_u * effort
-    b.rewards[i] = reward
+    b.rewards[i] = step_reward(div, mse, effort, b.weights[0], b.weights[1])
     b.elapsed[i] += 1
     st[i, _TERMINATED] = div
     st[i, _TRUNCATED] = b.limit > 0 and b.elapsed[i] >= b.limit

@@ -45,6 +45,7 @@ import numpy as np
 
 from gear_env.config import EnvConfig
 
+from ..identification.path import json_default
 from .checkpoints import (
     Clock,
     ResumeError,
@@ -245,7 +246,7 @@ def _write_final(run: Run, model, clock: Clock) -> tuple[Path, dict[str, Any]]:
         },
         "reward": "r = reward_scale * (-mean_k(e_k^2) - effort_weight * mean_j(a_j^2)), clipped at -reward_clip",
     }
-    (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=_json_default))
+    (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=json_default))
     return final, meta
 
 
@@ -270,7 +271,7 @@ def _final_evaluation(run: Run, final: Path, meta: dict[str, Any]) -> None:
         "last 2000 of 8000 samples, seed 0, via controllers.run_episode",
         "results": results,
     }
-    (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=_json_default))
+    (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=json_default))
 
 
 def train(args: argparse.Namespace) -> Path:
@@ -299,14 +300,6 @@ def train(args: argparse.Namespace) -> Path:
         _final_evaluation(run, final, meta)
     print(f"final model: {final} ({model.num_timesteps} steps, {clock.wall():.0f} s)", file=sys.stderr)
     return final
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, float) and math.isnan(o):
-        return None
-    raise TypeError(type(o).__name__)
 
 
 # -- command line --------------------------------------------------------------------------------
