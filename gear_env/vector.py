@@ -40,7 +40,6 @@ vector_throughput.py`` measures all of it against ``SyncVectorEnv``.
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import numba as nb
@@ -50,7 +49,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import MAX_EPISODE_STEPS
 from .config import EnvConfig
-from .env import GearVibrationEnv
+from .env import GearVibrationEnv, _real_array
 from .plant import CLOCK_DIVERGED, CLOCK_STEP, PlantState, plant_step, step_reward
 
 __all__ = ["GearVibrationVectorEnv"]
@@ -295,11 +294,8 @@ class GearVibrationVectorEnv(VectorEnv):
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         b = self._b
-        a = np.ascontiguousarray(actions, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
-        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
-            raise ValueError("actions contain NaN or inf; the state is unchanged")
+        # the single env's checks (TypeError for non-real values, ValueError for shape / NaN / inf)
+        a = np.ascontiguousarray(_real_array("actions", actions, self.action_space.shape, bound=1.0))
         if self.config.sensor_noise > 0.0:
             self._draw_noise()
         args = (*b.plant[:9], *b[1:], a) if self.parallel else (b, a)

@@ -155,3 +155,24 @@ def test_sb3_adapter_equals_dummy_vec_env():
         assert dones >= 6
         assert fast.get_attr("sensor_noise") == [settings["sensor_noise"]] * 3
         assert fast.env_is_wrapped(gym.Wrapper) == [False] * 3
+
+
+@pytest.mark.parametrize(
+    ("bad", "error"),
+    [
+        (np.array([[True, False], [True, True]]), TypeError),
+        ([[0.1, 0.2], [0.3]], TypeError),
+        ("x", TypeError),
+        (np.zeros((2, 2), dtype=complex), TypeError),
+        (np.full((2, 2), np.nan), ValueError),
+        (np.zeros((2, 3)), ValueError),
+    ],
+)
+def test_batched_step_refuses_what_the_single_env_refuses(bad, error):
+    envs = gym.make_vec("GearVibration-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    before = np.array([e.state.copy() for e in envs.unwrapped.envs])
+    with pytest.raises(error):
+        envs.step(bad)
+    assert np.array_equal(before, np.array([e.state for e in envs.unwrapped.envs]))
+    envs.close()
