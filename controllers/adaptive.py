@@ -28,7 +28,7 @@ import numpy as np
 
 from .base import Controller
 from .evaluation import EpisodeRecord
-from .kernel import closed_loop, new_state, run_updates
+from .kernel import closed_loop, new_state, replay
 from .kernel.build import kernel_config, notch_config
 from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path, resolve_cache_dir
 from .settings import ControllerSettings, check_integer
@@ -250,6 +250,11 @@ class KernelController(Controller):
         self._vrng = np.random.default_rng(self.settings.modelling.seed if self.online_modelling else 0)
         self._vblock = np.zeros((0, self._J))
         self._vpos = 0
+        # predict's one-sample buffers, allocated here rather than on every sample
+        base = self.env_unwrapped
+        self._obs_row = np.zeros((1, len(base.sensors) + 2 * base.harmonics), dtype=np.float32)
+        self._act_row = np.empty((1, self._J))
+        self._no_noise = np.zeros((0, self._J))
 
     @property
     def _sh(self) -> np.ndarray:
@@ -261,7 +266,7 @@ class KernelController(Controller):
     def _noise_rows(self, n: int) -> np.ndarray:
         """The next ``n`` auxiliary-noise rows (force units), without consuming them."""
         if not self.online_modelling:
-            return np.zeros((0, self._J))
+            return self._no_noise
         while self._vblock.shape[0] - self._vpos < n:
             sig = self.modelling_noise_rms / self.force_unit
             new = sig * self._vrng.standard_normal((self._NOISE_BLOCK, self._J))
@@ -277,13 +282,15 @@ class KernelController(Controller):
         self.diverged = False
 
     def _predict(self, observation: np.ndarray) -> np.ndarray:
-        n_obs = len(self.env_unwrapped.sensors) + 2 * self.env_unwrapped.harmonics
-        if observation.shape[0] != n_obs:
-            raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives {n_obs}")
         self._ensure_path()
+        row = self._obs_row
+        if observation.shape[0] != row.shape[1]:
+            raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives {row.shape[1]}")
         # the env's observations are float32: use the float32 specialisation, the one the compiled
         # closed loop runs, so both paths give bit-identical results
-        act = run_updates(observation.astype(np.float32)[None, :], self._cfg, self._state, self._noise_rows(1))
+        row[0] = observation
+        replay(self._cfg, self._state, row, self._noise_rows(1), self._act_row)
+        act = self._act_row.copy()
         self._vpos += int(self.online_modelling)
         self.diverged = bool(self._state.diverged[0])
         if self.diverged:

@@ -199,6 +199,7 @@ def run_samples(
 _NO_OBS = np.zeros((0, 1), dtype=np.float32)
 _NO_ROWS = np.zeros((0, 1))
 _NO_STATES = np.zeros((0, 16))
+_NO_PHASES = np.zeros(0)
 _DUMMY_PLANT: list[PlantState] = []
 
 
@@ -226,7 +227,7 @@ def replay(cfg, st, obs_seq, vnoise, actions):
             _NO_ROWS,
             vnoise,
             _NO_STATES,
-            np.zeros(0),
+            _NO_PHASES,
             _NO_ROWS,
             _NO_ROWS,
         )
