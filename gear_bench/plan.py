@@ -90,30 +90,25 @@ def plan_run(
     for name in overrides:
         if name not in names:
             raise ValueError(f"--set names controller {name!r}, which is not in this run: {names}")
-    freqs = parse_frequencies(preset.frequencies if frequencies is None else frequencies)
-    seed_list = opt.check_seeds(preset.seeds if seeds is None else seeds, "seeds")
-    base = _spec(preset.spec, episode)
+    freqs, seed_list, base = episode_grid(preset, frequencies, seeds, episode)
     tasks: list[Task] = []
     entries: list[dict[str, Any]] = []
-    for f in freqs:
-        spec = base.with_(frequency=f)
-        for s in seed_list:
-            ref = _ref_task(spec, s, reference, plugins)
-            if reference not in names:
-                tasks.append(ref)
-                entries.append(_entry(ref, ref, group="reference"))
-            for name in names:
-                kw = overrides.get(name, {})
-                t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="standard")
+    for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
+        if reference not in names:
+            tasks.append(ref)
+            entries.append(_entry(ref, ref, group="reference"))
+        for name in names:
+            kw = overrides.get(name, {})
+            t = Task(name, spec, s, kw, plugins, label=label_of(name, kw, "standard"), group="standard")
+            tasks.append(t)
+            entries.append(_entry(t, ref))
+        if claims:
+            for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
+                if cf != spec.frequency or cname not in registered:
+                    continue
+                t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
                 tasks.append(t)
-                entries.append(_entry(t, ref))
-            if claims:
-                for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
-                    if cf != f or cname not in registered:
-                        continue
-                    t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
-                    tasks.append(t)
-                    entries.append(_entry(t, ref, claim_run=run_name))
+                entries.append(_entry(t, ref, claim_run=run_name))
     specific = {"controllers": names, "not_registered": not_registered}
     return tasks, _manifest("run", preset.name, reference, base, freqs, seed_list, plugins, entries, specific)
 

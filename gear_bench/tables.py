@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from .cache import check_entry
 from .metrics import compare, number
-from .runner import load_result
 
 __all__ = ["SUMMARY_COLUMNS", "load_manifest", "load_rows", "build_rows", "aggregate", "summary_table", "write_tables"]
 
@@ -93,7 +93,7 @@ def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
 
     def get(key: str) -> dict[str, Any] | None:
         if key not in loaded:
-            loaded[key] = load_result(cache, key) or _load_failed(cache, key)
+            loaded[key] = check_entry(cache, key).result  # checked, of any status (failed ones too)
         return loaded[key]
 
     rows = []
@@ -132,15 +132,6 @@ def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
                 row["message"] = (row["message"] + "; " if row["message"] else "") + "reference run missing"
         rows.append(row)
     return rows
-
-
-def _load_failed(cache: Path, key: str) -> dict[str, Any] | None:
-    try:
-        with open(cache / f"{key}.json") as fh:
-            res = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    return res if isinstance(res, dict) and res.get("key") == key else None
 
 
 def aggregate(rows: list[dict[str, Any]], by: str = "label") -> dict[tuple[str, float], dict[str, Any]]:
