@@ -10,6 +10,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..kernel.build import order_denominator
+
 __all__ = ["least_squares_fir", "choose_length", "harmonic_matrix"]
 
 
@@ -61,10 +63,7 @@ def _residue_classes(orders: np.ndarray) -> list[list[int]]:
 
 def _common_period(orders: np.ndarray, samples_per_mesh: int) -> int:
     """Samples of the common period of all orders: orders ``m / M`` -> ``M N``."""
-    for M in range(1, 65):
-        if np.all(np.abs(orders * M - np.round(orders * M)) < 1e-9):
-            return M * samples_per_mesh
-    return samples_per_mesh
+    return (order_denominator(orders) or 1) * samples_per_mesh
 
 
 def _rounds(orders: np.ndarray, design: str) -> list[list[tuple[int, list[int]]]]:

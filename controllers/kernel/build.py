@@ -7,19 +7,27 @@ import numpy as np
 from . import records as kr
 from .records import BroadbandConfig, FeedbackConfig, KernelConfig, ModellingConfig, NotchConfig, StepRule
 
-__all__ = ["order_multiples", "notch_config", "kernel_config"]
+__all__ = ["order_denominator", "order_multiples", "notch_config", "kernel_config"]
 
 _I64 = np.int64
+
+
+def order_denominator(orders: np.ndarray) -> int | None:
+    """The smallest ``M <= 64`` with every order a whole multiple of ``1 / M``, else None."""
+    orders = np.asarray(orders, dtype=np.float64)
+    for M in range(1, 65):
+        if np.all(np.abs(orders * M - np.round(orders * M)) < 1e-9):
+            return M
+    return None
 
 
 def order_multiples(orders: np.ndarray) -> tuple[bool, float, np.ndarray]:
     """``(True, b, m)`` when ``orders = m b`` for integers ``m <= 256`` (``b = 1 / M``), else ``(False, 1, 0)``."""
     orders = np.asarray(orders, dtype=np.float64)
-    if orders.size == 0:
-        return False, 1.0, np.zeros(0, dtype=_I64)
-    for M in range(1, 65):
+    M = order_denominator(orders) if orders.size else None
+    if M is not None:
         m = np.round(orders * M)
-        if np.all(np.abs(orders * M - m) < 1e-9) and m.max() <= 256 and m.min() >= 1:
+        if m.max() <= 256 and m.min() >= 1:
             return True, 1.0 / M, m.astype(_I64)
     return False, 1.0, np.zeros(orders.size, dtype=_I64)
 
