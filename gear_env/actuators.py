@@ -52,6 +52,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .jit import CALLEE
+
 __all__ = [
     "PIEZO_ACTUATOR",
     "STACK_CAPACITANCE",
@@ -83,7 +85,7 @@ def actuator_model(config) -> np.ndarray:
     return np.array([config.actuator_bandwidth, config.actuator_order, config.actuator_slew_rate], dtype=np.float64)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def actuator_force(state, j, target, ts, model):
     """Advance actuator ``j`` by one sample of ``ts`` s towards the command ``target`` (N); returns its force.
 

@@ -59,6 +59,7 @@ import numba as nb
 import numpy as np
 
 from .grid import phase_grid
+from .jit import CALLEE
 from .params import KERNEL_LAYOUT, GearParams
 
 __all__ = [
@@ -115,7 +116,7 @@ TWO_PI = 2.0 * math.pi
 DIVERGENCE_DISPLACEMENT = 5.0e-4  # m, bearing displacement or |Y|: far outside any bearing/mesh clearance
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def _dead_zone(v, half):
     if v > half:
         return v - half
@@ -124,7 +125,7 @@ def _dead_zone(v, half):
     return 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def _pair_stiffness(p, xi, k):
     """Stiffness of a pair of mid-path stiffness ``k`` at contact position ``xi`` (base pitches, 0..eps)."""
     if p[_smooth] == 0.0:
@@ -134,11 +135,12 @@ def _pair_stiffness(p, xi, k):
     return k * (1.0 - a * u * u) / (1.0 - a / 3.0)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def geometric_transmission_error(x, off, p):
     """``y1 - y2 + rb1 th1 - rb2 th2`` of state ``x``: positions (``off = 0``, m) or velocities (8, m/s).
 
-    The one place the mesh coordinate is written; everything else calls this function.
+    The one place the mesh coordinate is written; everything else calls this function. Inlined
+    into its compiled callers (called with the literals 0 and 8, it would otherwise compile twice).
     """
     return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
 
@@ -239,7 +241,7 @@ def remove_rigid_rotation(x, p):
         x[off + 7] -= rho * r
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def crack_factors(p, period):
     """Stiffnesses ``kp1, kp2`` of the pairs in mesh period ``period`` (into ``p``; with a crack only).
 
@@ -256,7 +258,7 @@ def crack_factors(p, period):
         p[_kp2] = k * (1.0 - d) if (period - 1) % z == tooth else k
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def rk4_step(x, s0, s1, h, u, p, k1, k2, k3, k4, tmp):
     """One RK4 step of ``h`` seconds in place, from mesh phase ``s0`` to ``s1`` (no switch inside).
 
@@ -278,7 +280,7 @@ def rk4_step(x, s0, s1, h, u, p, k1, k2, k3, k4, tmp):
         x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def advance(x, step, n_steps, u, p, grid, work):
     """Advance ``x`` in place by ``n_steps`` RK4 steps from global step ``step``.
 
@@ -312,7 +314,7 @@ def is_diverged(x, p):
     return abs(geometric_transmission_error(x, 0, p)) > lim
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
     """Advance ``x`` by ``n_steps`` RK4 steps, remove the rigid rotation, store it in ``record[i]``
     (not when ``record`` has 0 rows), then check it: returns ``(step, diverged)``."""

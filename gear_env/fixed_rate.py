@@ -19,6 +19,7 @@ import numba as nb
 import numpy as np
 
 from .dynamics import P, crack_factors, rk4_step
+from .jit import CALLEE
 
 __all__ = ["switch_phases", "advance_fixed", "PHASE_TOL"]
 
@@ -36,7 +37,7 @@ def switch_phases(p: np.ndarray) -> np.ndarray:
     return np.array(sorted(s for s in sw if 0.0 < s < 1.0) + [1.0])
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def advance_fixed(x, period, frac, dphase, substeps, u, p, switches, work):
     """Advance ``x`` in place by ``dphase`` mesh periods from phase ``period + frac``.
 

@@ -10,6 +10,7 @@ import numba as nb
 import numpy as np
 
 from .dynamics import P, advance, crack_factors, is_diverged, remove_rigid_rotation, rhs, transmission_error_at
+from .jit import CALLEE
 
 __all__ = ["SENSOR_CODES", "SENSOR_TIME_POWER", "measure", "sample_step"]
 
@@ -35,7 +36,7 @@ _crack = P.crack
 _POS_INDEX = np.array([1, 2, 4, 5], dtype=np.int64)  # x1, y1, x2, y2 in the state
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def measure(x, s, u, p, codes, zero, work, out):
     """Sensor values (SI) of state ``x`` at mesh phase ``s`` under forces ``u`` into ``out``.
 
@@ -60,7 +61,7 @@ def measure(x, s, u, p, codes, zero, work, out):
             out[i] = transmission_error_at(x, s, p) - zero[4]
 
 
-@nb.njit(cache=True)
+@nb.njit(**CALLEE)
 def sample_step(x, step, substeps, u, p, grid, codes, zero, work, sensors):
     """One control sample: advance, remove the rigid rotation, measure, check.
 

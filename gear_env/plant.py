@@ -43,6 +43,7 @@ from .actuators import actuator_force
 from .dynamics import N_STATE, GearSystem, P, crack_factors, is_diverged, remove_rigid_rotation, transmission_error_at
 from .fixed_rate import advance_fixed
 from .instruments import measure, sample_step
+from .jit import CALLEE
 from .params import KERNEL_LAYOUT
 from .schedule import set_operating_point, table_value
 
@@ -179,7 +180,7 @@ class PlantState(NamedTuple):
         )
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def sample_time(plant):
     """Duration (s) of the sample about to be taken: ``1 / rate``, or ``T_mesh / samples_per_mesh``."""
     if plant.rate > 0.0:
@@ -187,13 +188,13 @@ def sample_time(plant):
     return plant.p[_Tmesh] / ((plant.grid.shape[0] - 1) // plant.substeps)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def mesh_phase(plant):
     """Mesh phase (mesh periods, 0..1) of the current sample instant."""
     return plant.timing[TIME_PHASE]
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def apply_schedule(plant):
     """Evaluate the schedule at the current episode time and write it into ``plant.p`` / ``plant.zero``."""
     t = plant.timing[TIME_S] if plant.sched_seconds else plant.timing[TIME_PERIODS]
@@ -204,7 +205,7 @@ def apply_schedule(plant):
     set_operating_point(plant.p0, plant.sched_now, plant.sched_n, plant.p, plant.zero)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def _apply_action(plant, action, ts):
     """Clip, delay and apply ``action`` as bearing forces over a sample of ``ts`` s; returns the effort
     ``mean_j (u_j / force_limit)^2``.
@@ -240,7 +241,7 @@ def _apply_action(plant, action, ts):
     return effort / J
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def plant_observe(plant, diverged):
     """Observation and transmission error of the current sample from ``plant.sensors``.
 
@@ -276,7 +277,7 @@ def plant_observe(plant, diverged):
     return mse
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def plant_measure(plant):
     """Measure the current state (no forces, no step) and fill the observation: ``reset``'s first sample."""
     for c in range(4):
@@ -285,7 +286,9 @@ def plant_measure(plant):
         crack_factors(plant.p, plant.clock[CLOCK_PERIOD])
     s = mesh_phase(plant)
     measure(plant.x, s, plant.u4, plant.p, plant.codes, plant.zero, plant.work, plant.sensors)
-    plant_observe(plant, False)
+    # the divergence flag as a run-time value (after a restart it is 0): a literal False would
+    # compile plant_observe a second time, for the type Literal[bool](False)
+    plant_observe(plant, plant.clock[CLOCK_DIVERGED] != 0)
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -314,7 +317,7 @@ def plant_restart(plant, step):
     plant_measure(plant)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def _fixed_rate_sample(plant, dphase):
     """One sample of ``dphase`` mesh periods at the fixed rate (:mod:`gear_env.fixed_rate`): advance, measure, check."""
     p = plant.p

@@ -33,6 +33,7 @@ import numba as nb
 import numpy as np
 
 from .dynamics import P
+from .jit import CALLEE
 
 __all__ = [
     "SCHEDULE_NAMES",
@@ -141,7 +142,7 @@ def schedule_tables(schedule: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return times, values, counts
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**CALLEE)
 def table_value(times, values, n, t):
     """Piecewise-linear value at ``t`` of the first ``n`` points of ``times``/``values`` (constant outside)."""
     if t <= times[0]:
