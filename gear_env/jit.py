@@ -11,5 +11,7 @@ from __future__ import annotations
 
 __all__ = ["KERNEL", "CALLEE"]
 
-KERNEL = {"cache": True, "_nrt": False}  # no NRT: the plant kernels allocate nothing
+# ``_nrt=False`` (numba's switch for its reference-counting runtime, underscored but long-standing):
+# these kernels allocate nothing, so no reference counting is emitted for the arrays they touch.
+KERNEL = {"cache": True, "_nrt": False}
 CALLEE = {**KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
