@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import STATUS_OK
+from ..metrics import amplitude_spectrum
 from ..params import GearParams
 from .sections import (
     PERIOD_MAX,
@@ -29,7 +30,6 @@ from .sections import (
     resolve_burn_in,
     scaled_transmission_error,
 )
-from .spectra import amplitude_spectrum
 
 __all__ = ["BifurcationResult", "bifurcation_sweep", "parse_omega_range"]
 
@@ -94,7 +94,7 @@ def _sweep_chunk(
             y = scaled_transmission_error(system, rec)
             z = elastic_coordinates(rec[SAMPLES_PER_MESH - 1 :: SAMPLES_PER_MESH], system.params, system.p)
             te[i] = z[:, 0]
-            amp[i] = amplitude_spectrum(y)
+            amp[i] = amplitude_spectrum(y, SAMPLES_PER_MESH)[1]
             pts[i] = count_distinct(z, POINT_TOL, cap=PERIOD_MAX)
             per[i] = detect_period(z) or 0
         if queue is not None:

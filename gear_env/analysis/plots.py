@@ -11,10 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from ..metrics import amplitude_spectrum
 from .bifurcation import BifurcationResult
 from .classifier import Classification
 from .sections import te_history
-from .spectra import amplitude_spectrum, sequence_spectrum
+from .spectra import sequence_spectrum
 
 __all__ = ["plot_state", "plot_bifurcation", "plot_waterfall"]
 
@@ -37,8 +38,7 @@ def plot_state(res: Classification, data: dict[str, Any], path: str | Path) -> N
     n_show = 30 * system.samples_per_mesh
     ax[0, 0].plot(t[-n_show:] - t[-n_show], y[-n_show:], lw=0.8)
     ax[0, 0].set(xlabel="time (mesh periods)", ylabel="dynamic TE $Y/\\delta_{st}$", title="time history")
-    amp = amplitude_spectrum(y)
-    f = np.fft.rfftfreq(len(y), d=1.0 / system.samples_per_mesh)
+    f, amp = amplitude_spectrum(y, system.samples_per_mesh)
     keep = f <= 4.0
     ax[0, 1].semilogy(f[keep], np.maximum(amp[keep], 1e-8), lw=0.8)
     ax[0, 1].set(xlabel="frequency / mesh frequency", ylabel="TE amplitude", title="TE spectrum", ylim=(1e-6, None))

@@ -1,9 +1,9 @@
 """Spectra of sampled sequences and the 0-1 test for chaos (Gottwald and Melbourne).
 
 :func:`sequence_spectrum` is the power spectrum of a Poincare sequence (one value per mesh
-period) used by the classifier; :func:`amplitude_spectrum` the amplitude spectrum of a TE
-time history (20 samples per mesh period) used by the sweeps and figures. Both use a Hann
-window on the mean-removed signal.
+period) used by the classifier (Hann window, mean removed). The amplitude spectrum of a TE
+time history, used by the sweeps and figures, is the project's one
+:func:`gear_env.metrics.amplitude_spectrum`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from .sections import POINT_TOL
 __all__ = [
     "RATIONAL_Q",
     "sequence_spectrum",
-    "amplitude_spectrum",
     "spectral_peaks",
     "line_fraction",
     "rational_distance",
@@ -36,12 +35,6 @@ def sequence_spectrum(seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     w = np.hanning(len(seq))
     spec = np.abs(np.fft.rfft((seq - seq.mean()) * w)) ** 2
     return np.fft.rfftfreq(len(seq)), spec
-
-
-def amplitude_spectrum(y: np.ndarray) -> np.ndarray:
-    """One-sided amplitude spectrum (mean removed, Hann window, amplitude-corrected) of ``y``."""
-    w = np.hanning(len(y))
-    return np.abs(np.fft.rfft((y - y.mean()) * w)) * 2.0 / w.sum()
 
 
 def spectral_peaks(power: np.ndarray, n: int, guard: int = 3) -> list[int]:
