@@ -231,6 +231,16 @@ def _pick(cli: Any, cfg: dict[str, Any], key: str, default: Any = None) -> Any:
     return cli if cli is not None else cfg.get(key, default)
 
 
+def _quick(a: argparse.Namespace, cfg: dict[str, Any]) -> bool:
+    """``--quick`` on the command line, else the config file's ``quick``."""
+    return bool(a.quick or cfg.get("quick", False))
+
+
+def _out(a: argparse.Namespace, cfg: dict[str, Any], default: str) -> Path:
+    """The output folder: ``--out`` when given, else the config file's ``out``, else ``default``."""
+    return Path(a.out if a.out != default else cfg.get("out", a.out))
+
+
 def _common(a: argparse.Namespace, cfg: dict[str, Any]) -> dict[str, Any]:
     """The settings shared by run and sweep: flags win over the config file."""
     seeds = opt.check_seeds(a.seeds, "--seeds") if a.seeds is not None else cfg.get("seeds")
@@ -247,7 +257,7 @@ def _cmd_run(a: argparse.Namespace) -> int:
     from .report import write_report
 
     cfg = opt.read_config(a.config, opt.RUN_KEYS)
-    quick = a.quick or cfg.get("quick", False)
+    quick = _quick(a, cfg)
     cfg_ctl = cfg.get("controllers")
     overrides: dict[str, dict[str, Any]] = {}
     if isinstance(cfg_ctl, dict):  # controllers: {fxlms: {step_size: 1e-3}, none: {}}
@@ -256,7 +266,7 @@ def _cmd_run(a: argparse.Namespace) -> int:
     for name, kw in opt.overrides_from_cli(a.set).items():  # --set overrides single keys of the file's
         overrides[name] = overrides.get(name, {}) | kw
     controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers is not None else cfg_ctl
-    out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
+    out = _out(a, cfg, DEFAULT_OUT)
     claims = a.claims if a.claims is not None else cfg.get("claims", not quick)
     tasks, manifest = plan_run(
         quick=quick, controllers=controllers, overrides=overrides, claims=claims, **_common(a, cfg)
@@ -277,14 +287,14 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
     grid = grid or cfg.get("grid") or dict(PAPER_GRID)
     controller = a.controller or cfg.get("controller", "fxlms")
     fixed = dict(cfg.get("fixed") or {}) | opt.kv_from_cli(a.set, "--set")
-    out = Path(a.out if a.out != DEFAULT_SWEEP_OUT else cfg.get("out", a.out))
+    out = _out(a, cfg, DEFAULT_SWEEP_OUT)
     preset = cfg.get("preset") if a.preset is None else opt.SWEEP_KEYS["preset"](a.preset, "--preset")
     tasks, manifest = plan_sweep(
         controller=controller,
         grid=grid,
         fixed=fixed,
         preset=preset,
-        quick=a.quick or cfg.get("quick", False),
+        quick=_quick(a, cfg),
         **_common(a, cfg),
     )
     return _execute(a, cfg, out, tasks, manifest, "sweep.json", write_sweep_report)
@@ -306,8 +316,8 @@ def _cmd_fronts(a: argparse.Namespace) -> int:
     controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers else cfg.get("controllers")
     optimum = _pick(a.optimum, cfg, "optimum", str(DEFAULT_OPTIMUM))
     optimum = None if str(optimum).lower() == "none" else optimum
-    out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
-    quick = a.quick or cfg.get("quick", False)
+    out = _out(a, cfg, DEFAULT_OUT)
+    quick = _quick(a, cfg)
     tasks, manifest = plan_fronts(quick=quick, controllers=controllers, knobs=knobs, optimum=optimum, **_common(a, cfg))
     return _execute(a, cfg, out, tasks, manifest, MANIFEST, write_fronts_report)
 
@@ -319,9 +329,9 @@ def _cmd_claims_scan(a: argparse.Namespace) -> int:
     common = _common(a, cfg)
     if common.pop("frequencies") is not None:
         raise ValueError("claims-scan runs the claims' own frequencies: drop --frequencies")
-    out = Path(a.out if a.out != DEFAULT_OUT else cfg.get("out", a.out))
+    out = _out(a, cfg, DEFAULT_OUT)
     scales = _pick(a.scales, cfg, "scales")
-    tasks, manifest = plan_claims_scan(scales=scales, quick=a.quick or cfg.get("quick", False), **common)
+    tasks, manifest = plan_claims_scan(scales=scales, quick=_quick(a, cfg), **common)
     return _execute(a, cfg, out, tasks, manifest, MANIFEST, write_scan_report)
 
 
