@@ -27,7 +27,6 @@ import numpy as np
 import controllers
 from controllers.adaptive import VelocityFeedback
 from controllers.identification import identify_secondary_path
-from controllers.presets import preset_kwargs
 from gear_bench.optimum import PeriodicPlant, uncontrolled_orbit
 from gear_env.config import EnvConfig
 from gear_env.dynamics import N_STATE
@@ -36,7 +35,7 @@ from gear_env.metrics import amplitude_spectrum
 
 OMEGA = 1.05
 AMPLITUDES_N = (100.0, 500.0, 2000.0)  # RMS of the identification sine injection
-VFB_GAIN = preset_kwargs("vsmfxlms+vfb", OMEGA)["velocity_gain"]
+VFB_GAIN = 66666.66666666667  # N s/m: the former hand gain of vsmfxlms+vfb at 1.05, the gain the docs' numbers used
 
 
 def _record(omega: float, n_periods: int) -> np.ndarray:

@@ -138,23 +138,44 @@ class KernelController(Controller):
         fb = settings.feedback
         J = self._J
         vg, pg = fb.gains(J)
-        self.velocity_gain, self.displacement_gain, self.velocity_filter = vg, pg, fb.velocity_filter
+        self.displacement_gain, self.velocity_filter = pg, fb.velocity_filter
         fb_sensor = np.full(J, -1, dtype=np.int64)
-        self._use_fb = bool(np.any(vg != 0.0) or np.any(pg != 0.0))
+        self._gain_pending = fb.auto  # velocity_gain="auto": measured in prepare (controllers.gain_rule)
+        self._use_fb = bool(fb.auto or np.any(vg != 0.0) or np.any(pg != 0.0))
         if self._use_fb:
             for j, a in enumerate(base.actuators):
                 if a in self.error_sensors and a in _DISPLACEMENT_SENSORS:
                     fb_sensor[j] = self.error_sensors.index(a)
-                elif vg[j] != 0.0 or pg[j] != 0.0:
+                elif fb.auto or vg[j] != 0.0 or pg[j] != 0.0:
                     raise ValueError(
                         f"feedback on actuator {a!r} needs the collocated displacement sensor "
                         f"{a!r} among the sensors {list(base.sensors)}"
                     )
+        self._fb_sensor = fb_sensor
+        self._set_gains(vg)
+
+    def _set_gains(self, vg: np.ndarray) -> None:
+        """The velocity gains (N s/m per actuator) and the kernel's feedback coefficients."""
+        base = self.env_unwrapped
         bc = base.params.displacement_scale
-        self._fb = (fb_sensor, vg * bc / base.sample_time / self.force_unit, pg * bc / self.force_unit)
+        self.velocity_gain = np.asarray(vg, dtype=np.float64).copy()
+        fb_gain = self.velocity_gain * bc / base.sample_time / self.force_unit
+        self._fb = (self._fb_sensor, fb_gain, self.displacement_gain * bc / self.force_unit)
+
+    def _resolve_gain(self, env) -> None:
+        """``velocity_gain="auto"``: the rule's gains (:func:`controllers.gain_rule.auto_velocity_gain`)."""
+        from .gain_rule import auto_velocity_gain
+
+        fb, pairs = self.settings.feedback, [(j, int(k)) for j, k in enumerate(self._fb_sensor)]
+        kw = dict(gain_margin=fb.velocity_gain_margin, smoothing=fb.velocity_filter)
+        self._set_gains(auto_velocity_gain(env, pairs, seed=self.settings.identification.seed, **kw))
+        self._gain_pending = False
+        self._set_path(self.secondary_path)  # the kernel's configuration with the gains
 
     # -- configuration ---------------------------------------------------------------------
     def config_key(self) -> str:
+        if self._gain_pending:  # the key names the gains the loop runs with, so the rule's are measured first
+            self._resolve_gain(self.env_unwrapped)
         return (
             f"{type(self).__name__}(fb={self.velocity_gain.tolist()},{self.displacement_gain.tolist()},"
             f"{self.velocity_filter},fu={self.force_unit})"
@@ -180,6 +201,8 @@ class KernelController(Controller):
         ``identification_seed``; the episode ``seed`` is not used. A controller built with
         a ``secondary_path`` has nothing to do.
         """
+        if self._gain_pending:
+            self._resolve_gain(self.env_unwrapped if env is None else env)
         if not (self.broadband or self.notch):
             return {}
         if not self._needs_path and self.secondary_path is not None:
@@ -199,7 +222,7 @@ class KernelController(Controller):
         return dict(sp.cost, reused=bool(sp.meta.get("reused", False)))
 
     def _ensure_path(self) -> None:
-        if self._needs_path:
+        if self._needs_path or self._gain_pending:
             self.prepare(self.env_unwrapped, None)
 
     def _set_path(self, sp: SecondaryPath | None) -> None:
@@ -432,7 +455,8 @@ class VelocityFeedback(KernelController):
     displacement sensor of the same name as actuator ``j`` and ``v_k = (y_k(n) - y_k(n-1)) / T``
     (backward difference, optionally through ``v <- a v + (1 - a) v_raw``, ``a =
     velocity_filter``). ``gain`` in N s/m (an active damper; the bearing's own damping is
-    about 700 N s/m), ``displacement_gain`` in N/m.
+    about 700 N s/m), ``displacement_gain`` in N/m. ``gain="auto"``: the stated rule of
+    :mod:`controllers.gain_rule` (the measured sampled mass-line limit over ``gain_margin``).
     """
 
     name = "velocity-feedback"
@@ -440,11 +464,13 @@ class VelocityFeedback(KernelController):
     def __init__(
         self,
         env=None,
-        gain: float | Sequence[float] = 3e4,
+        gain: float | Sequence[float] | str = 3e4,
         displacement_gain: float | Sequence[float] = 0.0,
         velocity_filter: float = 0.0,
         force_unit: float | None = None,
+        gain_margin: float | None = None,
     ) -> None:
+        margin = {} if gain_margin is None else {"velocity_gain_margin": gain_margin}
         if (
             isinstance(gain, (int, float))
             and not isinstance(gain, bool)
@@ -458,6 +484,7 @@ class VelocityFeedback(KernelController):
             displacement_gain=displacement_gain,
             velocity_filter=velocity_filter,
             force_unit=force_unit,
+            **margin,
         )
 
 

@@ -102,4 +102,4 @@ class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
     """Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm)."""
 
     name = "vsmfxlms+vfb"
-    _defaults = dict(VSMFxLMS._defaults, velocity_gain=3e4)
+    _defaults = dict(VSMFxLMS._defaults, velocity_gain="auto")

@@ -133,8 +133,8 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "beta": 0.003,
                 "momentum": 0.5,
                 "normalised": True,
-                "velocity_gain": 10000.0,
-                "identification": {"max_length": 128},  # same result as 256 taps (-14.7 dB), faster loop
+                "velocity_gain": "auto",  # the rule of controllers.gain_rule (was a hand 1e4 N s/m)
+                "identification": {"max_length": 128},  # same result as 256 taps, faster loop
             },
             1.05: {
                 "harmonics": 3,
@@ -143,8 +143,8 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "beta": 0.003,
                 "momentum": 0.5,
                 "normalised": True,
-                "velocity_gain": 66666.66666666667,
-                "identification": {"max_length": 128},  # -39.3 dB vs -38.9 dB with 256 taps
+                "velocity_gain": "auto",  # (was a hand 6.67e4 N s/m)
+                "identification": {"max_length": 128},  # (-39.3 dB vs -38.9 dB with 256 taps at the hand gain)
             },
             2.49: {
                 "harmonics": 2,
@@ -153,8 +153,8 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "beta": 0.003,
                 "momentum": 0.5,
                 "normalised": True,
-                "velocity_gain": 100000.0,
-                # (the FIR cap 128 costs 3.6 dB here: -46.9 dB instead of -50.5 dB)
+                "velocity_gain": "auto",  # (was a hand 1e5 N s/m)
+                # (at the hand gain the FIR cap 128 cost 3.6 dB here: -46.9 dB instead of -50.5 dB)
             },
         },
     },

@@ -51,6 +51,9 @@ __all__ = [
 ]
 
 
+DEFAULT_GAIN_MARGIN = 8.0  # velocity_gain="auto": 18 dB below the sampled mass-line limit (controllers.gain_rule)
+
+
 def check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
     """``float(v)`` for a finite real number in the interval, else ``ValueError`` naming ``name``."""
     ok = not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v)
@@ -189,18 +192,49 @@ class StepRuleSettings:
 
 @dataclass(frozen=True)
 class FeedbackSettings:
-    """Collocated feedback ``F_j = -(velocity_gain v + displacement_gain y)`` (N s/m, N/m), velocity smoothing."""
+    """Collocated feedback ``F_j = -(velocity_gain v + displacement_gain y)`` (N s/m, N/m), velocity smoothing.
 
-    velocity_gain: float | Sequence[float] = 0.0
+    ``velocity_gain="auto"``: the gain of each actuator from the plant by the stated rule of
+    :mod:`controllers.gain_rule` (the sampled mass-line stability limit over the gain margin
+    ``velocity_gain_margin``), measured when the controller is prepared.
+    """
+
+    velocity_gain: float | Sequence[float] | str = 0.0
     displacement_gain: float | Sequence[float] = 0.0
     velocity_filter: float = 0.0
+    velocity_gain_margin: float = DEFAULT_GAIN_MARGIN  # GM of velocity_gain="auto"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "velocity_filter", check_number("velocity_filter", self.velocity_filter, 0.0, 1.0))
+        s = object.__setattr__
+        s(self, "velocity_filter", check_number("velocity_filter", self.velocity_filter, 0.0, 1.0))
+        s(
+            self,
+            "velocity_gain_margin",
+            check_number("velocity_gain_margin", self.velocity_gain_margin, 1.0, 1e6, lo_open=True),
+        )
+        if isinstance(self.velocity_gain, str):
+            if self.velocity_gain != "auto":
+                raise ValueError(
+                    f"velocity_gain = {self.velocity_gain!r} is invalid: give a gain in N s/m (one or per actuator) "
+                    "or 'auto' (the rule of controllers.gain_rule)"
+                )
+            if np.any(np.asarray(self.displacement_gain, dtype=np.float64) != 0.0):
+                raise ValueError(
+                    "velocity_gain='auto' is a rule for velocity feedback alone: set displacement_gain = 0 "
+                    "or give velocity_gain as a number"
+                )
+            if self.velocity_filter >= 1.0:
+                raise ValueError("velocity_gain='auto' needs velocity_filter < 1 (1 freezes the velocity estimate)")
+
+    @property
+    def auto(self) -> bool:
+        """The gain is the rule's (``velocity_gain="auto"``), set when the controller is prepared."""
+        return isinstance(self.velocity_gain, str)
 
     def gains(self, n_act: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per-actuator ``(velocity_gain, displacement_gain)`` arrays."""
-        vg = np.broadcast_to(np.asarray(self.velocity_gain, dtype=np.float64), (n_act,)).copy()
+        """Per-actuator ``(velocity_gain, displacement_gain)`` arrays (zero velocity gains under ``"auto"``)."""
+        vg = np.zeros(n_act) if self.auto else np.asarray(self.velocity_gain, dtype=np.float64)
+        vg = np.broadcast_to(vg, (n_act,)).copy()
         pg = np.broadcast_to(np.asarray(self.displacement_gain, dtype=np.float64), (n_act,)).copy()
         if not (np.all(np.isfinite(vg)) and np.all(np.isfinite(pg))):
             raise ValueError("velocity_gain and displacement_gain must be finite (N s/m, N/m)")
@@ -279,6 +313,7 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
     "velocity_gain": ("feedback", "velocity_gain"),
     "displacement_gain": ("feedback", "displacement_gain"),
     "velocity_filter": ("feedback", "velocity_filter"),
+    "velocity_gain_margin": ("feedback", "velocity_gain_margin"),
     "modelling_noise_rms": ("modelling", "noise_rms"),
     "modelling_step_size": ("modelling", "step_size"),
     "modelling_normalised": ("modelling", "normalised"),
@@ -366,6 +401,8 @@ class ControllerSettings:
             if key in _STRUCTURE:
                 continue
             why = _why_not(key, broadband, notch, modelling, rule)
+            if key == "velocity_gain_margin" and merged.get("velocity_gain") != "auto":
+                why = "the gain margin belongs to the rule velocity_gain='auto' and velocity_gain is a number"
             if why is not None:
                 if key in given:
                     raise ValueError(f"{key} = {v!r} does not apply: {why}")

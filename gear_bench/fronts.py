@@ -66,12 +66,17 @@ __all__ = [
 EFFORTS = (0.0, 5e-4, 2e-3, 5e-3, 0.014, 0.05, 0.2, 1.0)
 # controller -> knob (a keyword of controllers.make) -> values, each applied on top of the standard preset
 KNOBS: dict[str, dict[str, tuple[Any, ...]]] = {
-    "velocity-feedback": {"gain": (3e3, 1e4, 3e4, 1e5, 3e5, 1e6)},  # N s/m
+    "velocity-feedback": {"gain": (3e3, 1e4, 3e4, 5e4, 1e5, 1.5e5, 3e5, 1e6)},  # N s/m
     "fxlms": {"leakage": (0.0, 1e-5, 1e-4, 1e-3, 1e-2, 0.1)},  # (1 - lambda) w per sample
     "notch-fxlms": {"notch_effort": EFFORTS},  # rho of mean(e^2) + rho |w|^2
     "fxlms+notch": {"notch_effort": EFFORTS},
     "vsmfxlms": {"notch_effort": EFFORTS},
-    "vsmfxlms+vfb": {"notch_effort": EFFORTS, "velocity_gain": (0.0, 3e3, 1e4, 3e4, 66666.66666666667, 1e5, 3e5)},
+    "vsmfxlms+vfb": {
+        "notch_effort": EFFORTS,
+        # the rule's gain margin (velocity_gain="auto", controllers.gain_rule), then fixed gains (N s/m) in its place
+        "velocity_gain_margin": (2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 32.0),
+        "velocity_gain": (0.0, 3e3, 1e4, 3e4, 66666.66666666667, 1e5, 3e5),
+    },
     "rl": {},  # its tuned model only
 }
 TE_BOUNDS: tuple[float, ...] = (0.0, 3.0, 6.0)
