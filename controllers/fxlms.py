@@ -12,7 +12,8 @@ convention and stability bounds are in :mod:`controllers.kernel`; what each acce
 ``vsmfxlms``       the combined structure with the block-weighted versiera step (Eq. 15)
                    and momentum (Eq. 22) on both weight sets: the paper's algorithm
 ``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
-                   paper's algorithm; its secondary path is identified with the feedback on)
+                   paper's algorithm; its secondary path is identified with the feedback on;
+                   inner gain by the rule ``velocity_gain="auto"``, :mod:`controllers.gain_rule`)
 =================  ==========================================================================
 
 The class defaults (``_defaults``) are the bare settings (``preset=None``): the fixed-step filters
@@ -99,7 +100,25 @@ class VSMFxLMS(AdaptiveFilterController):
 
 
 class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
-    """Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm)."""
+    r"""Hybrid: VSMFxLMS around an inner collocated velocity feedback (not the paper's algorithm).
+
+    The inner loop ``F_j = -g_j (y_j(n) - y_j(n-1)) / T`` changes the plant the filter sees (at
+    1.05 it holds the self-excited torus that defeats every pure filter, docs/quasi_periodic.md);
+    the filter's secondary path is identified with it on. Its gain is, by default,
+    ``velocity_gain="auto"`` (:mod:`controllers.gain_rule`, docs/gain_rule.md): each collocated
+    loop at the gain margin ``GM = velocity_gain_margin`` (default 8) below the stability limit
+    of the sampled mass line,
+
+    .. math::  g_j = \frac{a_{max}(d, s)\, T}{h_{1,j}\, \mathrm{GM}}, \qquad a_{max}(0, 0) = 1,
+
+    with ``h_1,j`` the measured collocated displacement one sample after a 1 N force held for
+    one sample (an impulse test on the identification's copy of the env) and ``d`` the
+    actuator delay: ``T / h_1 = 2 m / T`` is where ``z^2 + (a - 1) z + a``, the loop's
+    characteristic polynomial, leaves the unit circle. Why a margin of 8: the inner loop must be
+    strong enough to hold the torus at 1.05 (GM <= 10) and weak enough to keep the transmission
+    error at 0.52 (GM >= 7.4) and 2.49 stable (GM >= 5). A number (N s/m, one or per actuator)
+    replaces the rule.
+    """
 
     name = "vsmfxlms+vfb"
     _defaults = dict(VSMFxLMS._defaults, velocity_gain="auto")

@@ -31,9 +31,9 @@ with the gain margin ``GM`` (``velocity_gain_margin``, default :data:`DEFAULT_GA
 18 dB). Every collocated loop gets the same margin, so the heavier bearing (``y2``, 2.0 kg
 against 0.58 kg) gets a larger gain. ``GM >= 3 + 2 sqrt(2) = 5.83`` makes the sampled loop's
 two poles real (no ringing at a quarter of the sample rate); the default 8 was chosen from the
-measured window (docs/gain_rule.md): the hybrid ``vsmfxlms+vfb`` is within ~1 dB of its best
-for GM 5-10 at 1.05 and 2.49, and keeps the transmission error at or below the uncontrolled
-one at 0.52 for GM >= 7.4.
+measured window of the hybrid ``vsmfxlms+vfb`` (docs/gain_rule.md): GM >= 7.4 keeps the
+transmission error at 0.52 at or below the uncontrolled one, GM >= 5 keeps 2.49 stable, and
+1.05 is within 2 dB of its best for GM 2.5-10 but collapses at 12 (too weak to hold the torus).
 
 Why not the identified FIR: it is estimated on the forced nonlinear orbit with a random
 injection and does not hold the one-sample response (its first tap is the response two

@@ -119,3 +119,16 @@ def test_velocity_feedback_auto_and_margin(env):
     assert a.velocity_gain[1] > 3.0 * a.velocity_gain[0]  # the heavier gear bearing gets the larger gain
     with pytest.raises(ValueError, match="velocity_gain_margin"):
         controllers.make("velocity-feedback", env=env, preset=None, gain=3e4, gain_margin=4.0)
+
+
+def test_auto_needs_collocated_sensors():
+    env = GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=10, sensors=("x1", "x2"))
+    with pytest.raises(ValueError, match="collocated displacement sensor"):
+        controllers.make("velocity-feedback", env=env, preset=None, gain="auto")
+
+
+def test_standard_presets_use_the_rule():
+    from controllers.presets import preset_frequencies, preset_kwargs
+
+    for f in preset_frequencies("vsmfxlms+vfb"):
+        assert preset_kwargs("vsmfxlms+vfb", f)["velocity_gain"] == "auto"
