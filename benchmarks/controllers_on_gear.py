@@ -41,7 +41,7 @@ def configs(omega: float) -> list[tuple[str, str, dict]]:
         ("vsmfxlms b=3e-3 nlms eta=0.5", "vsmfxlms", dict(notch, beta=3e-3, normalised=True, momentum=0.5)),
         ("vsmfxlms b=1e-3 eta=0.5", "vsmfxlms", dict(notch, beta=1e-3, momentum=0.5)),
         ("vsmfxlms mu=1e-3 eta=0.8 (C7)", "vsmfxlms", dict(notch, beta=1e-3, momentum=0.8)),
-        ("vsmfxlms+vfb g=3e4", "vsmfxlms+vfb", dict(notch, beta=3e-3, normalised=True, momentum=0.5)),
+        ("vsmfxlms+vfb (gain rule)", "vsmfxlms+vfb", dict(notch, beta=3e-3, normalised=True, momentum=0.5)),
     ]
 
 

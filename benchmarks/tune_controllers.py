@@ -69,7 +69,8 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
         )
         for r, nb_, rho in itertools.product(("imc", "sensor"), (3e-4, 1e-3), (0.0035, 0.01, 0.014, 0.02, 0.035))
     ]
-    gains = sorted({vfb_gain, vfb_gain / 3}) if vfb_gain else [3e4]
+    # the gain rule (controllers.gain_rule), then the hand candidates it replaced
+    gains = ["auto", *sorted({vfb_gain, vfb_gain / 3})] if vfb_gain else ["auto", 3e4]
     g["vsmfxlms+vfb"] = [
         dict(notch, reference=r, beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
         for r, b, vg in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), gains)
