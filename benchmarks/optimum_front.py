@@ -10,12 +10,16 @@ time-domain numbers. Two objectives:
 - ``all``: both sensors pooled (what the adaptive filters and the env's reward minimise)
   -> ``optimum_front_0.52.csv`` (the reference ``gear-bench fronts`` draws).
 
+The CSVs go to the package data ``gear_bench/data/optimum`` (``--csv-out``; installed with the
+package, so ``gear-bench fronts`` finds them from any folder), the JSON with every detail to
+``--out``.
+
 The force is ramped in over ``--ramp-periods`` mesh periods (as a converging controller
 would); the result of switching it on at once is in the JSON (for TE bounds >= +7 dB that
 lands on a coexisting loud attractor). At 1.05 and 2.49 (not periodic) the script reports
 the unstable period-1 orbit found by Newton and what a periodic force on it would give.
 
-Run: ``python benchmarks/optimum_front.py [--force-harmonics 8] [--out benchmarks/results/optimum]``
+Run: ``python benchmarks/optimum_front.py [--force-harmonics 8] [--out benchmarks/results/optimum] [--csv-out DIR]``
 (about 2-3 minutes on one core).
 """
 
@@ -31,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from gear_bench.episodes import EpisodeSpec
+from gear_bench.fronts import DEFAULT_OPTIMUM
 from gear_bench.optimum import PeriodicPlant, solve_optimum, time_domain_check, uncontrolled_orbit
 from gear_env.config import EnvConfig
 from gear_env.env import GearVibrationEnv
@@ -159,7 +164,8 @@ def main(argv=None) -> None:
     ap.add_argument("--bounds", default=",".join(str(b) for b in BOUNDS), help="TE bounds, dB")
     ap.add_argument("--ramp-periods", type=int, default=50, help="mesh periods to ramp the force in")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", default="benchmarks/results/optimum")
+    ap.add_argument("--out", default="benchmarks/results/optimum", help="folder of the JSON")
+    ap.add_argument("--csv-out", default=str(DEFAULT_OPTIMUM), help="folder of the CSVs (default: the package data)")
     a = ap.parse_args(argv)
     t0 = time.time()
     bounds = [float(b) for b in a.bounds.split(",")]
@@ -169,12 +175,14 @@ def main(argv=None) -> None:
     ref = uncontrolled_orbit(plant)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    csv_out = Path(a.csv_out)
+    csv_out.mkdir(parents=True, exist_ok=True)
     result = {"frequency": 0.52, "harmonics": a.force_harmonics, "ramp_periods": a.ramp_periods, "seed": a.seed}
     result["uncontrolled_floquet_spectral_radius"] = ref.spectral_radius
     refs: dict = {}
     for objective, name in FILES.items():
         rows = [_row(pt, plant, spec, a.seed, a.ramp_periods, refs) for pt in _front(plant, ref, bounds, objective)]
-        with open(out / name, "w", newline="") as fh:
+        with open(csv_out / name, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=COLUMNS)
             w.writeheader()
             for r in rows:
@@ -194,7 +202,7 @@ def main(argv=None) -> None:
             )
         )
     (out / "optimum_front_0.52.json").write_text(json.dumps(result, indent=1))
-    print(f"\nwrote {out}/ in {time.time() - t0:.0f} s")
+    print(f"\nwrote {csv_out}/ and {out}/ in {time.time() - t0:.0f} s")
 
 
 if __name__ == "__main__":

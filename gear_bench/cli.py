@@ -210,7 +210,7 @@ def _add_fronts(sub: Any) -> None:
     _add_common(p, DEFAULT_OUT)
 
 
-OPT_DEFAULT = "(default: benchmarks/results/optimum of the source tree, if there)"
+OPT_DEFAULT = "(default: the installed gear_bench/data/optimum)"
 
 
 def _add_claims_scan(sub: Any) -> None:

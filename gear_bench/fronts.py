@@ -25,7 +25,7 @@ Definitions (all numbers are seed means of the standard metrics, :mod:`.metrics`
   TE everywhere on A's front. A front that reaches lower TE than any point of B is not
   dominated by B (B offers nothing there). A controller without a stable point is not
   called dominated (it has no front).
-- the **optimum** (an offline reference, ``benchmarks/results/optimum/optimum_front_<Omega>.csv``
+- the **optimum** (an offline reference, ``gear_bench/data/optimum/optimum_front_<Omega>.csv``, package data
   when it exists): at a TE level ``t`` its envelope ``O(t)`` = the lowest
   ``error_change_db`` of its rows with ``te_change_db <= t + OPTIMUM_TOLERANCE_DB``; a point's
   **gap** ``e - O(t)`` (dB at equal TE, >= 0 when the optimum is better) and a controller's
@@ -81,7 +81,8 @@ KNOBS: dict[str, dict[str, tuple[Any, ...]]] = {
 }
 TE_BOUNDS: tuple[float, ...] = (0.0, 3.0, 6.0)
 OPTIMUM_TOLERANCE_DB = 0.05  # TE tolerance of the optimum's rows (the solver meets its bound to this)
-DEFAULT_OPTIMUM = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "optimum"
+# package data, so that `gear-bench fronts` draws the optimum after a plain `pip install`, from any folder
+DEFAULT_OPTIMUM = Path(__file__).resolve().parent / "data" / "optimum"
 TUNED = "tuned"  # the knob name of a controller's tuned point (its preset alone)
 
 

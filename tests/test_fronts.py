@@ -188,3 +188,13 @@ def test_fronts_bad_arguments(tmp_path, capsys):
             main(argv)
         assert exc.value.code == 2
         assert msg in capsys.readouterr().err
+
+
+def test_the_default_optimum_is_package_data_and_loads():
+    """`gear-bench fronts` draws the 0.52 optimum after a plain install: the CSV is inside the package."""
+    import gear_bench
+    from gear_bench.fronts import DEFAULT_OPTIMUM, load_optimum
+
+    assert DEFAULT_OPTIMUM.is_relative_to(Path(gear_bench.__file__).resolve().parent)
+    rows = load_optimum(DEFAULT_OPTIMUM)[0.52]
+    assert len(rows) >= 3 and all(math.isfinite(r["error_change_db"]) for r in rows)
