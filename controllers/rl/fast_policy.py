@@ -1,10 +1,11 @@
-"""The deterministic actor of a stable-baselines3 SAC or TD3 model, in numpy.
+"""The deterministic actor of a stable-baselines3 SAC or TD3 model (or an sb3-contrib ARS one), in numpy.
 
 :meth:`FastActor.from_model` copies the actor MLP's weights once (float32, as torch holds
 them); calling the :class:`FastActor` on a feature vector (or a batch of them) then gives what
 ``model.predict(features, deterministic=True)[0]`` gives, without torch: SAC's ``tanh`` of the
 mean action, TD3's actor output, both mapped from ``[-1, 1]`` to the action space bounds as
-SB3's ``unscale_action`` does. The arithmetic is float32 like torch's, but the order of the
+SB3's ``unscale_action`` does; ARS's ``action_net`` output clipped to the bounds (its LinearPolicy
+does not squash). The arithmetic is float32 like torch's, but the order of the
 sums inside a matrix product is BLAS's, so the actions agree to float32 round-off (~1e-7),
 not bit for bit. ``benchmarks/rl_fast_eval.py`` measures the speed against ``predict``.
 
@@ -56,7 +57,10 @@ def _layers(modules, torch) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[A
 class FastActor:
     """``features -> action`` of a deterministic actor MLP (module docstring)."""
 
-    def __init__(self, layers, activations, squash: bool, low: np.ndarray, high: np.ndarray) -> None:
+    def __init__(
+        self, layers, activations, squash: bool, low: np.ndarray, high: np.ndarray, clip: bool = False
+    ) -> None:
+        self.clip = bool(clip)  # clip to the bounds (no squash, no unscaling)
         self.layers = layers  # [(W^T (in, out) float32, bias (out,) float32)]
         self.activations = activations  # per layer: None or a function
         self.squash = bool(squash)
@@ -73,6 +77,12 @@ class FastActor:
         policy = model.policy
         actor = getattr(policy, "actor", None)
         kind = type(model).__name__
+        if kind in ("ARS", "GearARS") and isinstance(policy.features_extractor, FlattenExtractor):
+            chain = _layers(list(policy.action_net), torch)
+            if chain is None or len(model.action_space.shape) != 1:
+                return None
+            clip = not policy.squash_output
+            return cls(*chain, False, model.action_space.low, model.action_space.high, clip=clip)  # Tanh in chain
         if actor is None or not isinstance(actor.features_extractor, FlattenExtractor):
             return None
         if kind == "SAC" and not getattr(actor, "use_sde", False):
@@ -95,6 +105,8 @@ class FastActor:
             h = h @ w + b
             if act is not None:
                 h = act(h)
+        if self.clip:
+            return np.clip(h, self.low, self.high)
         if self.squash:
             h = np.tanh(h)
         return self.low + (np.float32(0.5) * (h + np.float32(1.0)) * (self.high - self.low))

@@ -18,8 +18,12 @@ from .checkpoints import PREFIX, Clock, prune_replay_buffers, write_progress
 __all__ = ["make_callbacks", "plot_learning_curve", "uncontrolled_cost", "restore_evaluations"]
 
 
-def make_callbacks(out: Path, args, eval_venv, clock: Clock, budget_s: float | None, off_policy: bool):
-    """``(evaluation callback, all callbacks)``: fixed-episode evaluation, checkpoints, progress bar, budget."""
+def make_callbacks(
+    out: Path, args, eval_venv, clock: Clock, budget_s: float | None, off_policy: bool, per_call: int | None = None
+):
+    """``(evaluation callback, all callbacks)``: fixed-episode evaluation, checkpoints, progress bar, budget.
+
+    ``per_call``: environment steps per callback call (default ``args.n_envs``; ARS: its candidates)."""
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
     from tqdm.auto import tqdm
 
@@ -77,7 +81,7 @@ def make_callbacks(out: Path, args, eval_venv, clock: Clock, budget_s: float | N
         def _on_step(self) -> bool:
             return budget_s is None or clock.wall() < budget_s
 
-    n_envs = args.n_envs
+    n_envs = args.n_envs if per_call is None else per_call
     evalcb = FixedEpisodeEval(
         eval_venv,
         n_eval_episodes=len(eval_venv.get_attr("episodes")[0]),

@@ -56,7 +56,7 @@ __all__ = [
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "sac_speed"
 ACROSS_MODEL = DEFAULT_MODEL
-ALGORITHMS = ("sac", "td3", "ppo")
+ALGORITHMS = ("sac", "td3", "ppo", "ars")
 
 
 def model_fingerprint(model_path=None) -> str:
@@ -94,10 +94,17 @@ def make_rl_controller(env=None, model_path=None, **kwargs: Any) -> RLController
 
 
 def algorithm_class(name: str):
-    """The stable-baselines3 class of ``name`` (``"sac"``, ``"td3"``, ``"ppo"``)."""
+    """The stable-baselines3 class of ``name`` (``"sac"``, ``"td3"``, ``"ppo"``; ``"ars"``: sb3-contrib's ARS
+    with the batched candidates of :class:`controllers.rl.ars.GearARS`)."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}: choose from {list(ALGORITHMS)}")
     sb3 = _sb3()
+    if name == "ars":
+        try:
+            from .ars import GearARS
+        except ImportError as exc:  # pragma: no cover - depends on the installation
+            raise ImportError("gear-train --algo ars needs sb3-contrib: pip install gear-avc[rl]") from exc
+        return GearARS
     return {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[name]
 
 

@@ -250,7 +250,7 @@ def _speed_range(v):
 #: one check per known key (trainer keys and stable-baselines3 keywords that YAML can express)
 CHECKS: dict[str, Callable[[Any], Any]] = {
     "n_timesteps": _integer(1),
-    "policy": _choice("MlpPolicy"),
+    "policy": _choice("MlpPolicy", "LinearPolicy"),
     "normalize": _boolean,
     "normalize_kwargs": _normalize_kwargs,
     "max_episode_steps": _integer(1, 10**9),
@@ -292,6 +292,13 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "vf_coef": _number(0.0, 1e6),
     "max_grad_norm": _number(0.0, 1e6, lo_open=True),
     "target_kl": _optional(_number(0.0, 1e6, lo_open=True)),
+    "n_delta": _integer(1, 10000),
+    "n_top": _optional(_integer(1, 10000)),
+    "delta_std": _number(0.0, 10.0, lo_open=True),
+    "zero_policy": _boolean,
+    "alive_bonus_offset": _number(-1e9, 1e9),
+    "n_eval_episodes": _integer(1, 10000),
+    "score_steps": _optional(_integer(1, 10**9)),
 }
 
 
@@ -350,11 +357,20 @@ def apply_overrides(cfg: dict[str, Any], overrides: list[str]) -> dict[str, Any]
     return out
 
 
+def _keywords(cls) -> set[str]:
+    """The keyword arguments of ``cls`` (and of its base when it passes ``**kwargs`` on)."""
+    params = inspect.signature(cls.__init__).parameters
+    names = {n for n, p in params.items() if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+    if any(p.kind == p.VAR_KEYWORD for p in params.values()):
+        names |= _keywords(cls.__mro__[1])
+    return names
+
+
 def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """Validated ``(trainer settings, algorithm keywords)``; ``source`` names the origin in errors."""
     from .policy import algorithm_class
 
-    allowed = set(inspect.signature(algorithm_class(algo).__init__).parameters) - {
+    allowed = _keywords(algorithm_class(algo)) - {
         "self",
         "env",
         "policy",
@@ -377,6 +393,16 @@ def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str,
         except _Bad as exc:
             raise ConfigError(f"{source}: {key}: expected {exc}, got {value!r}") from None
         (trainer if key in TRAINER_KEYS else algo_kwargs)[key] = value
-    if trainer["noise_type"] is not None and algo == "ppo":
+    if trainer["noise_type"] is not None and algo in ("ppo", "ars"):
         raise ConfigError(f"{source}: noise_type: action noise is for the off-policy algorithms (sac, td3)")
+    if (trainer["policy"] == "LinearPolicy") != (algo == "ars"):
+        raise ConfigError(
+            f"{source}: policy: ARS runs LinearPolicy (its candidates are batched as linear maps), "
+            f"the others MlpPolicy; got {trainer['policy']!r} for {algo.upper()}"
+        )
+    steps = algo_kwargs.get("score_steps")
+    if steps is not None and steps > trainer["max_episode_steps"]:
+        raise ConfigError(
+            f"{source}: score_steps: expected at most max_episode_steps = {trainer['max_episode_steps']}, got {steps}"
+        )
     return trainer, algo_kwargs

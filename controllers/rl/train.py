@@ -1,4 +1,4 @@
-"""``gear-train``: train the RL baseline (stable-baselines3 SAC / TD3 / PPO) on GearVibration-v0.
+"""``gear-train``: train the RL baseline (stable-baselines3 SAC / TD3 / PPO, sb3-contrib ARS) on GearVibration-v0.
 
 Per frequency (the shipped model)::
 
@@ -140,9 +140,21 @@ def _new_model(run: Run, venv):
         )
     except (TypeError, ValueError, AssertionError) as exc:
         raise ConfigError(f"{a.algo.upper()} rejects the configuration: {exc}") from None
-    if FeatureConfig.from_dict(t["features"]).residual:
+    if FeatureConfig.from_dict(t["features"]).residual and a.algo != "ars":  # ARS: zero_policy
         zero_action_layer(model, t["initial_log_std"])
     return model
+
+
+def _attach_candidates(run: Run, model) -> None:
+    """ARS: its candidates run in the batched env at the training frequencies (controllers.rl.ars)."""
+    if run.args.algo == "ars":
+        t = run.trainer
+        try:
+            model.attach(
+                run.args.frequencies, t["max_episode_steps"], FeatureConfig.from_dict(t["features"]), t["env_kwargs"]
+            )
+        except ValueError as exc:
+            raise ConfigError(f"ARS rejects the configuration: {exc}") from None
 
 
 def _resumed_model(run: Run, venv):
@@ -189,7 +201,8 @@ def _learn(run: Run, model, eval_venv, clock: Clock) -> bool:
     """Train up to ``n_timesteps`` (or the time budget); True when interrupted (a checkpoint is written)."""
     a = run.args
     budget_s = None if a.time_budget is None else 60.0 * a.time_budget
-    evalcb, callbacks = make_callbacks(run.out, a, eval_venv, clock, budget_s, run.off_policy)
+    per_call = model.pop_size if a.algo == "ars" else a.n_envs  # env steps per callback call
+    evalcb, callbacks = make_callbacks(run.out, a, eval_venv, clock, budget_s, run.off_policy, per_call)
     if run.resuming:
         restore_evaluations(evalcb, run.out / "eval" / "evaluations.npz")
     unc = uncontrolled_cost(eval_venv)
@@ -309,6 +322,7 @@ def train(args: argparse.Namespace) -> Path:
         model, clock = _new_model(run, venv), Clock()
         for f in (run.out / "eval").glob("evaluations.npz"):  # a fresh run starts a clean curve
             f.unlink()
+    _attach_candidates(run, model)
     eval_venv = _evaluation_venv(run, eval_venv)
     clock = Clock(clock.wall_before, clock.cpu_before)  # the clock runs from here
     interrupted = _learn(run, model, eval_venv, clock)
@@ -336,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
         "130 interrupted (a checkpoint is written; continue with --resume).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--algo", choices=["sac", "td3", "ppo"], default="sac", help="algorithm")
+    p.add_argument("--algo", choices=["sac", "td3", "ppo", "ars"], default="sac", help="algorithm")
     p.add_argument("--config", help="YAML hyperparameter file (default controllers/rl/config/<algo>.yaml)")
     p.add_argument(
         "--hyperparams",

@@ -12,6 +12,10 @@ vector built by :class:`FeatureBuilder` is therefore::
      a_j(n - m) for m = 1..M, j = 1..J,                           (J M, the policy's own actions)
      (Omega - 1.5) / 1.1]                                          (1, with ``speed``: the tachometer)
 
+With ``speed_bands = (c_1..c_B)`` (needs ``speed``) the references are banded instead: the 2H of
+each band ``b`` times ``w_b = exp(-((Omega - c_b) / speed_band_width)^2 / 2)`` (2HB values), so a
+policy LINEAR in the features holds a harmonic feedforward of its own at each band's speed.
+
 With ``speed`` the env must observe the speed (``observe_speed``: the raw observation's last
 entry is the current ``Omega``); the feature maps the benchmark's range 0.4-2.6 to about +-1.
 
@@ -89,6 +93,8 @@ class FeatureConfig:
     reward_clip: float = 100.0  # training reward clipped below at -reward_clip
     speed: bool = False  # the tachometer's Omega as a feature (the env must have observe_speed)
     velocity_gain: Any = 0.0  # N s/m, or [[Omega, gain], ...] (interpolated): > 0 = a residual on velocity feedback
+    speed_bands: Any = ()  # Omega centres c_b: the references times each band's weight (module docstring)
+    speed_band_width: float = 0.05  # the bands' standard deviation in Omega
 
     def __post_init__(self) -> None:
         for name in ("harmonics", "error_history", "action_history"):
@@ -96,6 +102,12 @@ class FeatureConfig:
         if not isinstance(self.speed, bool):
             raise ValueError(f"speed = {self.speed!r} is invalid: use true or false")
         object.__setattr__(self, "velocity_gain", _gain_table(self.velocity_gain))
+        bands = self.speed_bands
+        if not isinstance(bands, (list, tuple)) or any(isinstance(c, bool) for c in bands):
+            raise ValueError(f"speed_bands = {bands!r} is invalid: give a list of speeds Omega")
+        object.__setattr__(self, "speed_bands", tuple(check_number("speed_bands", c, 0.0, 1e3) for c in bands))
+        if self.speed_bands and not (self.speed and self.harmonics):
+            raise ValueError("speed_bands needs speed = true (the tachometer) and harmonics >= 1")
 
         for name, lo, hi in (
             ("error_scale", 1e-9, 1e9),
@@ -104,6 +116,7 @@ class FeatureConfig:
             ("reward_scale", 1e-9, 1e9),
             ("effort_weight", 0.0, 1e9),
             ("reward_clip", 1e-9, 1e12),
+            ("speed_band_width", 1e-6, 1e3),
         ):
             check_number(name, getattr(self, name), lo, hi)
         if self.harmonics + self.error_history == 0:
@@ -124,6 +137,7 @@ class FeatureConfig:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        d["speed_bands"] = list(self.speed_bands)
         if not isinstance(self.velocity_gain, float):
             d["velocity_gain"] = [list(p) for p in self.velocity_gain]
         return d
@@ -169,8 +183,9 @@ class FeatureBuilder:
         self.n_sensors = int(n_sensors)
         self.n_actions = int(n_actions)
         c = config
+        self.n_references = 2 * c.harmonics * max(1, len(c.speed_bands))
         self.n_features = (
-            2 * c.harmonics + self.n_sensors * c.error_history + self.n_actions * c.action_history + int(c.speed)
+            self.n_references + self.n_sensors * c.error_history + self.n_actions * c.action_history + int(c.speed)
         )
         self._h = np.arange(1, c.harmonics + 1, dtype=np.float64)
         self._errors = np.zeros((c.error_history, self.n_sensors))
@@ -230,15 +245,16 @@ class FeatureBuilder:
         k = self.n_sensors
         phi = math.atan2(raw[k], raw[k + 1])
         out = np.empty(self.n_features, dtype=np.float32)
-        nh = 2 * self.config.harmonics
-        out[0:nh:2] = np.sin(self._h * phi)
-        out[1:nh:2] = np.cos(self._h * phi)
+        nh, c = self.n_references, self.config
+        omega = raw[-1] if self.speed is None else self.speed
+        refs = np.empty(2 * c.harmonics)
+        refs[0::2], refs[1::2] = np.sin(self._h * phi), np.cos(self._h * phi)
+        out[0:nh] = np.outer(band_weights(c, omega), refs).reshape(-1) if c.speed_bands else refs
         ne = self._errors.size
         out[nh : nh + ne] = self._errors.reshape(-1)
         na = self._actions.size
         out[nh + ne : nh + ne + na] = self._actions.reshape(-1)
-        if self.config.speed:
-            omega = raw[-1] if self.speed is None else self.speed
+        if c.speed:
             out[-1] = (omega - SPEED_CENTRE) / SPEED_HALF_RANGE
         return out
 
@@ -246,13 +262,19 @@ class FeatureBuilder:
         c = self.config
         high = np.concatenate(
             [
-                np.ones(2 * c.harmonics),
+                np.ones(self.n_references),
                 np.full(self.n_sensors * c.error_history, c.error_clip),
                 np.ones(self.n_actions * c.action_history),
                 np.full(int(c.speed), 10.0),
             ]
         ).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
+
+
+def band_weights(config: FeatureConfig, omega):
+    """The speed bands' weights ``exp(-((Omega - c_b) / width)^2 / 2)`` (shape ``(..., B)`` of ``omega``'s)."""
+    x = (np.asarray(omega, dtype=np.float64)[..., None] - np.array(config.speed_bands)) / config.speed_band_width
+    return np.exp(-0.5 * x * x)
 
 
 class VelocityBase:

@@ -1,0 +1,210 @@
+"""Augmented Random Search (sb3-contrib's ``ARS``) with every candidate run in the batched env.
+
+``gear-train --algo ars`` trains a LINEAR policy (``LinearPolicy``: ``a = clip(W x, -1, 1)`` on
+the features of :class:`controllers.rl.wrappers.FeatureBuilder`) by direct policy search. ARS
+draws ``n_delta`` directions ``d`` in the weight space, runs the ``2 n_delta`` candidates
+``W +- delta_std d`` and steps ``W`` along the return differences (sb3-contrib's update).
+
+:class:`GearARS` runs all candidates of an update at once: per training frequency one
+:class:`gear_env.vector.GearVibrationVectorEnv` with one row per candidate (one compiled call per
+sample), the features built for every row by :class:`BatchFeatures` (the arithmetic of
+``FeatureBuilder``, vectorised; ``tests/test_rl_ars.py`` checks them equal), the same start for
+every candidate (one seed per update, drawn from the model's seeded generator: common random
+numbers, so the return differences are the policy's). A candidate's return is the benchmark's
+score on the normalised reward (:mod:`gear_env.reward`: bearing vibration over its uncontrolled
+level, transmission error above it, force cost)::
+
+    return = -mean_f 10 log10(mean cost per step over the last score_steps samples at frequency f)
+
+so each frequency counts by its dB, as the benchmark and ``--keep best`` count it. The model is
+an ordinary ``sb3_contrib.ARS`` model (``model.zip``), loaded for deployment by
+:class:`controllers.rl.policy.RLController`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from sb3_contrib import ARS
+
+from gear_env.vector import GearVibrationVectorEnv
+
+from .wrappers import SPEED_CENTRE, SPEED_HALF_RANGE, FeatureConfig, VelocityBase, band_weights, shaped_reward
+
+__all__ = ["GearARS", "BatchFeatures", "CandidateRunner"]
+
+
+class BatchFeatures:
+    """``FeatureBuilder``'s features of every row of a vector env at one fixed speed (no tachometer change)."""
+
+    def __init__(self, config: FeatureConfig, venv: GearVibrationVectorEnv) -> None:
+        base = venv.envs[0]
+        self.config, self.n = config, venv.num_envs
+        self.k, self.j = len(base.sensors), len(base.actuators)
+        self.observe_speed = bool(base.config.observe_speed)
+        self.omega = float(base.excitation_frequency)
+        self.h = np.arange(1, config.harmonics + 1, dtype=np.float64)
+        self.velocity_base = VelocityBase(base, config) if config.residual else None
+        self.errors = np.zeros((self.n, config.error_history, self.k))
+        self.actions = np.zeros((self.n, config.action_history, self.j))
+        self.sensors = np.zeros((2, self.n, self.k))  # raw sensor values at n and n - 1
+
+    def _scaled(self, obs: np.ndarray) -> np.ndarray:
+        c = self.config
+        return np.clip(obs[:, : self.k] / c.error_scale, -c.error_clip, c.error_clip)
+
+    def reset(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        self.errors[:] = self._scaled(obs)[:, None, :]
+        self.actions[:] = 0.0
+        self.sensors[:] = obs[None, :, : self.k]
+        return self._features(obs)
+
+    def step(self, obs: np.ndarray, policy_actions: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        self.sensors[1] = self.sensors[0]
+        self.sensors[0] = obs[:, : self.k]
+        if self.config.error_history:
+            self.errors[:, 1:] = self.errors[:, :-1]
+            self.errors[:, 0] = self._scaled(obs)
+        if self.config.action_history:
+            self.actions[:, 1:] = self.actions[:, :-1]
+            self.actions[:, 0] = np.clip(policy_actions, -1.0, 1.0)
+        return self._features(obs)
+
+    def _features(self, obs: np.ndarray) -> np.ndarray:
+        c, k = self.config, self.k
+        phi = np.arctan2(obs[:, k], obs[:, k + 1])[:, None] * self.h
+        refs = np.empty((self.n, 2 * c.harmonics))
+        refs[:, 0::2], refs[:, 1::2] = np.sin(phi), np.cos(phi)
+        omega = obs[:, -1] if self.observe_speed else np.full(self.n, self.omega)
+        if c.speed_bands:
+            refs = (band_weights(c, omega)[:, :, None] * refs[:, None, :]).reshape(self.n, -1)
+        parts = [refs, self.errors.reshape(self.n, -1), self.actions.reshape(self.n, -1)]
+        if c.speed:
+            parts.append(((omega - SPEED_CENTRE) / SPEED_HALF_RANGE)[:, None])
+        return np.concatenate(parts, axis=1).astype(np.float32)
+
+    def env_actions(self, policy_actions: np.ndarray) -> np.ndarray:
+        """``wrappers.env_action`` of every row (the velocity-feedback base from the last two samples)."""
+        a = self.config.action_scale * np.clip(np.asarray(policy_actions, dtype=np.float64), -1.0, 1.0)
+        vb = self.velocity_base
+        if vb is not None:
+            a = np.clip(a - vb.coefficient * (self.sensors[0][:, vb.index] - self.sensors[1][:, vb.index]), -1.0, 1.0)
+        return a.astype(np.float32)
+
+
+class CandidateRunner:
+    """One vector env per frequency, ``n_rows`` candidates each; :meth:`scores` runs one episode of each."""
+
+    def __init__(
+        self,
+        frequencies: list[float],
+        n_rows: int,
+        episode_steps: int,
+        score_steps: int,
+        features: FeatureConfig,
+        env_kwargs: dict[str, Any],
+    ) -> None:
+        if not 1 <= score_steps <= episode_steps:
+            raise ValueError(f"score_steps = {score_steps} must be in [1, max_episode_steps = {episode_steps}]")
+        self.envs = [
+            GearVibrationVectorEnv(n_rows, excitation_frequency=float(f), max_episode_steps=None, **env_kwargs)
+            for f in frequencies
+        ]
+        self.features = [BatchFeatures(features, v) for v in self.envs]
+        self.n_rows, self.episode_steps, self.score_steps = n_rows, episode_steps, score_steps
+        self.config = features
+
+    def costs(self, weights: np.ndarray, seed: int, on_step=None) -> np.ndarray:
+        """Mean cost per step (-reward) over the last ``score_steps`` samples, shape (n_rows, n_frequencies).
+
+        ``weights`` (n_rows, J * F): each row's linear policy (``W`` row-major, as torch holds it).
+        ``on_step()`` is called after every batched step. A diverged row keeps its last reward.
+        """
+        out = np.empty((self.n_rows, len(self.envs)))
+        for i, (venv, fb) in enumerate(zip(self.envs, self.features, strict=True)):
+            w = np.asarray(weights, dtype=np.float32).reshape(self.n_rows, fb.j, -1)
+            x = fb.reset(venv.reset(seed=[int(seed)] * self.n_rows)[0])
+            total, alive, last = np.zeros(self.n_rows), np.ones(self.n_rows, dtype=bool), np.zeros(self.n_rows)
+            for n in range(self.episode_steps):
+                a = np.clip(np.einsum("pf,pjf->pj", x, w), -1.0, 1.0)
+                obs, r, terminated, _, _ = venv.step(fb.env_actions(a))
+                r = np.where(alive, shaped_reward(self.config, r, a), last)
+                last, alive = r, alive & ~terminated
+                if n >= self.episode_steps - self.score_steps:
+                    total += r
+                x = fb.step(obs, a)
+                if on_step is not None:
+                    on_step()
+            out[:, i] = -total / self.score_steps
+        return out
+
+    def close(self) -> None:
+        for v in self.envs:
+            v.close()
+
+
+def db_return(costs: np.ndarray) -> np.ndarray:
+    """``-mean_f 10 log10(cost_f)``: the candidates' return (module docstring)."""
+    return -10.0 * np.log10(np.maximum(costs, 1e-12)).mean(axis=1)
+
+
+class GearARS(ARS):
+    """sb3-contrib's ARS whose candidates run in :class:`CandidateRunner` (module docstring).
+
+    ``score_steps``: the samples at the end of each candidate episode that are scored (None: all),
+    so the transient of switching the candidate on is not scored. Call :meth:`attach` before
+    ``learn``; without it ARS evaluates one candidate after another on its own env.
+    """
+
+    def __init__(self, policy, env, score_steps: int | None = None, **kwargs: Any) -> None:
+        self.score_steps = score_steps
+        self.runner: CandidateRunner | None = None
+        self._stopped = False
+        super().__init__(policy, env, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "runner"]
+
+    def attach(self, frequencies, episode_steps: int, features: FeatureConfig, env_kwargs) -> None:
+        """Run the candidates at ``frequencies``, episodes of ``episode_steps`` samples (batched)."""
+        if self.policy.net_arch:
+            raise ValueError("the batched ARS runs a linear policy: use policy LinearPolicy")
+        score = episode_steps if self.score_steps is None else int(self.score_steps)
+        self.runner = CandidateRunner(list(frequencies), self.pop_size, episode_steps, score, features, env_kwargs)
+
+    def evaluate_candidates(self, candidate_weights: th.Tensor, callback, async_eval) -> th.Tensor:
+        if self.runner is None:
+            return super().evaluate_candidates(candidate_weights, callback, async_eval)
+        seed = int(th.randint(0, 2**31 - 1, (1,)).item())
+        callback.on_rollout_start()
+
+        def on_step() -> None:
+            self.num_timesteps += self.pop_size
+            if not callback.on_step():
+                self._stopped = True
+
+        costs = self.runner.costs(candidate_weights.cpu().numpy(), seed, on_step)
+        returns = db_return(costs)
+        self.ep_info_buffer = []
+        self._mimic_monitor_wrapper(returns, np.full(self.pop_size, self.runner.episode_steps))
+        self.logger.record("rollout/best_db", float(-returns.max()))
+        callback.on_rollout_end()
+        return th.as_tensor(returns, dtype=th.float32, device=self.device)
+
+    def learn(self, total_timesteps: int, callback=None, log_interval: int = 1, tb_log_name: str = "ARS",
+              reset_num_timesteps: bool = True, async_eval=None, progress_bar: bool = False):  # fmt: skip
+        """ARS's loop, which also stops when a callback returns False (the time budget)."""
+        total, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        callback.on_training_start(locals(), globals())
+        self._stopped = False
+        while self.num_timesteps < total and not self._stopped:
+            self._update_current_progress_remaining(self.num_timesteps, total)
+            self._do_one_update(callback, async_eval)
+            if log_interval is not None and self._n_updates % log_interval == 0:
+                self.dump_logs()
+        callback.on_training_end()
+        return self

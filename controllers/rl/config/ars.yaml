@@ -1,0 +1,27 @@
+# ARS (sb3-contrib) with a linear policy, as a residual on velocity feedback: the shipped `rl` controller.
+# gear-train --algo ars --frequencies 0.52 1.05 2.49 --time-budget 14 ...  (controllers/rl/ars.py)
+# Every update runs 2 n_delta candidates at each training frequency in the batched env (one row per
+# candidate, the same start for all); a candidate's return is -mean_f dB of its normalised cost over
+# the last score_steps samples. The policy sees the mesh-phase references times a Gaussian band in the
+# tachometer's speed around each standard frequency (features.speed_bands): a linear policy holds one
+# harmonic feedforward per band; away from the bands the references fade and it is velocity feedback.
+# zero_policy: the untrained policy's residual is zero, i.e. it IS velocity feedback.
+n_timesteps: 100000000      # env steps (2 n_delta rows x frequencies x samples per update); the time budget stops it
+policy: LinearPolicy
+max_episode_steps: 1000     # samples per candidate episode
+score_steps: 500            # the last 500 are scored (the transient of switching the candidate on is not)
+features:
+  harmonics: 4              # mesh harmonics 1-4 of the references
+  error_history: 0          # the feedback is the base's: the policy adds a feedforward
+  action_history: 0
+  action_scale: 0.5         # the residual: at most 2.5 kN on top of the feedback
+  reward_clip: 10.0
+  speed: true               # the tachometer's Omega
+  speed_bands: [0.52, 1.05, 2.49]
+  speed_band_width: 0.05
+  velocity_gain: [[0.52, 30000.0], [1.05, 200000.0], [2.49, 300000.0]]  # N s/m: the standard velocity-feedback preset
+env_kwargs: {reward: normalised}
+n_delta: 8
+learning_rate: 0.02
+delta_std: 0.05
+zero_policy: true
