@@ -1,6 +1,6 @@
 """Learning curves of the RL baseline over training seeds: mean and min-max band, as RL Zoo reports.
 
-    python benchmarks/rl_learning_curves.py --train --parallel 2          # train seeds 0 1 2, then plot
+    python benchmarks/rl_learning_curves.py --train                       # train seeds 0 1 2 (one at a time), then plot
     python benchmarks/rl_learning_curves.py --runs runs/curves/seed0 runs/curves/seed1 runs/curves/seed2
 
 ``--train`` runs ``gear-train`` with the same command (``--command``, default: the shipped ``rl``
@@ -28,9 +28,8 @@ from pathlib import Path
 import numpy as np
 
 COMMAND = (
-    "gear-train --algo sac --config controllers/rl/config/sac_speed.yaml --frequencies 0.52 1.05 2.49 "
-    "--time-budget 14 --timesteps 150000 --eval-freq 4000 --eval-episodes 1 --eval-steps 2000 --keep best "
-    "--no-progress --no-tensorboard"
+    "gear-train --algo ars --frequencies 0.52 1.05 2.49 --time-budget 14 --eval-freq 2016000 "
+    "--checkpoint-freq 4032000 --eval-episodes 1 --eval-steps 2000 --keep best --no-progress --no-tensorboard"
 )
 
 
@@ -128,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--train", action="store_true", help="train the seeds first")
     p.add_argument("--command", default=COMMAND, help="the gear-train command (without --seed / --output)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    p.add_argument("--parallel", type=int, default=2)
+    p.add_argument("--parallel", type=int, default=1, help="trainings at a time (each one wants a core)")
     p.add_argument("--out-runs", type=Path, default=Path("runs/curves"))
     p.add_argument("--runs", type=Path, nargs="+", help="finished runs to read (default: out-runs/seed<s>)")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/rl"))

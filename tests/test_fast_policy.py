@@ -23,7 +23,8 @@ def shipped():
 def test_random_features_give_predicts_actions(shipped):
     model = shipped.model
     actor = FastActor.from_model(model)
-    assert actor is not None and actor.squash and actor.n_features == model.observation_space.shape[0]
+    # the shipped model is ARS's linear policy: its action is clipped, not squashed
+    assert actor is not None and actor.clip and actor.n_features == model.observation_space.shape[0]
     box = model.observation_space
     rng = np.random.default_rng(0)
     xs = np.concatenate(
@@ -56,13 +57,29 @@ def test_short_episode_same_actions(shipped):
     assert np.max(np.abs(runs[0])) > 0.05  # the policy acts
 
 
-def test_stochastic_predict_keeps_sb3(shipped):
+def test_stochastic_predict_keeps_sb3(shipped, monkeypatch):
     env = gym.make("GearVibration-v0", **BURN_IN)
     fast = RLController(env, fast_eval=True)
     x = np.zeros(shipped.model.observation_space.shape, dtype=np.float32)
-    a1 = fast.policy_action(x, deterministic=False)
-    a2 = fast.policy_action(x, deterministic=False)
-    assert not np.array_equal(a1, a2)  # sampled by SB3, not the deterministic fast path
+    calls = []
+    monkeypatch.setattr(
+        fast.model, "predict", lambda obs, deterministic: calls.append(deterministic) or (obs[:2], None)
+    )
+    fast.policy_action(x, deterministic=False)
+    fast.policy_action(x, deterministic=True)
+    assert calls == [False]  # sampled by SB3, the deterministic action by the fast path
+
+
+def test_sac_actor_equals_predict():
+    from stable_baselines3 import SAC
+
+    env = gym.make("GearVibration-v0", **BURN_IN)
+    model = SAC("MlpPolicy", env, policy_kwargs={"net_arch": [32, 32]}, seed=0, buffer_size=100)
+    actor = FastActor.from_model(model)
+    assert actor is not None and actor.squash and not actor.clip
+    xs = np.random.default_rng(2).normal(0, 3, (100, *env.observation_space.shape)).astype(np.float32)
+    ref = np.array([model.predict(x, deterministic=True)[0] for x in xs])
+    np.testing.assert_allclose(np.array([actor(x) for x in xs]), ref, rtol=0, atol=3e-6)
 
 
 def test_unsupported_model_gives_none():

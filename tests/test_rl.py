@@ -326,8 +326,9 @@ def test_shipped_model_loads_and_acts():
     pytest.importorskip("stable_baselines3")
     env = _env(n=400)
     policy = controllers.make("rl", env=env)
-    assert 0.52 in policy.trained_frequencies and policy.metadata["config"]["speed_range"] == [0.4, 2.6]
-    assert policy.metadata["commands"][0].startswith("gear-train --algo sac --config controllers/rl/config/sac_speed")
+    assert policy.trained_frequencies == (0.52, 1.05, 2.49) and policy.algorithm == "ars"
+    assert policy.metadata["features"]["speed_bands"] == [0.52, 1.05, 2.49]
+    assert policy.metadata["commands"][0].startswith("gear-train --algo ars --frequencies 0.52 1.05 2.49")
     assert set(policy.metadata["benchmark"]["results"]) == {"0.52", "1.05", "2.49"}
     obs, _ = env.reset(seed=0)
     a, state = policy.predict(obs)
@@ -338,7 +339,7 @@ def test_shipped_model_loads_and_acts():
 
 
 @pytest.mark.parametrize("freq", [0.52, 1.05, 2.49])
-def test_shipped_model_is_no_worse_than_velocity_feedback_and_keeps_the_te(freq):
+def test_shipped_model_beats_velocity_feedback_and_keeps_the_te(freq):
     pytest.importorskip("stable_baselines3")
     from controllers.rl.evaluate import error_rms_reduction
 
@@ -346,7 +347,9 @@ def test_shipped_model_is_no_worse_than_velocity_feedback_and_keeps_the_te(freq)
     r = error_rms_reduction(controllers.make("rl", env=env), freq, seed=3, n_samples=4000, window=1000)
     v = error_rms_reduction(controllers.make("velocity-feedback", env=env), freq, seed=3, n_samples=4000, window=1000)
     assert not r["diverged"]
-    assert r["per_sensor_rms_change_db"][0] <= v["per_sensor_rms_change_db"][0] + 0.5, (r, v)
+    # the ARS model (benchmarks/rl_eval.py, seeds 0-2): 7.9 / 11.6 / 0.5 dB below velocity feedback
+    gain = {0.52: 5.0, 1.05: 8.0, 2.49: 0.2}[freq]
+    assert r["per_sensor_rms_change_db"][0] <= v["per_sensor_rms_change_db"][0] - gain, (r, v)
     assert r["te_rms_change_db"] < 0.0 and max(r["force_rms_N"]) < 5000.0
 
 

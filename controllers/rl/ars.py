@@ -156,11 +156,28 @@ class GearARS(ARS):
     """sb3-contrib's ARS whose candidates run in :class:`CandidateRunner` (module docstring).
 
     ``score_steps``: the samples at the end of each candidate episode that are scored (None: all),
-    so the transient of switching the candidate on is not scored. Call :meth:`attach` before
+    so the transient of switching the candidate on is not scored. ``learning_rate_final`` and
+    ``delta_std_final`` (None: constant): the step size and the exploration noise fall linearly
+    from ``learning_rate`` / ``delta_std`` to these over the training steps, so that the search
+    can settle on a cancellation that needs its weights to a per cent. Call :meth:`attach` before
     ``learn``; without it ARS evaluates one candidate after another on its own env.
     """
 
-    def __init__(self, policy, env, score_steps: int | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        policy,
+        env,
+        score_steps: int | None = None,
+        learning_rate_final: float | None = None,
+        delta_std_final: float | None = None,
+        **kwargs: Any,
+    ) -> None:
+        from stable_baselines3.common.utils import LinearSchedule
+
+        for key, final in (("learning_rate", learning_rate_final), ("delta_std", delta_std_final)):
+            if final is not None:
+                start = kwargs.get(key, {"learning_rate": 0.02, "delta_std": 0.05}[key])
+                kwargs[key] = LinearSchedule(float(start), float(final), 1.0)
         self.score_steps = score_steps
         self.runner: CandidateRunner | None = None
         self._stopped = False

@@ -1,10 +1,11 @@
 """A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
 
 ``controllers.make("rl", env=env)`` loads the shipped model, :data:`DEFAULT_MODEL`
-(``controllers/rl/models/sac_speed``): SAC trained across the speed range (the three standard
-frequencies and speeds drawn from 0.4-2.6 per episode) on the normalised reward, observing the
-sensors, the mesh-phase references and the speed, as a residual on velocity feedback with the
-standard preset's gain interpolated in the speed (:class:`controllers.rl.wrappers.VelocityBase`).
+(``controllers/rl/models/ars_speed``): a linear policy trained by ARS (sb3-contrib,
+:mod:`controllers.rl.ars`) at the three standard frequencies on the normalised reward, observing
+the sensors, the mesh-phase references banded in the tachometer's speed
+(``features.speed_bands``) and the speed, as a residual on velocity feedback with gains
+interpolated in the speed (:class:`controllers.rl.wrappers.VelocityBase`).
 ``model_path=`` selects another model directory written by ``gear-train`` (``model.zip``,
 ``metadata.json`` and, when the model was trained with ``VecNormalize``, ``vecnormalize.npz``).
 Each ``metadata.json`` holds the command, configuration, seed, steps, wall time and the measured
@@ -54,7 +55,7 @@ __all__ = [
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-DEFAULT_MODEL = MODELS_DIR / "sac_speed"
+DEFAULT_MODEL = MODELS_DIR / "ars_speed"
 ACROSS_MODEL = DEFAULT_MODEL
 ALGORITHMS = ("sac", "td3", "ppo", "ars")
 

@@ -299,6 +299,8 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "alive_bonus_offset": _number(-1e9, 1e9),
     "n_eval_episodes": _integer(1, 10000),
     "score_steps": _optional(_integer(1, 10**9)),
+    "learning_rate_final": _optional(_number(0.0, 10.0)),
+    "delta_std_final": _optional(_number(0.0, 10.0, lo_open=True)),
 }
 
 

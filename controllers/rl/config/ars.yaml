@@ -6,22 +6,26 @@
 # tachometer's speed around each standard frequency (features.speed_bands): a linear policy holds one
 # harmonic feedforward per band; away from the bands the references fade and it is velocity feedback.
 # zero_policy: the untrained policy's residual is zero, i.e. it IS velocity feedback.
-n_timesteps: 100000000      # env steps (2 n_delta rows x frequencies x samples per update); the time budget stops it
+n_timesteps: 40320000       # env steps: 560 updates of 2 n_delta rows x 3 frequencies x 1500 samples
 policy: LinearPolicy
-max_episode_steps: 1000     # samples per candidate episode
-score_steps: 500            # the last 500 are scored (the transient of switching the candidate on is not)
+max_episode_steps: 1500     # samples per candidate episode
+score_steps: 750            # the last 750 are scored (the transient of switching the candidate on is not)
 features:
   harmonics: 4              # mesh harmonics 1-4 of the references
   error_history: 0          # the feedback is the base's: the policy adds a feedforward
   action_history: 0
-  action_scale: 0.5         # the residual: at most 2.5 kN on top of the feedback
+  action_scale: 1.0         # the residual: up to the 5 kN limit (cancelling order 1 at 1.05 needs ~0.9 of it at its peak)
   reward_clip: 10.0
   speed: true               # the tachometer's Omega
   speed_bands: [0.52, 1.05, 2.49]
   speed_band_width: 0.05
-  velocity_gain: [[0.52, 30000.0], [1.05, 200000.0], [2.49, 300000.0]]  # N s/m: the standard velocity-feedback preset
+  # N s/m: the standard velocity-feedback preset, but 1/3 of it at 1.05 (vsmfxlms+vfb's): its 4 kN RMS
+  # there leave no room below the 5 kN limit for the feedforward
+  velocity_gain: [[0.52, 30000.0], [1.05, 66666.67], [2.49, 300000.0]]
 env_kwargs: {reward: normalised}
 n_delta: 8
 learning_rate: 0.02
+learning_rate_final: 0.002  # linear decay over n_timesteps: settle on the cancellation
 delta_std: 0.05
+delta_std_final: 0.01
 zero_policy: true
