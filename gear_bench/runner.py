@@ -96,10 +96,14 @@ class Task:
     def config(self) -> dict[str, Any]:
         from gear_env.params import GearParams
 
+        from controllers.identification.identify import IDENTIFICATION_VERSION
+
         params = GearParams.from_dict(self.spec.params) if self.spec.params else GearParams()
         cfg = {
             "format": FORMAT_VERSION,
             "model_version": MODEL_VERSION,
+            # the identified models every model-based controller runs on (3: the FIR one sample earlier)
+            "identification_version": IDENTIFICATION_VERSION,
             "controller": self.controller,
             "kwargs": _jsonable(self.kwargs),
             "episode": _jsonable(self.spec.to_dict()),

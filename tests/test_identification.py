@@ -42,7 +42,8 @@ def test_identified_fir_predicts_a_sine_response(env, path):
         return out
 
     d = run(u) - run(np.zeros(n))
-    pred = np.stack([np.convolve(u / path.force_unit, np.r_[0.0, path.fir[k, 0]])[:n] for k in range(2)], 1)
+    # observation i (after the step of u[i]) is e(i + 1) = sum_m fir[m] u[i - m]
+    pred = np.stack([np.convolve(u / path.force_unit, path.fir[k, 0])[:n] for k in range(2)], 1)
     q = slice(1500, None)
     for k in range(2):
         assert np.corrcoef(d[q, k], pred[q, k])[0, 1] > 0.95
@@ -53,6 +54,41 @@ def test_identified_fir_predicts_a_sine_response(env, path):
     assert c["harmonic_samples"] > 0 and c["harmonic_injection_rms_N"] == pytest.approx(0.1 * env.force_limit)
     assert c["samples"] == c["fir_samples"] + c["harmonic_samples"]
     assert c["injected_samples"] == c["fir_injected_samples"] + c["harmonic_injected_samples"]
+
+
+def test_identified_fir_first_taps_are_the_impulse_response_one_and_two_samples_after():
+    # the kernel's convention: e(n) = sum_m Sh[m] u(n - 1 - m), tap 0 is the response one sample
+    # after the force. Measured directly: a 1 % force impulse on actuator 0 at sample 2 of the
+    # zero-force run of the identification's copy (env defaults at 0.52; linear in the probe)
+    from controllers.identification.identify import _runner, identification_config
+    from controllers.secondary_path import default_force_unit
+
+    env = GearVibrationEnv(excitation_frequency=0.52)
+    copy = GearVibrationEnv(identification_config(env))
+    run = _runner(copy, None, 12345, [0, 1])
+    f, n = 0.01 * copy.force_limit, 8
+    inj = np.zeros((n, 2))
+    inj[2, 0] = f
+    e0 = run(None, n)
+    impulse = (run(inj, n) - e0) / (f / default_force_unit(env))  # row i: after the step of inj[i]
+    after = impulse[2:4].T  # (K, 2): one and two samples after the force
+    assert np.abs(impulse[:2]).max() == 0.0 and after[0, 0] > 0.1  # causal, and y1 moves at once
+    sp = identify_secondary_path(env, n_samples=4096, max_taps=512, max_length=128, use_cache=False)
+    scale = np.abs(impulse[:, 0]).max()
+    np.testing.assert_allclose(sp.fir[0, 0, :2], after[0], rtol=0.08)
+    np.testing.assert_allclose(sp.fir[:, 0, :2], after, atol=0.05 * scale)
+
+
+def test_fir_harmonic_gain_agrees_with_the_measured_harmonic_matrix(path):
+    # the sine-injection part aligns its input and output phases on its own; the FIR's gain at
+    # order 1 (delays 1..L) must agree with it: a one-sample offset turns the phase by 2 pi / N
+    C_fir = path.harmonic_matrix_for(np.array([1.0]))
+    C_meas = path.harmonic_matrix[0:1, :, 0:1, 0:1]
+    g_fir, g_meas = C_fir[0, :, 0, 0, 0], C_meas[0, :, 0, 0, 0]  # sin input -> (sin, cos) coefficients
+    phase = np.angle(g_meas[:, 0] + 1j * g_meas[:, 1]) - np.angle(g_fir[:, 0] + 1j * g_fir[:, 1])
+    phase = np.angle(np.exp(1j * phase))
+    assert np.abs(phase[0]) < 0.3 * 2 * np.pi / path.samples_per_mesh
+    assert 0.8 < np.hypot(*g_fir[0]) / np.hypot(*g_meas[0]) < 1.25
 
 
 def test_identification_does_not_touch_the_episode_env(env):

@@ -12,8 +12,10 @@ harmonic), never on the episode's own env:
    ``j``: ``e_j``. The difference ``e_j - e0 = S_.j * v_j`` (+ the nonlinear part and, once a
    chaotic trajectory separates from the reference one, an uncorrelated residue);
 3. least-squares FIR (Wiener-Hopf, Toeplitz solve of the input autocorrelation) of
-   ``max_taps`` taps per pair; tap ``i`` is the delay ``i + 1`` samples (the force of a
-   sample acts on the next observation);
+   ``max_taps`` taps per pair, the observation after the step of a force regressed on that
+   force and the ones before it; tap ``i`` is the delay ``i + 1`` samples (the force of a
+   sample acts on the next observation: ``e(n) = sum_i S[i] u(n - 1 - i)``, the kernel's
+   convention);
 4. the length is chosen from the measured decay: the shortest ``L`` whose tail energy (above
    the noise floor estimated from the last quarter of taps) is below ``tail_tolerance`` of the
    total, capped by ``max_length`` (the cost of every filtered reference is ``O(L)``); the

@@ -16,7 +16,12 @@ __all__ = ["least_squares_fir", "choose_length", "harmonic_matrix"]
 
 
 def least_squares_fir(u: np.ndarray, y: np.ndarray, n_taps: int) -> np.ndarray:
-    """Least-squares FIR ``y(n) = sum_m h[m] u(n - 1 - m)`` via the Wiener-Hopf equations (step 3)."""
+    """Least-squares FIR ``y[i] = sum_m h[m] u[i - m]`` via the Wiener-Hopf equations (step 3).
+
+    ``y[i]`` is the observation recorded after the step that applied ``u[i]``, i.e. the error
+    ``e(i + 1)`` the controller reads at sample ``i + 1``; so ``h[m]`` is the response ``m + 1``
+    samples after a force, the kernel's ``e(n) = sum_m Sh[m] u(n - 1 - m)``.
+    """
     from scipy.linalg import solve_toeplitz
 
     n = u.shape[0]
@@ -26,7 +31,7 @@ def least_squares_fir(u: np.ndarray, y: np.ndarray, n_taps: int) -> np.ndarray:
     out = np.empty((y.shape[1], n_taps))
     for k in range(y.shape[1]):
         Y = np.fft.rfft(y[:, k], nfft)
-        ryu = np.fft.irfft(Y * np.conj(U), nfft)[1 : n_taps + 1] / n  # lag m + 1
+        ryu = np.fft.irfft(Y * np.conj(U), nfft)[:n_taps] / n  # lag m: y[i] pairs with u[i - m]
         out[k] = solve_toeplitz(ruu, ryu)
     return out
 

@@ -29,11 +29,19 @@ from ..registry import make
 from .estimate import choose_length, harmonic_matrix, least_squares_fir
 from .path import SecondaryPath, default_force_unit, json_default
 
-__all__ = ["identify_secondary_path", "identification_config", "clear_cache", "resolve_cache_dir"]
+__all__ = [
+    "IDENTIFICATION_VERSION",
+    "identify_secondary_path",
+    "identification_config",
+    "clear_cache",
+    "resolve_cache_dir",
+]
 
 _CACHE: dict[str, SecondaryPath] = {}
 _FIR_CACHE: dict[str, tuple] = {}
-_VERSION = 2  # identification procedure version (part of the cache keys)
+# identification procedure version (part of the cache keys; 3: the FIR's tap 0 is the response one
+# sample after the force, it was two before)
+IDENTIFICATION_VERSION = 3
 
 
 def identification_config(env) -> EnvConfig:
@@ -125,7 +133,7 @@ def _config_key(cfg: EnvConfig) -> dict[str, Any]:
 
 def _cache_keys(cfg: EnvConfig, fir: dict[str, Any], harmonic: dict[str, Any]) -> tuple[str, str]:
     """``(fir_key, key)``: the FIR part's and the whole result's; equal settings give equal keys."""
-    versions = {"version": _VERSION, "model_version": MODEL_VERSION}
+    versions = {"version": IDENTIFICATION_VERSION, "model_version": MODEL_VERSION}
     fir_key = json.dumps({"env": _config_key(cfg), **fir, **versions}, sort_keys=True, default=json_default)
     key = json.dumps({"fir": fir_key, **harmonic}, sort_keys=True, default=json_default)
     return fir_key, key
@@ -169,6 +177,9 @@ def _store(sp: SecondaryPath, key: str, disk: Path | None) -> None:
 
 def _runner(copy, operating_controller, seed: int, err: list[int]):
     """``run(inject_N (n, J) | None, n) -> (n, K)`` error signals on ``copy`` from ``reset(seed)``.
+
+    Row ``i`` is the observation after the step that applied ``inject_N[i]`` (the error the
+    controller reads at sample ``i + 1``).
 
     Compiled closed loop (the operating controller, or zero force, plus the injection) when
     the controller has ``rollout_compiled``; the Python step loop otherwise.
