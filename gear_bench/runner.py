@@ -94,9 +94,8 @@ class Task:
     preset_frequency: float | None = None
 
     def config(self) -> dict[str, Any]:
-        from gear_env.params import GearParams
-
         from controllers.identification.identify import IDENTIFICATION_VERSION
+        from gear_env.params import GearParams
 
         params = GearParams.from_dict(self.spec.params) if self.spec.params else GearParams()
         cfg = {
