@@ -5,10 +5,14 @@ For every frequency of the standard benchmark (gear_bench's standard episode: en
 setting kept is the one with the largest error-RMS reduction (sensor ``y1``, mean removed,
 final 25 %) among those whose filter and plant did not diverge, that are not unstable
 (late growth) and that do not raise the dynamic transmission-error RMS by more than
-``--te-tolerance`` dB. The result is printed as the ``PRESETS["standard"]`` table of
-``controllers/presets.py`` (paste it there) and written as JSON with every row.
+``--te-tolerance`` dB. Where no setting is admissible, the stable one with the least TE
+increase is kept (and marked so). With ``--seeds`` every setting runs on each seed as the
+benchmark does (seeded start and identification, ``gear_bench.runner``); the scores are the
+seed means and a setting unstable on any seed is unstable. The result is printed as the
+``PRESETS["standard"]`` table of ``controllers/presets.py`` (paste it there) and written as
+JSON with every row.
 
-    python benchmarks/tune_controllers.py [--frequencies 0.52 1.05 2.49] [--jobs 2] [--json tune.json]
+    python benchmarks/tune_controllers.py [--frequencies 0.52 1.05 2.49] [--seeds 0 1 2] [--jobs 2] [--json tune.json]
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ VFB_GAINS = (1e4, 3e4, 1e5, 2e5, 3e5, 6e5, 1e6)
 def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     notch = NOTCH[omega]
     g: dict[str, list[dict]] = {"velocity-feedback": [{"gain": v} for v in VFB_GAINS]}
-    g["fxlms"] = [{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (1e-6, 1e-5, 1e-4)] + [
+    g["fxlms"] = [{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (3e-7, 1e-6, 1e-5, 1e-4)] + [
         {"reference": r, "step_size": m, "normalised": True} for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)
     ]
     g["notch-fxlms"] = [
@@ -40,7 +44,7 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     ]
     g["fxlms+notch"] = [
         dict(notch, reference=r, step_size=m, normalised=True) for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)
-    ]
+    ] + [dict(notch, reference="sensor", step_size=m) for m in (3e-7, 1e-6)]  # raw steps (2.49)
     g["vsmfxlms"] = [
         dict(notch, reference=r, beta=b, momentum=eta, normalised=True)
         for r, b, eta in itertools.product(("imc", "sensor"), (3e-3, 1e-2, 3e-2), (0.3, 0.5, 0.7))
@@ -50,7 +54,7 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     g["vsmfxlms"] += [
         dict(n, reference="sensor", beta=b, notch_beta=nb_, momentum=eta, notch_normalised=True, filter_length=fl)
         for n, b, nb_, eta, fl in itertools.product(
-            (notch, harm_only), (1e-6, 1e-5, 1e-4), (1e-3, 3e-3), (0.3, 0.5), (16,)
+            (notch, harm_only), (3e-7, 1e-6, 1e-5, 1e-4), (3e-5, 1e-4, 1e-3, 3e-3), (0.3, 0.5), (16,)
         )
     ]
     # matrix-normalised (Newton) notch with effort weight rho: the steady state is the Tikhonov point
@@ -78,59 +82,79 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     return g
 
 
-def score(name: str, kw: dict, env, spec, ref_stats) -> dict:
+def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
+    """One setting on every seed of ``refs`` (seed -> uncontrolled stats): seed means, unstable if any."""
     import controllers
     from gear_bench import metrics
+    from gear_bench.episodes import identification_seed
+    from gear_bench.runner import _make
 
-    c = controllers.make(name, env=env, preset=None, **kw)
-    cost = c.prepare(env, 0) if hasattr(c, "prepare") else {}
-    rec = controllers.run_episode(c, env, spec.n_samples, 0)
-    st = metrics.episode_stats(rec, env, spec)
-    cmp = metrics.compare(st, ref_stats)
-    fdiv = bool(getattr(c, "diverged", False))
+    per = []
+    for seed, ref_stats in refs.items():
+        c = _make(controllers, name, env, dict(kw), identification_seed(spec, seed))
+        cost = c.prepare(env, seed) if hasattr(c, "prepare") else {}
+        rec = controllers.run_episode(c, env, spec.n_samples, seed)
+        st = metrics.episode_stats(rec, env, spec)
+        cmp = metrics.compare(st, ref_stats)
+        fdiv = bool(getattr(c, "diverged", False))
+        per.append((cmp, st, fdiv, bool(rec.diverged), cost))
+
+    def mean(values) -> float:
+        return float(sum(values) / len(values))
+
     return {
         "controller": name,
         "kwargs": kw,
-        "error_db": cmp["rms_reduction_db"],
-        "te_db": cmp["dte_rms_change_db"],
-        "control_rms_N": st["control_rms"],
-        "saturation": st["saturation_fraction"],
-        "convergence_periods": st["convergence_periods"],
-        "unstable": bool(st["unstable"] or fdiv),
-        "filter_diverged": fdiv,
-        "plant_diverged": bool(rec.diverged),
-        "identification": cost,
+        "error_db": mean([p[0]["rms_reduction_db"] for p in per]),
+        "te_db": mean([p[0]["dte_rms_change_db"] for p in per]),
+        "error_db_per_seed": [float(p[0]["rms_reduction_db"]) for p in per],
+        "control_rms_N": mean([p[1]["control_rms"] for p in per]),
+        "saturation": mean([p[1]["saturation_fraction"] for p in per]),
+        "convergence_periods": mean([p[1]["convergence_periods"] for p in per]),
+        "unstable": any(bool(p[1]["unstable"] or p[2]) for p in per),
+        "filter_diverged": any(p[2] for p in per),
+        "plant_diverged": any(p[3] for p in per),
+        "identification": per[0][4],
     }
 
 
-def tune_frequency(omega: float, te_tol: float) -> list[dict]:
+def tune_frequency(omega: float, te_tol: float, seeds: tuple[int, ...] = (0,)) -> list[dict]:
     import controllers
     from gear_bench import metrics
     from gear_bench.episodes import EpisodeSpec, make_env
 
     spec = EpisodeSpec.from_dict({"frequency": omega})
     env = make_env(spec)
-    rec0 = controllers.run_episode(controllers.make("none", env=env), env, spec.n_samples, 0)
-    ref = metrics.episode_stats(rec0, env, spec)
+    refs = {}
+    for seed in seeds:
+        rec0 = controllers.run_episode(controllers.make("none", env=env), env, spec.n_samples, seed)
+        refs[seed] = metrics.episode_stats(rec0, env, spec)
     rows = []
     t0 = time.perf_counter()
-    vfb_rows = [score("velocity-feedback", kw, env, spec, ref) for kw in grids(omega, None)["velocity-feedback"]]
+    vfb_rows = [score("velocity-feedback", kw, env, spec, refs) for kw in grids(omega, None)["velocity-feedback"]]
     rows += vfb_rows
     best_vfb = pick(vfb_rows, te_tol)
     for name, grid in grids(omega, best_vfb["kwargs"]["gain"] if best_vfb else None).items():
         if name == "velocity-feedback":
             continue
         for kw in grid:
-            rows.append(score(name, kw, env, spec, ref))
+            rows.append(score(name, kw, env, spec, refs))
     for r in rows:
         r["omega"] = omega
-    print(f"Omega={omega}: {len(rows)} runs in {time.perf_counter() - t0:.0f} s", flush=True)
+    print(f"Omega={omega}: {len(rows)} settings x {len(seeds)} seeds in {time.perf_counter() - t0:.0f} s", flush=True)
     return rows
 
 
-def pick(rows: list[dict], te_tol: float) -> dict | None:
-    ok = [r for r in rows if not r["unstable"] and math.isfinite(r["error_db"]) and r["te_db"] <= te_tol]
-    return min(ok, key=lambda r: r["error_db"]) if ok else None
+def pick(rows: list[dict], te_tol: float, fallback: bool = False) -> dict | None:
+    """The largest error reduction among the admissible rows; with ``fallback``, else the stable
+    row with the least TE increase (marked ``"te_fallback"``)."""
+    stable = [r for r in rows if not r["unstable"] and math.isfinite(r["error_db"]) and math.isfinite(r["te_db"])]
+    ok = [r for r in stable if r["te_db"] <= te_tol]
+    if ok:
+        return min(ok, key=lambda r: r["error_db"])
+    if fallback and stable:
+        return dict(min(stable, key=lambda r: r["te_db"]), te_fallback=True)
+    return None
 
 
 def main() -> None:
@@ -138,29 +162,32 @@ def main() -> None:
     ap.add_argument("--frequencies", type=float, nargs="+", default=[0.52, 1.05, 2.49])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--te-tolerance", type=float, default=0.5, help="dB of allowed DTE-RMS increase")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="episode seeds (scores are seed means)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     if args.jobs > 1 and len(args.frequencies) > 1:
         from joblib import Parallel, delayed
 
         out = Parallel(n_jobs=min(args.jobs, 2))(
-            delayed(tune_frequency)(o, args.te_tolerance) for o in args.frequencies
+            delayed(tune_frequency)(o, args.te_tolerance, tuple(args.seeds)) for o in args.frequencies
         )
     else:
-        out = [tune_frequency(o, args.te_tolerance) for o in args.frequencies]
+        out = [tune_frequency(o, args.te_tolerance, tuple(args.seeds)) for o in args.frequencies]
     rows = [r for rr in out for r in rr]
     table: dict[str, dict[float, dict]] = {}
     for omega in args.frequencies:
         for name in dict.fromkeys(r["controller"] for r in rows):
-            best = pick([r for r in rows if r["omega"] == omega and r["controller"] == name], args.te_tolerance)
+            best = pick([r for r in rows if r["omega"] == omega and r["controller"] == name], args.te_tolerance, True)
             if best is None:
-                print(f"{omega:5.2f} {name:18s} no admissible setting")
+                print(f"{omega:5.2f} {name:18s} no stable setting")
                 continue
             table.setdefault(name, {})[omega] = best["kwargs"]
             print(
                 f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
                 f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
-                f"conv {best['convergence_periods']:5.0f}  {best['kwargs']}"
+                f"conv {best['convergence_periods']:5.0f}  seeds {[round(e, 1) for e in best['error_db_per_seed']]}"
+                f"{'  (no setting keeps the TE: least TE increase)' if best.get('te_fallback') else ''}"
+                f"  {best['kwargs']}"
             )
     print(
         "PRESETS['standard'] =",

@@ -5,9 +5,9 @@ maps a controller name and an excitation frequency ``Omega`` to keyword argument
 merges them under any keyword given explicitly. The ``"standard"`` preset holds the
 settings tuned on the standard episode of ``gear_bench`` (env defaults: 5 kN per actuator,
 ``y1, y2`` sensors and actuators, 20 samples per mesh period, 8000 samples) by
-``benchmarks/tune_controllers.py`` (small grids, seed 0; rerun it after a model change and
-paste its output here). The numbers it reached are in ``benchmarks/controllers_on_gear.py``'s
-output and the notes; a target missed is reported there.
+``benchmarks/tune_controllers.py`` (small grids; seeds 0, 1, 2 since the identification fix;
+rerun it after a model change and paste its output here). The numbers it reached are in
+``benchmarks/controllers_on_gear.py``'s output and the notes; a target missed is reported there.
 
 Step sizes are in the paper's scales (error in ``b_c``, force in ``F_u = m_1 b_c omega_n^2``).
 
@@ -49,8 +49,9 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
             2.49: {"gain": 300000.0},
         },
         "fxlms": {
-            0.52: {"reference": "imc", "step_size": 0.03, "normalised": True},
-            1.05: {"reference": "sensor", "step_size": 1e-05},
+            # retuned with the identification fixed (version 3, 3 seeds): 0.03 normalised is unstable now
+            0.52: {"reference": "imc", "step_size": 0.01, "normalised": True},
+            1.05: {"reference": "sensor", "step_size": 0.01, "normalised": True},
             2.49: {"reference": "sensor", "step_size": 3e-07},  # 1e-6 before the friction fix (now unstable)
         },
         "notch-fxlms": {
@@ -60,32 +61,20 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "step_size": 0.003,
                 "normalised": True,
             },  # no setting kept the DTE RMS: least DTE increase
-            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "step_size": 0.001, "normalised": True},
-            2.49: {"harmonics": 2, "subharmonic_denominator": 4, "step_size": 0.001, "normalised": True},
-        },
-        "fxlms+notch": {
-            0.52: {
+            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "step_size": 0.003, "normalised": True},
+            2.49: {
                 "harmonics": 4,
                 "subharmonic_denominator": 1,
-                "reference": "imc",
-                "step_size": 0.003,
+                "step_size": 0.001,
                 "normalised": True,
-                "identification": {"max_length": 128},  # same result as 256 taps, faster loop
-            },
-            1.05: {
-                "harmonics": 3,
-                "subharmonic_denominator": 2,
-                "reference": "imc",
-                "step_size": 0.01,
-                "normalised": True,
-            },
-            2.49: {
-                "harmonics": 2,
-                "subharmonic_denominator": 4,
-                "reference": "sensor",
-                "step_size": 0.01,
-                "normalised": True,
-            },
+            },  # no setting kept the DTE RMS: least DTE increase
+        },
+        "fxlms+notch": {
+            # (0.003 normalised on the IMC reference with 128 taps: -14.2 dB at DTE +0.6 dB, over the 0.5 dB
+            # tolerance since the identification fix)
+            0.52: {"harmonics": 4, "subharmonic_denominator": 1, "reference": "sensor", "step_size": 1e-06},
+            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "reference": "sensor", "step_size": 3e-07},
+            2.49: {"harmonics": 2, "subharmonic_denominator": 4, "reference": "sensor", "step_size": 1e-06},
         },
         "vsmfxlms": {
             # matrix-normalised notch with effort weight: the Tikhonov point of the harmonic
@@ -106,23 +95,23 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "harmonics": 4,
                 "subharmonic_denominator": 1,
                 "reference": "sensor",
-                "beta": 1e-05,
-                "notch_beta": 0.003,
-                "momentum": 0.5,
-                "notch_normalised": True,
-                "filter_length": 16,
-                # (the FIR cap 128 costs 4 dB here: +2.2 dB instead of -2.2 dB)
+                "beta": 0.003,
+                "notch_beta": 0.0003,
+                "momentum": 0.3,
+                "normalised": True,
+                "notch_normalised": "matrix",
+                "notch_effort": 0.0035,
+                "identification": {"max_length": 128},
             },
             2.49: {
                 "harmonics": 4,
                 "subharmonic_denominator": 1,
                 "reference": "sensor",
-                "beta": 3e-07,  # beta 1e-6, notch_beta 1e-3 before the friction fix (now unstable)
-                "notch_beta": 0.0001,
+                "beta": 3e-07,
+                "notch_beta": 3e-05,  # 1e-4 before the identification fix; momentum 0.5 here is unstable
                 "momentum": 0.3,
                 "notch_normalised": True,
                 "filter_length": 16,
-                # (with the FIR cap 128 this setting is unstable: +11.5 dB over 3 seeds)
             },
         },
         "vsmfxlms+vfb": {
@@ -140,11 +129,11 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "harmonics": 3,
                 "subharmonic_denominator": 2,
                 "reference": "imc",
-                "beta": 0.003,
+                "beta": 0.01,  # 0.003 before the identification fix
                 "momentum": 0.5,
                 "normalised": True,
                 "velocity_gain": "auto",  # (was a hand 6.67e4 N s/m)
-                "identification": {"max_length": 128},  # (-39.3 dB vs -38.9 dB with 256 taps at the hand gain)
+                "identification": {"max_length": 128},  # (-46.1 dB vs -46.2 dB with 256 taps, 3 seeds)
             },
             2.49: {
                 "harmonics": 2,
