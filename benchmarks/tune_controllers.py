@@ -1,12 +1,13 @@
 """Systematic tuning of the classical controllers on the standard episode (rerunnable).
 
 For every frequency of the standard benchmark (gear_bench's standard episode: env defaults,
-5 kN per actuator, 8000 samples, seed 0) each controller is run over a small grid; the
+5 kN per actuator, 8000 samples, seeded burn-in jitter and identification) each controller is run over a small grid; the
 setting kept is the one with the largest error-RMS reduction (sensor ``y1``, mean removed,
 final 25 %) among those whose filter and plant did not diverge, that are not unstable
 (late growth) and that do not raise the dynamic transmission-error RMS by more than
-``--te-tolerance`` dB. Where no setting is admissible, the stable one with the least TE
-increase is kept (and marked so). With ``--seeds`` every setting runs on each seed as the
+``--te-tolerance`` dB. Where no setting is admissible, among those that reduce the error the
+stable one with the least TE increase is kept, else (chaos, every setting unstable on some
+seed) the best one within the TE tolerance; either is marked so. With ``--seeds`` every setting runs on each seed as the
 benchmark does (seeded start and identification, ``gear_bench.runner``); the scores are the
 seed means and a setting unstable on any seed is unstable. The result is printed as the
 ``PRESETS["standard"]`` table of ``controllers/presets.py`` (paste it there) and written as
@@ -112,6 +113,7 @@ def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
         "saturation": mean([p[1]["saturation_fraction"] for p in per]),
         "convergence_periods": mean([p[1]["convergence_periods"] for p in per]),
         "unstable": any(bool(p[1]["unstable"] or p[2]) for p in per),
+        "unstable_seeds": sum(bool(p[1]["unstable"] or p[2]) for p in per),
         "filter_diverged": any(p[2] for p in per),
         "plant_diverged": any(p[3] for p in per),
         "identification": per[0][4],
@@ -121,9 +123,9 @@ def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
 def tune_frequency(omega: float, te_tol: float, seeds: tuple[int, ...] = (0,)) -> list[dict]:
     import controllers
     from gear_bench import metrics
-    from gear_bench.episodes import EpisodeSpec, make_env
+    from gear_bench.episodes import STANDARD, make_env
 
-    spec = EpisodeSpec.from_dict({"frequency": omega})
+    spec = STANDARD.spec.with_(frequency=omega)  # the benchmark's episode: seeded start and identification
     env = make_env(spec)
     refs = {}
     for seed in seeds:
@@ -146,15 +148,21 @@ def tune_frequency(omega: float, te_tol: float, seeds: tuple[int, ...] = (0,)) -
 
 
 def pick(rows: list[dict], te_tol: float, fallback: bool = False) -> dict | None:
-    """The largest error reduction among the admissible rows; with ``fallback``, else the stable
-    row with the least TE increase (marked ``"te_fallback"``)."""
-    stable = [r for r in rows if not r["unstable"] and math.isfinite(r["error_db"]) and math.isfinite(r["te_db"])]
+    """The largest error reduction among the admissible rows (stable on every seed, TE within
+    ``te_tol``). With ``fallback``, among the rows that reduce the error: else the stable one with
+    the least TE increase (marked ``"te_fallback"``), else the largest reduction within ``te_tol``
+    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``)."""
+    reducing = [r for r in rows if math.isfinite(r["error_db"]) and math.isfinite(r["te_db"]) and r["error_db"] < 0]
+    stable = [r for r in reducing if not r["unstable"]]
     ok = [r for r in stable if r["te_db"] <= te_tol]
     if ok:
         return min(ok, key=lambda r: r["error_db"])
-    if fallback and stable:
+    if not fallback:
+        return None
+    if stable:
         return dict(min(stable, key=lambda r: r["te_db"]), te_fallback=True)
-    return None
+    within = [r for r in reducing if r["te_db"] <= te_tol]
+    return dict(min(within, key=lambda r: r["error_db"]), unstable_fallback=True) if within else None
 
 
 def main() -> None:
@@ -179,15 +187,17 @@ def main() -> None:
         for name in dict.fromkeys(r["controller"] for r in rows):
             best = pick([r for r in rows if r["omega"] == omega and r["controller"] == name], args.te_tolerance, True)
             if best is None:
-                print(f"{omega:5.2f} {name:18s} no stable setting")
+                print(f"{omega:5.2f} {name:18s} no setting reduces the error")
                 continue
             table.setdefault(name, {})[omega] = best["kwargs"]
+            note = "  (no setting keeps the TE: least TE increase)" if best.get("te_fallback") else ""
+            if best.get("unstable_fallback"):
+                note = f"  (none stable on every seed: unstable on {best['unstable_seeds']})"
             print(
                 f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
                 f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
                 f"conv {best['convergence_periods']:5.0f}  seeds {[round(e, 1) for e in best['error_db_per_seed']]}"
-                f"{'  (no setting keeps the TE: least TE increase)' if best.get('te_fallback') else ''}"
-                f"  {best['kwargs']}"
+                f"{note}  {best['kwargs']}"
             )
     print(
         "PRESETS['standard'] =",

@@ -36,9 +36,10 @@ transmission error at 0.52 at or below the uncontrolled one, GM >= 5 keeps 2.49 
 1.05 is within 2 dB of its best for GM 2.5-10 but collapses at 12 (too weak to hold the torus).
 
 Why not the identified FIR: it is estimated on the forced nonlinear orbit with a random
-injection and does not hold the one-sample response (its first tap is the response two
-samples after the force, see docs/gain_rule.md); the impulse difference on the deterministic
-copy is exact to the first sample and linear in the probe (50 N and 500 N agree to 4 digits).
+injection, and the rule needs the one-sample response only, on the collocated pair (up to
+identification version 2 the FIR's first tap was even the response two samples after the
+force, see docs/gain_rule.md); the impulse difference on the deterministic copy is exact to
+the first sample and linear in the probe (50 N and 500 N agree to 4 digits).
 Limits: the mass line is an upper bound of the loop gain where the plant is stiffer than a
 mass at the sample rate, and an actuator with its own dynamics (``actuator_bandwidth``)
 lowers the first sample and so raises the gain the rule gives.

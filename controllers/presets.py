@@ -51,8 +51,9 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
         "fxlms": {
             # retuned with the identification fixed (version 3, 3 seeds): 0.03 normalised is unstable now
             0.52: {"reference": "imc", "step_size": 0.01, "normalised": True},
-            1.05: {"reference": "sensor", "step_size": 0.01, "normalised": True},
-            2.49: {"reference": "sensor", "step_size": 3e-07},  # 1e-6 before the friction fix (now unstable)
+            1.05: {"reference": "sensor", "step_size": 1e-06},
+            # 1e-6 before the friction fix; no setting is stable on all 3 seeds (late growth on 1 here)
+            2.49: {"reference": "sensor", "step_size": 3e-07},
         },
         "notch-fxlms": {
             0.52: {
@@ -61,20 +62,16 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "step_size": 0.003,
                 "normalised": True,
             },  # no setting kept the DTE RMS: least DTE increase
+            # no setting reduces the error on the torus (3 seeds): the least increase, +0.8 dB
             1.05: {"harmonics": 3, "subharmonic_denominator": 2, "step_size": 0.003, "normalised": True},
-            2.49: {
-                "harmonics": 4,
-                "subharmonic_denominator": 1,
-                "step_size": 0.001,
-                "normalised": True,
-            },  # no setting kept the DTE RMS: least DTE increase
+            2.49: {"harmonics": 4, "subharmonic_denominator": 1, "step_size": 0.003, "normalised": True},
         },
         "fxlms+notch": {
             # (0.003 normalised on the IMC reference with 128 taps: -14.2 dB at DTE +0.6 dB, over the 0.5 dB
             # tolerance since the identification fix)
             0.52: {"harmonics": 4, "subharmonic_denominator": 1, "reference": "sensor", "step_size": 1e-06},
-            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "reference": "sensor", "step_size": 3e-07},
-            2.49: {"harmonics": 2, "subharmonic_denominator": 4, "reference": "sensor", "step_size": 1e-06},
+            1.05: {"harmonics": 3, "subharmonic_denominator": 2, "reference": "sensor", "step_size": 1e-06},
+            2.49: {"harmonics": 2, "subharmonic_denominator": 4, "reference": "sensor", "step_size": 3e-07},
         },
         "vsmfxlms": {
             # matrix-normalised notch with effort weight: the Tikhonov point of the harmonic
@@ -108,8 +105,8 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "subharmonic_denominator": 1,
                 "reference": "sensor",
                 "beta": 3e-07,
-                "notch_beta": 3e-05,  # 1e-4 before the identification fix; momentum 0.5 here is unstable
-                "momentum": 0.3,
+                "notch_beta": 0.0001,
+                "momentum": 0.5,  # 0.3 before the identification fix
                 "notch_normalised": True,
                 "filter_length": 16,
             },
@@ -133,7 +130,7 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "momentum": 0.5,
                 "normalised": True,
                 "velocity_gain": "auto",  # (was a hand 6.67e4 N s/m)
-                "identification": {"max_length": 128},  # (-46.1 dB vs -46.2 dB with 256 taps, 3 seeds)
+                # (the FIR cap 128 costs 1.7 dB here since the identification fix: -43.8 dB instead of -45.5 dB)
             },
             2.49: {
                 "harmonics": 2,
