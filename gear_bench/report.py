@@ -40,8 +40,10 @@ QUASI_PERIODIC_NOTE = (
     "whose dynamics change when it is acted upon: the identified path's phase at order 0.5 moves by 110 "
     "degrees with the injection amplitude and by 116 degrees with the inner velocity feedback, and the notch "
     "weights wind up while the output is clipped (`notch-fxlms` |w| 7.9 -> 242, `vsmfxlms` 44 -> 1093 in 400 "
-    "mesh periods). The feedforward assumption of FxLMS is false there, and every pure adaptive filter fails; "
-    "the filter around an inner velocity feedback works (see docs/quasi_periodic.md)."
+    "mesh periods; measured with identification version 2). The feedforward assumption of FxLMS is false "
+    "there and the NLMS-notch filters saturate; with the identification aligned (version 3) the matrix-"
+    "normalised notch of `vsmfxlms` with a small effort weight holds the torus, and the filter around an inner "
+    "velocity feedback works best (see docs/quasi_periodic.md)."
 )
 
 
