@@ -75,9 +75,28 @@ def test_anti_windup_setting_is_checked_and_off_by_default():
         ControllerSettings.from_flat(velocity_gain=3e4, anti_windup=1.0)  # no filter to wind up
 
 
+# the NLMS-notch setting of vsmfxlms that saturates at 1.05 (its standard preset before the
+# identification fix; the preset since, a matrix-normalised notch with effort weight, does not wind up)
+_SATURATING = {
+    "vsmfxlms": dict(
+        harmonics=4,
+        subharmonic_denominator=1,
+        reference="sensor",
+        beta=1e-5,
+        notch_beta=3e-3,
+        momentum=0.5,
+        notch_normalised=True,
+        filter_length=16,
+    )
+}
+
+
 def _notch_norm_at_1_05(name: str, anti_windup: float, n_periods: int = 400) -> float:
     env = GearVibrationEnv(EnvConfig(excitation_frequency=1.05))
-    ctrl = controllers.make(name, env=env, preset="standard", anti_windup=anti_windup)
+    if name in _SATURATING:
+        ctrl = controllers.make(name, env=env, preset=None, anti_windup=anti_windup, **_SATURATING[name])
+    else:
+        ctrl = controllers.make(name, env=env, preset="standard", anti_windup=anti_windup)
     ctrl.prepare(env, 0)
     rec = controllers.run_episode(ctrl, env, n_periods * env.system.samples_per_mesh, seed=0)
     assert not rec.diverged
@@ -86,6 +105,6 @@ def _notch_norm_at_1_05(name: str, anti_windup: float, n_periods: int = 400) -> 
 
 @pytest.mark.parametrize(("name", "bound", "old"), [("notch-fxlms", 20.0, 40.0), ("vsmfxlms", 50.0, 900.0)])
 def test_anti_windup_stops_the_notch_windup_at_1_05(name, bound, old):
-    # measured 50.5 / 1165 (model version 2; 242 / 1093 with friction across the gap)
+    # measured 150 / 1227 (identification version 3; 50.5 / 1165 with version 2, model version 2)
     assert _notch_norm_at_1_05(name, 0.0) > old
-    assert _notch_norm_at_1_05(name, 1.0) < bound  # measured 8.2 / 7.2
+    assert _notch_norm_at_1_05(name, 1.0) < bound  # measured 7.0 / 2.6 (8.2 / 7.2 with version 2)
