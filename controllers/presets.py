@@ -67,9 +67,17 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
             2.49: {"harmonics": 4, "subharmonic_denominator": 1, "step_size": 0.003, "normalised": True},
         },
         "fxlms+notch": {
-            # (0.003 normalised on the IMC reference with 128 taps: -14.2 dB at DTE +0.6 dB, over the 0.5 dB
-            # tolerance since the identification fix)
-            0.52: {"harmonics": 4, "subharmonic_denominator": 1, "reference": "sensor", "step_size": 1e-06},
+            # 0.52: kept at the NLMS setting on the IMC reference (-14.2 dB at DTE +0.6 dB since the
+            # identification fix, 0.1 dB over tune_controllers' 0.5 dB tolerance): the raw step 1e-6 the
+            # tuner picks gives -5.9 dB at +0.2 dB, and with it notch_effort does nothing (no front)
+            0.52: {
+                "harmonics": 4,
+                "subharmonic_denominator": 1,
+                "reference": "imc",
+                "step_size": 0.003,
+                "normalised": True,
+                "identification": {"max_length": 128},
+            },
             1.05: {"harmonics": 3, "subharmonic_denominator": 2, "reference": "sensor", "step_size": 1e-06},
             2.49: {"harmonics": 2, "subharmonic_denominator": 4, "reference": "sensor", "step_size": 3e-07},
         },
