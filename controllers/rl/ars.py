@@ -16,7 +16,12 @@ level, transmission error above it, force cost)::
 
     return = -mean_f 10 log10(mean cost per step over the last score_steps samples at frequency f)
 
-so each frequency counts by its dB, as the benchmark and ``--keep best`` count it. The model is
+so each frequency counts by its dB, as the benchmark and ``--keep best`` count it. With
+``speed_ramps`` (``[[from, to], ...]``, e.g. the run-up 0.4 -> 2.6 and the run-down) every update also
+runs each ramp (:func:`ramp_schedule`: the speed changes linearly over the episode, read by the
+candidates live, as the deployed controller reads the tachometer) with one more row uncontrolled, and
+the ramp counts like a frequency, by the mean over its segments of the candidate's cost over the
+uncontrolled row's in dB (the scenario benchmark's group-mean change). The model is
 an ordinary ``sb3_contrib.ARS`` model (``model.zip``), loaded for deployment by
 :class:`controllers.rl.policy.RLController`.
 """
@@ -37,19 +42,33 @@ __all__ = ["GearARS", "BatchFeatures", "CandidateRunner"]
 
 
 class BatchFeatures:
-    """``FeatureBuilder``'s features of every row of a vector env at one fixed speed (no tachometer change)."""
+    """``FeatureBuilder``'s features of every row of a vector env: at its fixed speed, or, after
+    :meth:`set_speed`, at the tachometer's speed now (a scheduled speed, as ``RLController`` reads it)."""
 
     def __init__(self, config: FeatureConfig, venv: GearVibrationVectorEnv) -> None:
         base = venv.envs[0]
         self.config, self.n = config, venv.num_envs
         self.k, self.j = len(base.sensors), len(base.actuators)
         self.observe_speed = bool(base.config.observe_speed)
-        self.omega = float(base.excitation_frequency)
+        self.omega = np.full(self.n, float(base.excitation_frequency))
         self.h = np.arange(1, config.harmonics + 1, dtype=np.float64)
         self.velocity_base = VelocityBase(base, config) if config.residual else None
+        self.coefficient = None if self.velocity_base is None else np.full(self.n, self.velocity_base.coefficient)
+        self._scale = base.params.displacement_scale / base.force_limit
         self.errors = np.zeros((self.n, config.error_history, self.k))
         self.actions = np.zeros((self.n, config.action_history, self.j))
         self.sensors = np.zeros((2, self.n, self.k))  # raw sensor values at n and n - 1
+
+    def set_speed(self, speed: np.ndarray, sample_time: np.ndarray) -> None:
+        """Every row's tachometer speed now and last sample time (s): the speed feature and the base's gain."""
+        self.omega = np.asarray(speed, dtype=np.float64).copy()
+        if self.velocity_base is not None:
+            gain = np.interp(self.omega, *self._gain_points()) if self._gain_points() else self.velocity_base.gain
+            self.coefficient = gain * self._scale / np.asarray(sample_time, dtype=np.float64)
+
+    def _gain_points(self):
+        g = self.config.velocity_gain
+        return () if isinstance(g, float) else ([p[0] for p in g], [p[1] for p in g])
 
     def _scaled(self, obs: np.ndarray) -> np.ndarray:
         c = self.config
@@ -79,7 +98,7 @@ class BatchFeatures:
         phi = np.arctan2(obs[:, k], obs[:, k + 1])[:, None] * self.h
         refs = np.empty((self.n, 2 * c.harmonics))
         refs[:, 0::2], refs[:, 1::2] = np.sin(phi), np.cos(phi)
-        omega = obs[:, -1] if self.observe_speed else np.full(self.n, self.omega)
+        omega = obs[:, -1] if self.observe_speed else self.omega
         if c.speed_bands:
             refs = (band_weights(c, omega)[:, :, None] * refs[:, None, :]).reshape(self.n, -1)
         parts = [refs, self.errors.reshape(self.n, -1), self.actions.reshape(self.n, -1)]
@@ -92,12 +111,29 @@ class BatchFeatures:
         a = self.config.action_scale * np.clip(np.asarray(policy_actions, dtype=np.float64), -1.0, 1.0)
         vb = self.velocity_base
         if vb is not None:
-            a = np.clip(a - vb.coefficient * (self.sensors[0][:, vb.index] - self.sensors[1][:, vb.index]), -1.0, 1.0)
+            c = self.coefficient[:, None]
+            a = np.clip(a - c * (self.sensors[0][:, vb.index] - self.sensors[1][:, vb.index]), -1.0, 1.0)
         return a.astype(np.float32)
 
 
+RAMP_SEGMENTS = 10  # a ramp episode is scored in this many equal segments, the first (switch-on) left out
+
+
+def ramp_schedule(a: float, b: float, episode_steps: int, samples_per_mesh: int) -> dict[str, Any]:
+    """The speed schedule of a training ramp ``a -> b``: linear from the end of the first scoring segment
+    to the start of the last (mesh periods; tachometer-synchronous, so sample ``n`` is period ``n / spm``)."""
+    periods = episode_steps / samples_per_mesh
+    t0, t1 = periods / RAMP_SEGMENTS, periods * (1.0 - 1.0 / RAMP_SEGMENTS)
+    return {"excitation_frequency": [(0.0, float(a)), (t0, float(a)), (t1, float(b))]}
+
+
 class CandidateRunner:
-    """One vector env per frequency, ``n_rows`` candidates each; :meth:`scores` runs one episode of each."""
+    """One vector env per frequency, ``n_rows`` candidates each; :meth:`scores` runs one episode of each.
+
+    ``speed_ramps`` (``[(from, to), ...]``): one more vector env per ramp, whose speed is scheduled
+    (:func:`ramp_schedule`), with one more row run uncontrolled (zero action) as the reference; the
+    candidates read the speed live (:meth:`BatchFeatures.set_speed`, from the rows' infos).
+    """
 
     def __init__(
         self,
@@ -107,6 +143,7 @@ class CandidateRunner:
         score_steps: int,
         features: FeatureConfig,
         env_kwargs: dict[str, Any],
+        speed_ramps: list[tuple[float, float]] | None = None,
     ) -> None:
         if not 1 <= score_steps <= episode_steps:
             raise ValueError(f"score_steps = {score_steps} must be in [1, max_episode_steps = {episode_steps}]")
@@ -115,6 +152,18 @@ class CandidateRunner:
             for f in frequencies
         ]
         self.features = [BatchFeatures(features, v) for v in self.envs]
+        spm = self.envs[0].envs[0].system.samples_per_mesh if self.envs else 20
+        self.ramps = [
+            GearVibrationVectorEnv(
+                n_rows + 1,
+                excitation_frequency=float(a),
+                schedule=ramp_schedule(a, b, episode_steps, spm),
+                max_episode_steps=None,
+                **env_kwargs,
+            )
+            for a, b in (speed_ramps or ())
+        ]
+        self.ramp_features = [BatchFeatures(features, v) for v in self.ramps]
         self.n_rows, self.episode_steps, self.score_steps = n_rows, episode_steps, score_steps
         self.config = features
 
@@ -126,24 +175,55 @@ class CandidateRunner:
         """
         out = np.empty((self.n_rows, len(self.envs)))
         for i, (venv, fb) in enumerate(zip(self.envs, self.features, strict=True)):
-            w = np.asarray(weights, dtype=np.float32).reshape(self.n_rows, fb.j, -1)
-            x = fb.reset(venv.reset(seed=[int(seed)] * self.n_rows)[0])
-            total, alive, last = np.zeros(self.n_rows), np.ones(self.n_rows, dtype=bool), np.zeros(self.n_rows)
-            for n in range(self.episode_steps):
-                a = np.clip(np.einsum("pf,pjf->pj", x, w), -1.0, 1.0)
-                obs, r, terminated, _, _ = venv.step(fb.env_actions(a))
-                r = np.where(alive, shaped_reward(self.config, r, a), last)
-                last, alive = r, alive & ~terminated
-                if n >= self.episode_steps - self.score_steps:
-                    total += r
-                x = fb.step(obs, a)
-                if on_step is not None:
-                    on_step()
+            rewards = self._episode(venv, fb, weights, seed, on_step)
+            total = np.zeros(self.n_rows)
+            for k in range(self.episode_steps - self.score_steps, self.episode_steps):
+                total += rewards[:, k]
             out[:, i] = -total / self.score_steps
         return out
 
+    def ramp_db(self, weights: np.ndarray, seed: int, on_step=None) -> np.ndarray:
+        """Per ramp, the mean over its scored segments of ``10 log10`` (candidate's mean cost / the
+        uncontrolled row's), shape (n_rows, n_ramps)."""
+        out = np.empty((self.n_rows, len(self.ramps)))
+        w = np.asarray(weights, dtype=np.float32)
+        w = np.concatenate([w, np.zeros((1, w.shape[1]), dtype=np.float32)])  # the uncontrolled row
+        for i, (venv, fb) in enumerate(zip(self.ramps, self.ramp_features, strict=True)):
+            cost = -self._episode(venv, fb, w, seed, on_step, uncontrolled_last=True)
+            seg = cost[:, : cost.shape[1] // RAMP_SEGMENTS * RAMP_SEGMENTS].reshape(cost.shape[0], RAMP_SEGMENTS, -1)
+            seg = np.maximum(seg.mean(axis=2), 1e-12)[:, 1:]
+            out[:, i] = (10.0 * np.log10(seg[:-1] / seg[-1])).mean(axis=1)
+        return out
+
+    def _episode(self, venv, fb, weights, seed, on_step, uncontrolled_last: bool = False) -> np.ndarray:
+        """The shaped rewards (rows, episode_steps) of one episode of every row's linear policy."""
+        n = venv.num_envs
+        w = np.asarray(weights, dtype=np.float32).reshape(n, fb.j, -1)
+        live = venv.envs[0].config.schedule is not None
+        obs, info = venv.reset(seed=[int(seed)] * n)
+        if live:
+            fb.set_speed(info["excitation_frequency"], info["sample_time"])
+        x = fb.reset(obs)
+        rewards = np.empty((n, self.episode_steps))
+        alive, last = np.ones(n, dtype=bool), np.zeros(n)
+        for k in range(self.episode_steps):
+            a = np.clip(np.einsum("pf,pjf->pj", x, w), -1.0, 1.0)
+            act = fb.env_actions(a)
+            if uncontrolled_last:
+                act[-1] = 0.0
+            obs, r, terminated, _, info = venv.step(act)
+            r = np.where(alive, shaped_reward(self.config, r, a), last)
+            last, alive = r, alive & ~terminated
+            rewards[:, k] = r
+            if live:
+                fb.set_speed(info["excitation_frequency"], info["sample_time"])
+            x = fb.step(obs, a)
+            if on_step is not None:
+                on_step()
+        return rewards
+
     def close(self) -> None:
-        for v in self.envs:
+        for v in (*self.envs, *self.ramps):
             v.close()
 
 
@@ -168,6 +248,7 @@ class GearARS(ARS):
         policy,
         env,
         score_steps: int | None = None,
+        speed_ramps: list | None = None,
         learning_rate_final: float | None = None,
         delta_std_final: float | None = None,
         **kwargs: Any,
@@ -179,6 +260,7 @@ class GearARS(ARS):
                 start = kwargs.get(key, {"learning_rate": 0.02, "delta_std": 0.05}[key])
                 kwargs[key] = LinearSchedule(float(start), float(final), 1.0)
         self.score_steps = score_steps
+        self.speed_ramps = [tuple(float(v) for v in r) for r in speed_ramps or ()]
         self.runner: CandidateRunner | None = None
         self._stopped = False
         super().__init__(policy, env, **kwargs)
@@ -191,7 +273,9 @@ class GearARS(ARS):
         if self.policy.net_arch:
             raise ValueError("the batched ARS runs a linear policy: use policy LinearPolicy")
         score = episode_steps if self.score_steps is None else int(self.score_steps)
-        self.runner = CandidateRunner(list(frequencies), self.pop_size, episode_steps, score, features, env_kwargs)
+        self.runner = CandidateRunner(
+            list(frequencies), self.pop_size, episode_steps, score, features, env_kwargs, self.speed_ramps
+        )
 
     def evaluate_candidates(self, candidate_weights: th.Tensor, callback, async_eval) -> th.Tensor:
         if self.runner is None:
@@ -204,8 +288,14 @@ class GearARS(ARS):
             if not callback.on_step():
                 self._stopped = True
 
-        costs = self.runner.costs(candidate_weights.cpu().numpy(), seed, on_step)
+        weights = candidate_weights.cpu().numpy()
+        costs = self.runner.costs(weights, seed, on_step)
         returns = db_return(costs)
+        if self.runner.ramps:  # each ramp counts as a frequency does: by its dB
+            ramp_db = self.runner.ramp_db(weights, seed, on_step)
+            n_f, n_r = costs.shape[1], ramp_db.shape[1]
+            returns = (n_f * returns - ramp_db.sum(axis=1)) / (n_f + n_r)
+            self.logger.record("rollout/ramp_db", float(ramp_db.mean()))
         self.ep_info_buffer = []
         self._mimic_monitor_wrapper(returns, np.full(self.pop_size, self.runner.episode_steps))
         self.logger.record("rollout/best_db", float(-returns.max()))

@@ -39,9 +39,12 @@ from typing import Any
 
 import numpy as np
 
+from gear_env.plant import TIME_SAMPLE
+
 from ..base import Controller
+from ..scheduled import current_speed
 from .fast_policy import FastActor
-from .wrappers import FeatureBuilder, FeatureConfig, VelocityBase, env_action, tachometer
+from .wrappers import FeatureBuilder, FeatureConfig, VelocityBase, env_action, speed_changes, tachometer
 
 __all__ = [
     "RLController",
@@ -320,14 +323,22 @@ class RLController(Controller):
         self.fast_actor = FastActor.from_model(self.model) if fast_eval else None
         self.velocity_base: VelocityBase | None = None
         self.speed: float | None = None
+        self.speed_env = None  # the env whose tachometer is read every sample (a scheduled speed), else None
         if env is not None:  # else bound by prepare(env)
             self._bind(env)
 
     def _bind(self, env) -> None:
-        """The velocity-feedback base (residual policies) and the tachometer of ``env``."""
+        """The velocity-feedback base (residual policies) and the tachometer of ``env``.
+
+        When ``env``'s speed is scheduled (a run-up) the tachometer is read every sample
+        (:func:`controllers.scheduled.current_speed`): the speed feature (unless the env observes
+        the speed) and the base's gain and sample time (the last sample's) follow it. At a
+        constant speed they are the start values (bit for bit the earlier actions).
+        """
         if self.feature_config.residual:
             self.velocity_base = VelocityBase(env, self.feature_config)
         self.speed = tachometer(env)
+        self.speed_env = env.unwrapped if speed_changes(env) else None
 
     def _prepare(self, env, seed: int | None) -> dict[str, Any]:
         """Bind to the episode's ``env`` (speed, sample time)."""
@@ -341,7 +352,8 @@ class RLController(Controller):
 
     def _lane_shared(self) -> tuple[Any, ...]:
         """The lanes share the model and its data; each has its own feature history."""
-        return (*super()._lane_shared(), self.model, self.normalization, self.metadata, self.feature_config)
+        shared = (self.model, self.normalization, self.metadata, self.feature_config, self.speed_env)
+        return (*super()._lane_shared(), *shared)
 
     def predict(
         self,
@@ -355,12 +367,24 @@ class RLController(Controller):
 
     def policy_features(self, observation: np.ndarray) -> np.ndarray:
         """Advance the observation pipeline by one raw observation; returns the model's input."""
+        speed = self._read_tachometer()
         if self._fresh:
-            x = self.features.reset(observation, self.speed)
+            x = self.features.reset(observation, self.speed if speed is None else speed)
             self._fresh = False
         else:
-            x = self.features.step(observation, self._last_action)
+            x = self.features.step(observation, self._last_action, speed)
         return self.normalization(x) if self.normalization is not None else x
+
+    def _read_tachometer(self) -> float | None:
+        """The scheduled speed now (None at a constant speed, or when the env observes it); sets the base's
+        gain and sample time (:meth:`_bind`)."""
+        env = self.speed_env
+        if env is None:
+            return None
+        speed = current_speed(env)
+        if self.velocity_base is not None:
+            self.velocity_base.set_speed(speed, float(env.plant.timing[TIME_SAMPLE]))
+        return None if self.speed is None else speed
 
     def _predict(self, observation: np.ndarray) -> np.ndarray:
         x = self.policy_features(observation)

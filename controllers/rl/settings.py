@@ -106,6 +106,26 @@ def _optional(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
     return opt
 
 
+def _speed_ramps(v):
+    """``[[from, to], ...]``: speed ramps Omega (0.1..10 each, from != to)."""
+    speed = _number(0.1, 10.0)
+    what = "a list of [from, to] speed pairs Omega (0.1..10, from != to)"
+    if not isinstance(v, (list, tuple)) or not v:
+        raise _Bad(what)
+    out = []
+    for r in v:
+        if not isinstance(r, (list, tuple)) or len(r) != 2:
+            raise _Bad(what)
+        try:
+            a, b = speed(r[0]), speed(r[1])
+        except _Bad:
+            raise _Bad(what) from None
+        if a == b:
+            raise _Bad(what)
+        out.append([a, b])
+    return out
+
+
 def _choice(*options: Any) -> Callable[[Any], Any]:
     def check(v):
         if v not in options:
@@ -299,6 +319,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "alive_bonus_offset": _number(-1e9, 1e9),
     "n_eval_episodes": _integer(1, 10000),
     "score_steps": _optional(_integer(1, 10**9)),
+    "speed_ramps": _optional(_speed_ramps),
     "learning_rate_final": _optional(_number(0.0, 10.0)),
     "delta_std_final": _optional(_number(0.0, 10.0, lo_open=True)),
 }

@@ -73,6 +73,8 @@ __all__ = [
     "env_action",
     "make_env",
     "shaped_reward",
+    "speed_changes",
+    "tachometer",
 ]
 
 SPEED_CENTRE, SPEED_HALF_RANGE = 1.5, 1.1  # the speed feature (Omega - 1.5) / 1.1: about +-1 over 0.4-2.6
@@ -221,8 +223,13 @@ class FeatureBuilder:
         self.sensors[:] = raw[: self.n_sensors]
         return self._features(raw)
 
-    def step(self, raw_obs: np.ndarray, last_action: np.ndarray) -> np.ndarray:
-        """Features after the policy's action ``last_action`` led to ``raw_obs``."""
+    def step(self, raw_obs: np.ndarray, last_action: np.ndarray, speed: float | None = None) -> np.ndarray:
+        """Features after the policy's action ``last_action`` led to ``raw_obs``.
+
+        ``speed``: the tachometer's Omega now, when it changes (None: the one given to ``reset``).
+        """
+        if speed is not None:
+            self.speed = float(speed)
         raw = self._check(raw_obs)
         self.sensors[1] = self.sensors[0]
         self.sensors[0] = raw[: self.n_sensors]
@@ -293,9 +300,15 @@ class VelocityBase:
         if missing:
             raise ValueError(f"velocity_gain > 0 needs the collocated sensors {missing} among {sensors}")
         self.index = np.array([sensors.index(a) for a in actuators], dtype=np.int64)
-        bc = base.params.displacement_scale
+        self.config = config
+        self._scale = base.params.displacement_scale / base.force_limit  # b_c / force_limit
         self.gain = config.gain_at(base.excitation_frequency)
-        self.coefficient = self.gain * bc / base.sample_time / base.force_limit
+        self.coefficient = self.gain * base.params.displacement_scale / base.sample_time / base.force_limit
+
+    def set_speed(self, speed: float, sample_time: float) -> None:
+        """The gain at the tachometer's ``speed`` and the last sample's ``sample_time`` (s): a changing speed."""
+        self.gain = self.config.gain_at(speed)
+        self.coefficient = self.gain * self._scale / sample_time
 
     def __call__(self, sensors: np.ndarray) -> np.ndarray:
         """The base action from ``FeatureBuilder.sensors`` (raw values at ``n`` and ``n - 1``)."""
@@ -303,11 +316,20 @@ class VelocityBase:
 
 
 def tachometer(env) -> float | None:
-    """The env's speed Omega when its observation does not hold it (``observe_speed`` off), else None."""
+    """The env's speed Omega when its observation does not hold it (``observe_speed`` off), else None.
+
+    The speed at the schedule's time 0; :func:`speed_changes` says whether it changes in the episode.
+    """
     base = env.unwrapped
     if getattr(base.config, "observe_speed", False):
         return None
     return float(base.excitation_frequency)
+
+
+def speed_changes(env) -> bool:
+    """Whether ``env``'s speed is scheduled (``schedule`` holds ``excitation_frequency``): then a
+    controller reads the tachometer (:func:`controllers.scheduled.current_speed`) every sample."""
+    return any(name == "excitation_frequency" for name, _ in getattr(env.unwrapped.config, "schedule", None) or ())
 
 
 def env_action(config: FeatureConfig, policy_action: np.ndarray, base_action: np.ndarray | None) -> np.ndarray:
