@@ -5,7 +5,10 @@
 :mod:`controllers.rl.ars`) at the three standard frequencies on the normalised reward, observing
 the sensors, the mesh-phase references banded in the tachometer's speed
 (``features.speed_bands``) and the speed, as a residual on velocity feedback with gains
-interpolated in the speed (:class:`controllers.rl.wrappers.VelocityBase`).
+interpolated in the speed (:class:`controllers.rl.wrappers.VelocityBase`). Under a scheduled speed
+(a run-up, :mod:`gear_bench.scenarios`) the controller reads the tachometer every sample
+(:func:`controllers.scheduled.current_speed`): the speed feature, the base's gain and its sample
+time (the last sample's, ``T_mesh(Omega) / samples_per_mesh``) follow the speed.
 ``model_path=`` selects another model directory written by ``gear-train`` (``model.zip``,
 ``metadata.json`` and, when the model was trained with ``VecNormalize``, ``vecnormalize.npz``).
 Each ``metadata.json`` holds the command, configuration, seed, steps, wall time and the measured

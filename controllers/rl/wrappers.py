@@ -63,6 +63,8 @@ from gymnasium import spaces
 from gear_env.config import check_integer, check_number
 from gear_env.params import reject_unknown
 
+from .speed import VelocityBase, speed_changes, tachometer
+
 __all__ = [
     "FeatureConfig",
     "FeatureBuilder",
@@ -282,54 +284,6 @@ def band_weights(config: FeatureConfig, omega):
     """The speed bands' weights ``exp(-((Omega - c_b) / width)^2 / 2)`` (shape ``(..., B)`` of ``omega``'s)."""
     x = (np.asarray(omega, dtype=np.float64)[..., None] - np.array(config.speed_bands)) / config.speed_band_width
     return np.exp(-0.5 * x * x)
-
-
-class VelocityBase:
-    """The base action of a residual policy: collocated velocity feedback (module docstring).
-
-    ``b_j = -velocity_gain * b_c * (e_k(n) - e_k(n-1)) / T / force_limit`` with ``e_k`` the
-    sensor of actuator ``j``'s name (unit ``b_c``), ``T`` the env's sample time and the gain
-    ``config.gain_at(Omega)`` at the env's speed: the action of
-    :class:`controllers.adaptive.VelocityFeedback` with that gain (``velocity_filter = 0``).
-    """
-
-    def __init__(self, env, config: FeatureConfig) -> None:
-        base = env.unwrapped
-        sensors, actuators = list(base.sensors), list(base.actuators)
-        missing = [a for a in actuators if a not in sensors]
-        if missing:
-            raise ValueError(f"velocity_gain > 0 needs the collocated sensors {missing} among {sensors}")
-        self.index = np.array([sensors.index(a) for a in actuators], dtype=np.int64)
-        self.config = config
-        self._scale = base.params.displacement_scale / base.force_limit  # b_c / force_limit
-        self.gain = config.gain_at(base.excitation_frequency)
-        self.coefficient = self.gain * base.params.displacement_scale / base.sample_time / base.force_limit
-
-    def set_speed(self, speed: float, sample_time: float) -> None:
-        """The gain at the tachometer's ``speed`` and the last sample's ``sample_time`` (s): a changing speed."""
-        self.gain = self.config.gain_at(speed)
-        self.coefficient = self.gain * self._scale / sample_time
-
-    def __call__(self, sensors: np.ndarray) -> np.ndarray:
-        """The base action from ``FeatureBuilder.sensors`` (raw values at ``n`` and ``n - 1``)."""
-        return -self.coefficient * (sensors[0, self.index] - sensors[1, self.index])
-
-
-def tachometer(env) -> float | None:
-    """The env's speed Omega when its observation does not hold it (``observe_speed`` off), else None.
-
-    The speed at the schedule's time 0; :func:`speed_changes` says whether it changes in the episode.
-    """
-    base = env.unwrapped
-    if getattr(base.config, "observe_speed", False):
-        return None
-    return float(base.excitation_frequency)
-
-
-def speed_changes(env) -> bool:
-    """Whether ``env``'s speed is scheduled (``schedule`` holds ``excitation_frequency``): then a
-    controller reads the tachometer (:func:`controllers.scheduled.current_speed`) every sample."""
-    return any(name == "excitation_frequency" for name, _ in getattr(env.unwrapped.config, "schedule", None) or ())
 
 
 def env_action(config: FeatureConfig, policy_action: np.ndarray, base_action: np.ndarray | None) -> np.ndarray:
