@@ -126,10 +126,12 @@ def test_batched_ramp_rows_match_the_deployed_pipeline():
 
 def test_speed_ramps_configuration_checks():
     pytest.importorskip("sb3_contrib")
-    from controllers.rl.settings import ConfigError, load_config, split_config
+    from controllers.rl.settings import CONFIG_DIR, ConfigError, load_config, split_config
 
-    cfg = load_config("ars")
-    assert split_config(cfg, "ars", "ars.yaml")[1]["speed_ramps"] == [[0.4, 2.6], [2.6, 0.4]]
+    cfg = load_config("ars", CONFIG_DIR / "ars_ramps.yaml")
+    kw = split_config(cfg, "ars", "ars_ramps.yaml")[1]
+    assert kw["speed_ramps"] == [[0.4, 2.6], [2.6, 0.4]] and kw["ramps_per_update"] == 1
+    assert "speed_ramps" not in load_config("ars")  # the shipped model's configuration has none
     for bad in ([[0.4, 0.4]], [[0.4]], [[0.0, 2.0]], "0.4-2.6", []):
         with pytest.raises(ConfigError, match="speed_ramps"):
             split_config({**cfg, "speed_ramps": bad}, "ars", "ars.yaml")
@@ -150,3 +152,20 @@ def test_ramp_db_is_zero_for_the_uncontrolled_policy_and_negative_for_velocity_f
         else:
             assert np.all(out < -1.0)
         runner.close()
+
+
+def test_ramps_per_update_runs_the_ramps_in_turn():
+    pytest.importorskip("sb3_contrib")
+    from controllers.rl.ars import GearARS
+
+    model = GearARS("LinearPolicy", "GearVibration-v0", n_delta=1, speed_ramps=[[0.4, 1.0], [1.0, 0.4]],
+                    ramps_per_update=1)  # fmt: skip
+    model.attach([], 100, FeatureConfig(harmonics=1, error_history=0, action_history=0), {})
+    turns = []
+    for u in range(4):
+        model._n_updates = u
+        turns.append(model._ramps_now())
+    assert turns == [[0], [1], [0], [1]]
+    model.ramps_per_update = None
+    assert model._ramps_now() == [0, 1]
+    model.runner.close()

@@ -21,7 +21,8 @@ so each frequency counts by its dB, as the benchmark and ``--keep best`` count i
 runs each ramp (:func:`ramp_schedule`: the speed changes linearly over the episode, read by the
 candidates live, as the deployed controller reads the tachometer) with one more row uncontrolled, and
 the ramp counts like a frequency, by the mean over its segments of the candidate's cost over the
-uncontrolled row's in dB (the scenario benchmark's group-mean change). The model is
+uncontrolled row's in dB (the scenario benchmark's group-mean change); ``ramps_per_update`` runs
+that many of the ramps per update, in turn (None: all). The model is
 an ordinary ``sb3_contrib.ARS`` model (``model.zip``), loaded for deployment by
 :class:`controllers.rl.policy.RLController`.
 """
@@ -182,13 +183,15 @@ class CandidateRunner:
             out[:, i] = -total / self.score_steps
         return out
 
-    def ramp_db(self, weights: np.ndarray, seed: int, on_step=None) -> np.ndarray:
-        """Per ramp, the mean over its scored segments of ``10 log10`` (candidate's mean cost / the
-        uncontrolled row's), shape (n_rows, n_ramps)."""
-        out = np.empty((self.n_rows, len(self.ramps)))
+    def ramp_db(self, weights: np.ndarray, seed: int, on_step=None, which=None) -> np.ndarray:
+        """Per ramp (of ``which``, indices; None: all), the mean over its scored segments of
+        ``10 log10`` (candidate's mean cost / the uncontrolled row's), shape (n_rows, n_ramps run)."""
+        which = range(len(self.ramps)) if which is None else list(which)
+        out = np.empty((self.n_rows, len(which)))
         w = np.asarray(weights, dtype=np.float32)
         w = np.concatenate([w, np.zeros((1, w.shape[1]), dtype=np.float32)])  # the uncontrolled row
-        for i, (venv, fb) in enumerate(zip(self.ramps, self.ramp_features, strict=True)):
+        for i, r in enumerate(which):
+            venv, fb = self.ramps[r], self.ramp_features[r]
             cost = -self._episode(venv, fb, w, seed, on_step, uncontrolled_last=True)
             seg = cost[:, : cost.shape[1] // RAMP_SEGMENTS * RAMP_SEGMENTS].reshape(cost.shape[0], RAMP_SEGMENTS, -1)
             seg = np.maximum(seg.mean(axis=2), 1e-12)[:, 1:]
@@ -249,6 +252,7 @@ class GearARS(ARS):
         env,
         score_steps: int | None = None,
         speed_ramps: list | None = None,
+        ramps_per_update: int | None = None,
         learning_rate_final: float | None = None,
         delta_std_final: float | None = None,
         **kwargs: Any,
@@ -261,6 +265,7 @@ class GearARS(ARS):
                 kwargs[key] = LinearSchedule(float(start), float(final), 1.0)
         self.score_steps = score_steps
         self.speed_ramps = [tuple(float(v) for v in r) for r in speed_ramps or ()]
+        self.ramps_per_update = ramps_per_update
         self.runner: CandidateRunner | None = None
         self._stopped = False
         super().__init__(policy, env, **kwargs)
@@ -292,7 +297,7 @@ class GearARS(ARS):
         costs = self.runner.costs(weights, seed, on_step)
         returns = db_return(costs)
         if self.runner.ramps:  # each ramp counts as a frequency does: by its dB
-            ramp_db = self.runner.ramp_db(weights, seed, on_step)
+            ramp_db = self.runner.ramp_db(weights, seed, on_step, self._ramps_now())
             n_f, n_r = costs.shape[1], ramp_db.shape[1]
             returns = (n_f * returns - ramp_db.sum(axis=1)) / (n_f + n_r)
             self.logger.record("rollout/ramp_db", float(ramp_db.mean()))
@@ -301,6 +306,12 @@ class GearARS(ARS):
         self.logger.record("rollout/best_db", float(-returns.max()))
         callback.on_rollout_end()
         return th.as_tensor(returns, dtype=th.float32, device=self.device)
+
+    def _ramps_now(self) -> list[int]:
+        """The ramps this update runs: ``ramps_per_update`` of them in turn (None: all)."""
+        n = len(self.runner.ramps)
+        k = n if self.ramps_per_update is None else min(int(self.ramps_per_update), n)
+        return [(self._n_updates * k + i) % n for i in range(k)]
 
     def learn(self, total_timesteps: int, callback=None, log_interval: int = 1, tb_log_name: str = "ARS",
               reset_num_timesteps: bool = True, async_eval=None, progress_bar: bool = False):  # fmt: skip

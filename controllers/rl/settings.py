@@ -320,6 +320,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "n_eval_episodes": _integer(1, 10000),
     "score_steps": _optional(_integer(1, 10**9)),
     "speed_ramps": _optional(_speed_ramps),
+    "ramps_per_update": _optional(_integer(1, 1000)),
     "learning_rate_final": _optional(_number(0.0, 10.0)),
     "delta_std_final": _optional(_number(0.0, 10.0, lo_open=True)),
 }

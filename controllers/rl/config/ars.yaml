@@ -6,13 +6,10 @@
 # tachometer's speed around each standard frequency (features.speed_bands): a linear policy holds one
 # harmonic feedforward per band; away from the bands the references fade and it is velocity feedback.
 # zero_policy: the untrained policy's residual is zero, i.e. it IS velocity feedback.
-n_timesteps: 40320000       # env steps: 336 updates of 2 n_delta rows x (3 frequencies + 2 ramps) x 1500 samples
+n_timesteps: 40320000       # env steps: 560 updates of 2 n_delta rows x 3 frequencies x 1500 samples
 policy: LinearPolicy
 max_episode_steps: 1500     # samples per candidate episode
 score_steps: 750            # the last 750 are scored (the transient of switching the candidate on is not)
-# the run-up and run-down of the scenario benchmark, each in one 1500-sample episode (controllers.rl.ars.ramp_schedule),
-# the speed read live; each scored like a frequency, by its segments' dB against an uncontrolled row
-speed_ramps: [[0.4, 2.6], [2.6, 0.4]]
 features:
   harmonics: 4              # mesh harmonics 1-4 of the references
   error_history: 0          # the feedback is the base's: the policy adds a feedforward
