@@ -55,7 +55,7 @@ class BatchFeatures:
         self.h = np.arange(1, config.harmonics + 1, dtype=np.float64)
         self.velocity_base = VelocityBase(base, config) if config.residual else None
         self.coefficient = None if self.velocity_base is None else np.full(self.n, self.velocity_base.coefficient)
-        self._scale = base.params.displacement_scale / base.force_limit
+        self._bc_per_newton = base.params.displacement_scale / base.force_limit
         self.errors = np.zeros((self.n, config.error_history, self.k))
         self.actions = np.zeros((self.n, config.action_history, self.j))
         self.sensors = np.zeros((2, self.n, self.k))  # raw sensor values at n and n - 1
@@ -65,7 +65,7 @@ class BatchFeatures:
         self.omega = np.asarray(speed, dtype=np.float64).copy()
         if self.velocity_base is not None:
             gain = np.interp(self.omega, *self._gain_points()) if self._gain_points() else self.velocity_base.gain
-            self.coefficient = gain * self._scale / np.asarray(sample_time, dtype=np.float64)
+            self.coefficient = gain * self._bc_per_newton / np.asarray(sample_time, dtype=np.float64)
 
     def _gain_points(self):
         g = self.config.velocity_gain
