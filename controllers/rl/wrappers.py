@@ -63,6 +63,8 @@ from gymnasium import spaces
 from gear_env.config import check_integer, check_number
 from gear_env.params import reject_unknown
 
+from .speed import VelocityBase, speed_changes, tachometer
+
 __all__ = [
     "FeatureConfig",
     "FeatureBuilder",
@@ -73,6 +75,8 @@ __all__ = [
     "env_action",
     "make_env",
     "shaped_reward",
+    "speed_changes",
+    "tachometer",
 ]
 
 SPEED_CENTRE, SPEED_HALF_RANGE = 1.5, 1.1  # the speed feature (Omega - 1.5) / 1.1: about +-1 over 0.4-2.6
@@ -221,8 +225,13 @@ class FeatureBuilder:
         self.sensors[:] = raw[: self.n_sensors]
         return self._features(raw)
 
-    def step(self, raw_obs: np.ndarray, last_action: np.ndarray) -> np.ndarray:
-        """Features after the policy's action ``last_action`` led to ``raw_obs``."""
+    def step(self, raw_obs: np.ndarray, last_action: np.ndarray, speed: float | None = None) -> np.ndarray:
+        """Features after the policy's action ``last_action`` led to ``raw_obs``.
+
+        ``speed``: the tachometer's Omega now, when it changes (None: the one given to ``reset``).
+        """
+        if speed is not None:
+            self.speed = float(speed)
         raw = self._check(raw_obs)
         self.sensors[1] = self.sensors[0]
         self.sensors[0] = raw[: self.n_sensors]
@@ -275,39 +284,6 @@ def band_weights(config: FeatureConfig, omega):
     """The speed bands' weights ``exp(-((Omega - c_b) / width)^2 / 2)`` (shape ``(..., B)`` of ``omega``'s)."""
     x = (np.asarray(omega, dtype=np.float64)[..., None] - np.array(config.speed_bands)) / config.speed_band_width
     return np.exp(-0.5 * x * x)
-
-
-class VelocityBase:
-    """The base action of a residual policy: collocated velocity feedback (module docstring).
-
-    ``b_j = -velocity_gain * b_c * (e_k(n) - e_k(n-1)) / T / force_limit`` with ``e_k`` the
-    sensor of actuator ``j``'s name (unit ``b_c``), ``T`` the env's sample time and the gain
-    ``config.gain_at(Omega)`` at the env's speed: the action of
-    :class:`controllers.adaptive.VelocityFeedback` with that gain (``velocity_filter = 0``).
-    """
-
-    def __init__(self, env, config: FeatureConfig) -> None:
-        base = env.unwrapped
-        sensors, actuators = list(base.sensors), list(base.actuators)
-        missing = [a for a in actuators if a not in sensors]
-        if missing:
-            raise ValueError(f"velocity_gain > 0 needs the collocated sensors {missing} among {sensors}")
-        self.index = np.array([sensors.index(a) for a in actuators], dtype=np.int64)
-        bc = base.params.displacement_scale
-        self.gain = config.gain_at(base.excitation_frequency)
-        self.coefficient = self.gain * bc / base.sample_time / base.force_limit
-
-    def __call__(self, sensors: np.ndarray) -> np.ndarray:
-        """The base action from ``FeatureBuilder.sensors`` (raw values at ``n`` and ``n - 1``)."""
-        return -self.coefficient * (sensors[0, self.index] - sensors[1, self.index])
-
-
-def tachometer(env) -> float | None:
-    """The env's speed Omega when its observation does not hold it (``observe_speed`` off), else None."""
-    base = env.unwrapped
-    if getattr(base.config, "observe_speed", False):
-        return None
-    return float(base.excitation_frequency)
 
 
 def env_action(config: FeatureConfig, policy_action: np.ndarray, base_action: np.ndarray | None) -> np.ndarray:
