@@ -55,7 +55,6 @@ class BatchFeatures:
         self.h = np.arange(1, config.harmonics + 1, dtype=np.float64)
         self.velocity_base = VelocityBase(base, config) if config.residual else None
         self.coefficient = None if self.velocity_base is None else np.full(self.n, self.velocity_base.coefficient)
-        self._bc_per_newton = base.params.displacement_scale / base.force_limit
         self.errors = np.zeros((self.n, config.error_history, self.k))
         self.actions = np.zeros((self.n, config.action_history, self.j))
         self.sensors = np.zeros((2, self.n, self.k))  # raw sensor values at n and n - 1
@@ -63,13 +62,9 @@ class BatchFeatures:
     def set_speed(self, speed: np.ndarray, sample_time: np.ndarray) -> None:
         """Every row's tachometer speed now and last sample time (s): the speed feature and the base's gain."""
         self.omega = np.asarray(speed, dtype=np.float64).copy()
-        if self.velocity_base is not None:
-            gain = np.interp(self.omega, *self._gain_points()) if self._gain_points() else self.velocity_base.gain
-            self.coefficient = gain * self._bc_per_newton / np.asarray(sample_time, dtype=np.float64)
-
-    def _gain_points(self):
-        g = self.config.velocity_gain
-        return () if isinstance(g, float) else ([p[0] for p in g], [p[1] for p in g])
+        vb = self.velocity_base
+        if vb is not None:
+            self.coefficient = vb.coefficient_at(self.config.gain_at(self.omega), np.asarray(sample_time, float))
 
     def _scaled(self, obs: np.ndarray) -> np.ndarray:
         c = self.config

@@ -35,14 +35,18 @@ class VelocityBase:
             raise ValueError(f"velocity_gain > 0 needs the collocated sensors {missing} among {sensors}")
         self.index = np.array([sensors.index(a) for a in actuators], dtype=np.int64)
         self.config = config
-        self._bc_per_newton = base.params.displacement_scale / base.force_limit  # b_c / force_limit
+        self._bc, self._force_limit = base.params.displacement_scale, base.force_limit
         self.gain = config.gain_at(base.excitation_frequency)
-        self.coefficient = self.gain * base.params.displacement_scale / base.sample_time / base.force_limit
+        self.coefficient = self.coefficient_at(self.gain, base.sample_time)
+
+    def coefficient_at(self, gain, sample_time):
+        """``gain * b_c / T / force_limit``: the action per unit of sensor difference (scalars or row arrays)."""
+        return gain * self._bc / sample_time / self._force_limit
 
     def set_speed(self, speed: float, sample_time: float) -> None:
         """The gain at the tachometer's ``speed`` and the last sample's ``sample_time`` (s): a changing speed."""
         self.gain = self.config.gain_at(speed)
-        self.coefficient = self.gain * self._bc_per_newton / sample_time
+        self.coefficient = self.coefficient_at(self.gain, sample_time)
 
     def __call__(self, sensors: np.ndarray) -> np.ndarray:
         """The base action from ``FeatureBuilder.sensors`` (raw values at ``n`` and ``n - 1``)."""

@@ -126,12 +126,16 @@ class FeatureConfig:
         if self.harmonics + self.error_history == 0:
             raise ValueError("harmonics and error_history are both 0: the policy would see nothing")
 
-    def gain_at(self, speed: float) -> float:
-        """The velocity-feedback gain (N s/m) at ``speed`` (``velocity_gain`` interpolated, constant outside)."""
+    def gain_at(self, speed):
+        """The velocity-feedback gain (N s/m) at ``speed`` (``velocity_gain`` interpolated, constant outside).
+
+        A float for a scalar ``speed``; an array of the same shape for an array (the batched rows).
+        """
         g = self.velocity_gain
         if isinstance(g, float):
-            return g
-        return float(np.interp(speed, [p[0] for p in g], [p[1] for p in g]))
+            return np.full(np.shape(speed), g) if np.ndim(speed) else g
+        gain = np.interp(speed, [p[0] for p in g], [p[1] for p in g])
+        return gain if np.ndim(speed) else float(gain)
 
     @property
     def residual(self) -> bool:
