@@ -261,7 +261,7 @@ class KernelController(Controller):
             fb_gain=self._fb[1],
             fb_pgain=self._fb[2],
         )
-        self._nnz = int(nc.val.shape[0])
+        self._nnz = int(np.count_nonzero(nc.harmonic))
         self._alloc()
 
     def _alloc(self) -> None:

@@ -50,13 +50,12 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     ns, step = settings.notch, settings.step
     No = len(orders)
     tol = ns.harmonic_tolerance if ns is not None else 0.0
-    # sparse notch table: rn[((k J + j) No + o) 2 + c] += C[m, k, j, o, c, ab] trig[m, ab]
+    # notch table: rn[((k J + j) No + o) 2 + c] += C[m, k, j, o, c, ab] trig[m, ab], entries below tolerance dropped;
+    # laid out (m, ab, rn index) so that the kernel adds each (m, ab) to all of rn in one contiguous pass
     Cabs = np.abs(harm)
     keep = Cabs > tol * (Cabs.max() if Cabs.size else 0.0)
-    m_i, k_i, j_i, o_i, c_i, ab_i = np.nonzero(keep)
-    dst = (((k_i * J + j_i) * No + o_i) * 2 + c_i).astype(_I64)
-    src = (m_i * 2 + ab_i).astype(_I64)
-    val = np.ascontiguousarray(harm[keep], dtype=np.float64)
+    table = np.where(keep, harm, 0.0).transpose(0, 5, 1, 2, 3, 4).reshape(harm.shape[0], 2, K * J * No * 2)
+    table = np.ascontiguousarray(table, dtype=np.float64)
     order_power = np.ascontiguousarray(0.5 * (harm**2).sum(axis=(0, 1, 2, 4, 5)))
     nn = None if ns is None else ns.normalisation
     if nn is None:
@@ -77,9 +76,7 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
         bool(rec),
         float(base),
         mult,
-        dst,
-        src,
-        val,
+        table,
         order_power,
         newton,
         _rule(step, True),

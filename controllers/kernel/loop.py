@@ -29,7 +29,7 @@ from .references import (
     push_reference,
     unwrap_mesh_phase,
 )
-from .rules import anti_windup_update, broadband_update, clipped_shares, notch_update
+from .rules import anti_windup_update, broadband_update, clipped_shares, notch_update, weighted_energy
 
 __all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "run_updates"]
 
@@ -125,11 +125,15 @@ def sample_adaptation(cfg, st, head, finite, diverged):
     """The weight updates (Eqs. 12-15, 22), then the online model (after its last use of the sample)."""
     n = st.n[0]
     adapt = st.adapt[0]
+    bc, nc = cfg.broadband, cfg.notch
     if adapt and not diverged and n > 0:
-        if cfg.broadband.on:
-            broadband_update(cfg, st, head)
-        if cfg.notch.on:
-            notch_update(cfg, st, head)
+        energy = 0.0  # Eq. 15's weighted error energy, once for both weight sets
+        if (bc.on and bc.rule.versiera) or (nc.on and nc.rule.versiera):
+            energy = weighted_energy(st.energy, head, cfg.block_length)
+        if bc.on:
+            broadband_update(cfg, st, energy)
+        if nc.on:
+            notch_update(cfg, st, energy)
     if cfg.modelling.on and adapt and finite and n > 0 and not st.model_diverged[0]:
         modelling_update(cfg, st)
 

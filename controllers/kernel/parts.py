@@ -28,10 +28,12 @@ def filter_outputs(cfg, st):
         if bc.on:
             big = 0.0
             for r in range(bc.n_ref):
+                wr = st.wb[j, r]
+                xr = st.x.buf[r, px : px + bc.length]  # a view: indices known >= 0 (LLVM vectorises)
                 for t in range(bc.length):
-                    w = st.wb[j, r, t]
+                    w = wr[t]
                     big = max(big, abs(w))
-                    yb += w * st.x.buf[r, px + t]
+                    yb += w * xr[t]
             if not (big <= cfg.max_weight):
                 ok = False
         if nc.on:
@@ -86,11 +88,14 @@ def modelling_error(cfg, st):
     pv = st.v.head[0]
     vbuf = st.v.buf
     esum = 0.0
+    Ls = cfg.path_length
     for k in range(cfg.n_err):
         acc = 0.0
         for j in range(cfg.n_act):
-            for i in range(cfg.path_length):
-                acc += st.sh[k, j, i] * vbuf[j, pv + i]
+            s = st.sh[k, j]
+            vj = vbuf[j, pv : pv + Ls]  # a view: indices known >= 0 (LLVM vectorises)
+            for i in range(Ls):
+                acc += s[i] * vj[i]
         f = st.e[k] - acc
         st.e[k] = f
         esum += f * f
@@ -111,17 +116,19 @@ def modelling_update(cfg, st):
     if mc.normalised:
         pw = 0.0
         for j in range(cfg.n_act):
+            vj = vbuf[j, pv : pv + cfg.path_length]
             for i in range(cfg.path_length):
-                v = vbuf[j, pv + i]
-                pw += v * v
+                pw += vj[i] * vj[i]
         mu = mu / (cfg.eps + pw)
     ok = True
     for k in range(cfg.n_err):
         g = mu * st.e[k]
         for j in range(cfg.n_act):
+            shj = st.sh[k, j]
+            vj = vbuf[j, pv : pv + cfg.path_length]
             for i in range(cfg.path_length):
-                s = st.sh[k, j, i] + g * vbuf[j, pv + i]
-                st.sh[k, j, i] = s
+                s = shj[i] + g * vj[i]
+                shj[i] = s
                 if not math.isfinite(s):
                     ok = False
     if not ok:

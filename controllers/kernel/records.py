@@ -75,9 +75,7 @@ class NotchConfig(NamedTuple):
     recursion: bool  # orders are integer multiples of base_order: sin/cos by angle addition
     base_order: float
     multiples: np.ndarray  # int64 (orders,): order / base_order
-    dst: np.ndarray  # int64: sparse harmonic table, rn[dst] += val * trig[src]
-    src: np.ndarray  # int64
-    val: np.ndarray  # float64
+    harmonic: np.ndarray  # (orders, 2, K J orders 2): C above tolerance (else 0); rn += harmonic[m, ab] trig[m, ab]
     order_power: np.ndarray  # (orders,): sum_mkj |C_mkjo|^2 / 2, per-order normalisation
     newton: np.ndarray  # (2 J O, 2 J O): (C^T C / 2 + (rho + eps) I)^-1, matrix normalisation
     rule: StepRule

@@ -78,14 +78,19 @@ def notch_filtered_references(nc, st):
 
         rs_kjo = sum_m C[m,k,j,o,s,0] sin(m Phi) + C[m,k,j,o,s,1] cos(m Phi)    (rc_kjo: input cos)
 
-    from the sparse table of the non-zero entries of ``C``.
+    ``nc.harmonic[m, ab]`` holds ``C[m, ..., ab]`` for every ``rn`` entry (0 below the tolerance):
+    each term is added to all entries in one contiguous pass (vectorised), in the order ``(m, ab)``.
     """
     rn = st.rn
+    tbl = nc.harmonic
     for q in range(rn.shape[0]):
         rn[q] = 0.0
-    for q in range(nc.dst.shape[0]):
-        s = nc.src[q]
-        rn[nc.dst[q]] += nc.val[q] * st.trig[s >> 1, s & 1]
+    for m in range(tbl.shape[0]):
+        for ab in range(2):
+            t = st.trig[m, ab]
+            row = tbl[m, ab]
+            for q in range(rn.shape[0]):
+                rn[q] += row[q] * t
 
 
 @nb.njit(**KERNEL)
@@ -98,12 +103,15 @@ def broadband_filtered_references(cfg, st):
     pf = (st.r.head[0] - 1) % Lw
     xbuf = st.x.buf
     sh = st.sh
+    Ls = cfg.path_length
     for k in range(cfg.n_err):
         for j in range(cfg.n_act):
+            s = sh[k, j]
             for r in range(bc.n_ref):
+                xr = xbuf[r, px : px + Ls]  # views: indices known >= 0, so LLVM vectorises the sums
                 acc = 0.0
-                for i in range(cfg.path_length):
-                    acc += sh[k, j, i] * xbuf[r, px + i]
+                for i in range(Ls):
+                    acc += s[i] * xr[i]
                 fr[k, j, r, pf] = acc
                 fr[k, j, r, pf + Lw] = acc
     st.r.head[0] = pf
@@ -115,7 +123,7 @@ def imc_disturbance(cfg, st, ob):
 
     Read before the weights change (they made ``u(n-1)``); ``u`` is the broadband output line.
     """
-    J = cfg.n_act
+    J, Ls = cfg.n_act, cfg.path_length
     No = cfg.notch.n_orders
     pu = st.u.head[0]
     ubuf = st.u.buf
@@ -123,8 +131,10 @@ def imc_disturbance(cfg, st, ob):
     for k in range(cfg.n_err):
         acc = float(ob[cfg.err_idx[k]])
         for j in range(J):
-            for i in range(cfg.path_length):
-                acc -= sh[k, j, i] * ubuf[j, pu + i]
+            s = sh[k, j]
+            uj = ubuf[j, pu : pu + Ls]
+            for i in range(Ls):
+                acc -= s[i] * uj[i]
             if cfg.notch.on:
                 base = (k * J + j) * No * 2
                 for o in range(No):

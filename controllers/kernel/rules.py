@@ -14,6 +14,29 @@ from .records import NORM_MATRIX, NORM_ORDER
 from .references import KERNEL
 
 
+@nb.njit(**KERNEL)
+def weighted_energy(eh, head, L):
+    """Eq. 15's weighted error energy ``sum_l (l/L) E(n-L+l)``, ``l = 1..L``; ``eh`` circular, newest at ``head``.
+
+    One sum per sample, shared by the weight sets that use the versiera rule.
+    """
+    s = 0.0
+    n = eh.shape[0]
+    idx = (head - (L - 1)) % n  # E(n-L+1); then one step on, wrapping at the end (no modulo per term)
+    for l in range(1, L + 1):
+        s += (l / L) * eh[idx]
+        idx += 1
+        if idx == n:
+            idx = 0
+    return s
+
+
+@nb.njit(**KERNEL)
+def versiera_mu(beta, alpha, s):
+    """Eq. 15's step from the weighted energy ``s``: ``beta (1 - 1 / (1 + alpha s))``, ``0 <= mu < beta``."""
+    return beta * (1.0 - 1.0 / (1.0 + alpha * s))
+
+
 @nb.njit(cache=True, _nrt=False)
 def versiera_step(beta, alpha, eh, head, L):
     """Eq. 15: ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) E(n-L+l)))``, ``E`` = error energy.
@@ -21,19 +44,14 @@ def versiera_step(beta, alpha, eh, head, L):
     ``eh`` is the circular error-energy history, newest at ``head``; ``L = 1`` is Eq. 14,
     ``mu = beta (1 - 1 / (1 + alpha e(n)^2))``. Bounded: ``0 <= mu < beta``.
     """
-    s = 0.0
-    n = eh.shape[0]
-    for l in range(1, L + 1):
-        idx = (head - (L - l)) % n
-        s += (l / L) * eh[idx]
-    return beta * (1.0 - 1.0 / (1.0 + alpha * s))
+    return versiera_mu(beta, alpha, weighted_energy(eh, head, L))
 
 
 @nb.njit(**KERNEL)
-def step_size(rule, st, head, L):
-    """The set's step before normalisation: fixed ``mu`` or versiera (Eqs. 14-15)."""
+def step_size(rule, energy):
+    """The set's step before normalisation: fixed ``mu`` or versiera (Eqs. 14-15) of the weighted energy."""
     if rule.versiera:
-        return versiera_step(rule.beta, rule.alpha, st.energy, head, L)
+        return versiera_mu(rule.beta, rule.alpha, energy)
     return rule.mu
 
 
@@ -50,21 +68,22 @@ def filtered_reference_power(cfg, st):
     fr = st.r.buf
     pf = st.r.head[0]
     pw = 0.0
+    Lw = bc.length
     for k in range(cfg.n_err):
         for j in range(cfg.n_act):
             for r in range(bc.n_ref):
-                for t in range(bc.length):
-                    v = fr[k, j, r, pf + t]
-                    pw += v * v
+                fw = fr[k, j, r, pf : pf + Lw]  # a view: indices known >= 0 (LLVM vectorises)
+                for t in range(Lw):
+                    pw += fw[t] * fw[t]
     return pw
 
 
 @nb.njit(**KERNEL)
-def broadband_update(cfg, st, head):
+def broadband_update(cfg, st, energy):
     """Eq. 12: ``w_jrt <- (1 - lambda) w_jrt - 2 mu(n) sum_k e_k(n) r_kjr(n - t) + eta (w - w_prev)``."""
     bc = cfg.broadband
     Lw = bc.length
-    mu = step_size(bc.rule, st, head, cfg.block_length)
+    mu = step_size(bc.rule, energy)
     if bc.normalised:
         mu = mu / (cfg.eps + filtered_reference_power(cfg, st))
     st.mu[0] = mu
@@ -78,8 +97,9 @@ def broadband_update(cfg, st, head):
                 grad[t] = 0.0
             for k in range(cfg.n_err):
                 ek = st.e[k]
+                fw = fr[k, j, r, pf : pf + Lw]
                 for t in range(Lw):
-                    grad[t] += ek * fr[k, j, r, pf + t]
+                    grad[t] += ek * fw[t]
             for t in range(Lw):
                 w = st.wb[j, r, t]
                 st.wb[j, r, t] = momentum_step(w, grad[t], mu, keep, bc.momentum, st.wb_prev[j, r, t])
@@ -121,14 +141,14 @@ def newton_direction(nc, st):
 
 
 @nb.njit(**KERNEL)
-def notch_update(cfg, st, head):
+def notch_update(cfg, st, energy):
     """Eq. 13: ``a_jo <- a_jo - 2 mu(n) d_jo,s``, ``b_jo <- b_jo - 2 mu(n) d_jo,c`` with leakage and momentum.
 
     Per-order normalisation (NLMS): ``mu / (eps + P_o)``, ``P_o = sum_mkj |C_mkjo|^2 / 2``.
     """
     nc = cfg.notch
     J, No = cfg.n_act, nc.n_orders
-    mu_set = step_size(nc.rule, st, head, cfg.block_length)
+    mu_set = step_size(nc.rule, energy)
     st.mu[1] = mu_set
     keep = 1.0 - nc.leakage
     notch_gradient(cfg, st)
@@ -205,12 +225,15 @@ def anti_windup_update(cfg, st):
         db = st.excess[j, 1]
         if bc.on and db != 0.0:
             pw = 0.0
+            Lw = bc.length
             for r in range(bc.n_ref):
-                for t in range(bc.length):
-                    pw += st.x.buf[r, px + t] ** 2
+                xr = st.x.buf[r, px : px + Lw]
+                for t in range(Lw):
+                    pw += xr[t] ** 2
             g = cfg.anti_windup * db / (cfg.eps + pw)
             for r in range(bc.n_ref):
-                for t in range(bc.length):
-                    dw = g * st.x.buf[r, px + t]
+                xr = st.x.buf[r, px : px + Lw]
+                for t in range(Lw):
+                    dw = g * xr[t]
                     st.wb[j, r, t] -= dw
                     st.wb_prev[j, r, t] -= dw
