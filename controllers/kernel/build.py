@@ -42,7 +42,7 @@ def _rule(step, notch: bool) -> StepRule:
 
 
 def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int) -> NotchConfig:
-    """The notch record: sparse harmonic table, per-order power and the Newton matrix of ``harm``.
+    """The notch record: harmonic table (dense; below the tolerance 0), per-order power, Newton matrix of ``harm``.
 
     ``harm[m, k, j, o, c, ab]``: response of sensor ``k`` at order ``m`` (sin, cos) to a unit
     sine / cosine (``c``) force at order ``o`` on actuator ``j``.
