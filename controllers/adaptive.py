@@ -28,7 +28,7 @@ import numpy as np
 
 from .base import Controller
 from .evaluation import EpisodeRecord
-from .kernel import closed_loop, new_state, replay
+from .kernel import ReplayCache, closed_loop, new_state
 from .kernel.build import kernel_config, notch_config
 from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path, resolve_cache_dir
 from .settings import ControllerSettings, check_integer
@@ -69,6 +69,7 @@ class KernelController(Controller):
         base = env.unwrapped
         if not hasattr(base, "plant") or not hasattr(base, "system"):
             raise ValueError(f"env.unwrapped must be a GearVibrationEnv, got {type(base).__name__}")
+        self._replay = ReplayCache()  # predict's call of the compiled kernel (no type dispatch)
         if settings is None:
             settings = ControllerSettings.from_flat(self._defaults, **flat)
         elif flat:
@@ -312,7 +313,7 @@ class KernelController(Controller):
         # the env's observations are float32: use the float32 specialisation, the one the compiled
         # closed loop runs, so both paths give bit-identical results
         row[0] = observation
-        replay(self._cfg, self._state, row, self._noise_rows(1), self._act_row)
+        self._replay(self._cfg, self._state, row, self._noise_rows(1), self._act_row)
         act = self._act_row.copy()
         self._vpos += int(self.online_modelling)
         self.diverged = bool(self._state.diverged[0])

@@ -18,6 +18,7 @@ from .config import ACTUATOR_NAMES, SENSOR_NAMES, EnvConfig, check_number, const
 from .dynamics import FORCE_NAMES, N_STATE, STATUS_OK, GearSystem, P
 from .fixed_rate import switch_phases
 from .instruments import SENSOR_CODES, SENSOR_TIME_POWER
+from .jit import compiled_entry
 from .plant import (
     CLOCK_DIVERGED,
     CLOCK_SAMPLE,
@@ -247,6 +248,7 @@ class GearVibrationEnv(gym.Env):
         elif settings:
             config = config.replace(**settings)
         self.config = config
+        self._step_entry = None  # (plant record, plant_step's compiled entry for its types)
         params = config.params
         self.system = GearSystem(params, config.excitation_frequency, config.samples_per_mesh, config.substeps)
         self.params = params
@@ -428,13 +430,15 @@ class GearVibrationEnv(gym.Env):
             a = _real_array("action", a, self.action_space.shape, bound=1.0)
         elif not all(map(math.isfinite, a.tolist())):
             raise ValueError(f"action contains NaN or inf: {_SHOW.repr(a)}")
-        elif a.dtype.char == "f":
+        else:  # a fresh float64 copy: native byte order, contiguous, writeable (the compiled entry's type)
             a = a.astype(np.float64)
         if plant.clock[CLOCK_DIVERGED]:
             raise RuntimeError("the episode has ended (the response diverged): call reset()")
         if self.sensor_noise > 0.0:
             plant.noise[:] = self.np_random.normal(0.0, self.sensor_noise, size=plant.noise.shape[0])
-        div, mse, effort = plant_step(plant, a)
+        if self._step_entry is None or self._step_entry[0] is not plant:
+            self._step_entry = (plant, compiled_entry(plant_step, plant, a))
+        div, mse, effort = self._step_entry[1](plant, a)
         if self._te_window is None:
             reward = _step_reward(div, mse, effort, *self.reward_weights)
         else:
@@ -479,6 +483,7 @@ class GearVibrationEnv(gym.Env):
     def __getstate__(self):
         d = self.__dict__.copy()
         d["_renderer"] = None
+        d["_step_entry"] = None  # a compiled function: found again on the first step
         return d
 
 

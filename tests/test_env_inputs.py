@@ -217,3 +217,36 @@ def test_env_checkers_pass_without_warnings():
         env.step(env.action_space.sample())
         check_env(env.unwrapped, skip_render_check=True)
         check_env(make(render_mode="rgb_array").unwrapped)
+
+
+def test_every_float_action_layout_steps_like_a_plain_float64_array():
+    """``step`` calls the plant step's compiled entry directly (no per-call type dispatch), on a fresh
+    float64 copy: strided, big-endian, read-only and float32 actions step exactly as a plain array."""
+    import pickle
+
+    plain = np.array([0.4, -0.7])
+    strided = np.zeros(4)[::2]
+    strided[:] = plain
+    big_endian = plain.astype(">f8")
+    read_only = plain.copy()
+    read_only.setflags(write=False)
+    variants = (plain, strided, big_endian, read_only)
+    results = []
+    for a in variants:
+        env = make().unwrapped
+        env.reset(seed=5)
+        for _ in range(3):
+            obs, r, *_ = env.step(a)
+        results.append((obs, r))
+        clone = pickle.loads(pickle.dumps(env))  # the entry is dropped and found again
+        assert clone.step(a)[1] == env.step(a)[1]
+    for obs, r in results[1:]:
+        np.testing.assert_array_equal(obs, results[0][0])
+        assert r == results[0][1]
+    single = plain.astype(np.float32)  # float32 steps as its exact float64 value
+    runs = []
+    for a in (single, single.astype(np.float64)):
+        env = make().unwrapped
+        env.reset(seed=5)
+        runs.append([env.step(a)[1] for _ in range(3)])
+    assert runs[0] == runs[1]

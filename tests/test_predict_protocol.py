@@ -210,3 +210,27 @@ def test_paper_preset_and_the_bare_class_defaults(env):
         controllers.make("fxlms", env=GearVibrationEnv(excitation_frequency=1.7, burn_in_periods=10), preset="paper")
     with pytest.raises(ValueError, match="preset 'paper' has no settings for controller 'velocity-feedback'"):
         controllers.make("velocity-feedback", env=env, preset="paper")
+
+
+def test_a_copied_or_unpickled_controller_predicts_on_from_its_own_state():
+    """``predict`` calls the kernel's compiled entry (found once per state record): a deep copy and an
+    unpickled copy find their own and, fed the same observations, act exactly as the original."""
+    import copy
+    import pickle
+
+    env = GearVibrationEnv(excitation_frequency=OMEGA, burn_in_periods=200)
+    ctrl = controllers.make("vsmfxlms", env=env)
+    obs, _ = env.reset(seed=SEED)
+    ctrl.reset()
+    for _ in range(50):
+        obs, *_ = env.step(ctrl.predict(obs)[0])
+    copies = [copy.deepcopy(ctrl), pickle.loads(pickle.dumps(ctrl))]
+    seen, acts = [], []
+    for _ in range(20):
+        seen.append(obs)
+        acts.append(ctrl.predict(obs)[0])
+        obs, *_ = env.step(acts[-1])
+    assert np.any(np.diff(np.array(acts), axis=0) != 0)  # the filter adapts: the actions change
+    for other in copies:
+        assert other._state is not ctrl._state
+        np.testing.assert_array_equal([other.predict(o)[0] for o in seen], acts)

@@ -122,8 +122,16 @@ filter; gains are pre-scaled to force units per error unit.
 """
 
 from . import records
-from .loop import closed_loop, controller_sample, replay, run_updates
+from .loop import ReplayCache, closed_loop, controller_sample, replay, run_updates
 from .records import *  # noqa: F403  (the typed records, constants and new_state)
 from .rules import versiera_step
 
-__all__ = ["closed_loop", "controller_sample", "replay", "run_updates", "versiera_step", *records.__all__]
+__all__ = [
+    "closed_loop",
+    "controller_sample",
+    "replay",
+    "ReplayCache",
+    "run_updates",
+    "versiera_step",
+    *records.__all__,
+]

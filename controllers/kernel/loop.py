@@ -16,6 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
+from gear_env.jit import compiled_entry
 from gear_env.plant import PlantState, mesh_phase, plant_step
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
@@ -31,7 +32,7 @@ from .references import (
 )
 from .rules import anti_windup_update, broadband_update, clipped_shares, notch_update, weighted_energy
 
-__all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "run_updates"]
+__all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "replay_entry", "ReplayCache", "run_updates"]
 
 
 @nb.njit(**KERNEL)
@@ -237,27 +238,62 @@ def closed_loop(plant, cfg, st, n_samples, inject, noise, vnoise, rec_states, re
     )
 
 
-def replay(cfg, st, obs_seq, vnoise, actions):
-    """The replay of :func:`run_samples`: the controller over recorded observations (n, obs) -> ``actions``."""
+def _replay_args(cfg, st, obs_seq, vnoise, actions):
     if not _DUMMY_PLANT:  # never read; the same types as an env's plant record
         _DUMMY_PLANT.append(PlantState.build(np.zeros(1), np.zeros(2), 1, [0], 1.0, [0], np.zeros(5), np.ones(1), 1, 0))
     n = obs_seq.shape[0]
-    if n:
-        run_samples(
-            _DUMMY_PLANT[0],
-            cfg,
-            st,
-            n,
-            obs_seq,
-            actions,
-            _NO_ROWS,
-            _NO_ROWS,
-            vnoise,
-            _NO_STATES,
-            _NO_PHASES,
-            _NO_ROWS,
-            _NO_ROWS,
-        )
+    return (
+        _DUMMY_PLANT[0],
+        cfg,
+        st,
+        n,
+        obs_seq,
+        actions,
+        _NO_ROWS,
+        _NO_ROWS,
+        vnoise,
+        _NO_STATES,
+        _NO_PHASES,
+        _NO_ROWS,
+        _NO_ROWS,
+    )
+
+
+def replay(cfg, st, obs_seq, vnoise, actions, entry=None):
+    """The replay of :func:`run_samples`: the controller over recorded observations (n, obs) -> ``actions``.
+
+    ``entry``: :func:`replay_entry` of arguments of these types, called directly (no type dispatch).
+    """
+    if obs_seq.shape[0]:
+        (run_samples if entry is None else entry)(*_replay_args(cfg, st, obs_seq, vnoise, actions))
+
+
+def replay_entry(cfg, st, obs_seq, vnoise, actions):
+    """``run_samples``' compiled entry for a replay of arguments of these types (:func:`gear_env.jit.compiled_entry`).
+
+    For ``predict``, one sample per call: numba's type dispatch on the records (about 90 arrays)
+    costs far more than the sample itself.
+    """
+    return compiled_entry(run_samples, *_replay_args(cfg, st, obs_seq, vnoise, actions))
+
+
+class ReplayCache:
+    """:func:`replay` through ``run_samples``' compiled entry, found for the records' types when they
+    are not the last call's (``predict``'s fast path). A copy or an unpickled one starts empty."""
+
+    __slots__ = ("cfg", "st", "entry")
+
+    def __init__(self) -> None:
+        self.cfg = self.st = self.entry = None
+
+    def __reduce__(self):
+        return (ReplayCache, ())
+
+    def __call__(self, cfg, st, obs_seq, vnoise, actions) -> None:
+        if self.cfg is not cfg or self.st is not st:
+            self.entry = replay_entry(cfg, st, obs_seq, vnoise, actions)
+            self.cfg, self.st = cfg, st
+        replay(cfg, st, obs_seq, vnoise, actions, self.entry)
 
 
 def run_updates(obs_seq, cfg, st, vnoise=None, actions=None):
