@@ -5,7 +5,9 @@ Run: ``python benchmarks/throughput.py [--steps 20000] [--repeats 5]``
 Prints, from one run and side by side, the median ``env.step`` rate of ``gym.make``-built
 ``GearVibration-v0`` (default arguments: 20 samples x 10 RK4 steps per mesh period, two
 actuators, two sensors) and of ``CartPole-v1``, their ratio (target >= 0.65, issue 9; >= 0.5 before), and the
-compiled whole-episode rollout's RK4 steps per second on one core (target >= 2 million).
+compiled whole-episode rollout's RK4 steps per second on one core (target >= 2 million), and the
+per-sample cost of the predict protocol: ``vsmfxlms`` (standard preset) ``predict`` alone and
+``predict`` + ``env.step``, as stable-baselines3's ``evaluate_policy`` runs a controller.
 """
 
 from __future__ import annotations
@@ -63,6 +65,31 @@ def main() -> None:
         sys.run(x0, n_samples, record=False)
         rk.append(n_samples * sys.substeps / (time.perf_counter() - t))
     print(f"compiled rollout           : {statistics.median(rk) / 1e6:10.2f} M RK4 steps/s on one core (target >= 2)")
+    predict_cost(gear, args.repeats)
+
+
+def predict_cost(gear, repeats: int, n: int = 5000) -> None:
+    """Microseconds per sample of a kernel controller's ``predict``, alone and with ``env.step``."""
+    import controllers
+
+    ctrl = controllers.make("vsmfxlms", env=gear, preset="standard")
+    obs, _ = gear.reset(seed=0)
+    ctrl.reset()
+    alone, loop = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(n):
+            ctrl.predict(obs)
+        alone.append((time.perf_counter() - t) / n * 1e6)
+        t = time.perf_counter()
+        for _ in range(n):
+            action, _ = ctrl.predict(obs)
+            obs, *_ = gear.step(action)
+        loop.append((time.perf_counter() - t) / n * 1e6)
+    print(
+        f"vsmfxlms predict           : {statistics.median(alone):10.1f} us per sample; with env.step "
+        f"{statistics.median(loop):.1f} us"
+    )
 
 
 if __name__ == "__main__":
