@@ -50,6 +50,7 @@ from gymnasium.vector.utils import batch_space
 from . import MAX_EPISODE_STEPS
 from .config import EnvConfig
 from .env import GearVibrationEnv, _real_array
+from .jit import compiled_entry
 from .plant import CLOCK_DIVERGED, TIME_PERIODS, TIME_PHASE, TIME_S, TIME_SAMPLE, PlantState, plant_step, step_reward
 from .reward import normalised_reward
 
@@ -192,19 +193,6 @@ def _batch_arrays(plant: PlantState, n: int) -> dict[str, np.ndarray]:
     return {k: np.zeros((n, *getattr(plant, k).shape), dtype=getattr(plant, k).dtype) for k in _ROW_NAMES}
 
 
-def _entry_point(dispatcher, *args):
-    """Compile ``dispatcher`` for ``args`` and return its compiled entry point for exactly these types.
-
-    Calling the entry point skips numba's per-call type resolution (slow for a record argument);
-    it is only called with arguments of these types.
-    """
-    dispatcher(*args)
-    try:
-        return dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point
-    except (AttributeError, KeyError):  # another numba's internals: the dispatcher is as exact, only slower
-        return dispatcher
-
-
 class GearVibrationVectorEnv(VectorEnv):
     """``num_envs`` gear pairs with the settings ``config`` / ``**settings`` (module docstring).
 
@@ -310,15 +298,24 @@ class GearVibrationVectorEnv(VectorEnv):
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         b = self._b
-        # the single env's checks (TypeError for non-real values, ValueError for shape / NaN / inf)
-        a = np.ascontiguousarray(_real_array("actions", actions, self.action_space.shape, bound=1.0))
+        # the single env's checks (TypeError for non-real values, ValueError for shape / NaN / inf); the
+        # common case, a finite float array of the right shape, as the single env: a float64 copy (the kernel clips)
+        a = actions
+        if (
+            type(a) is np.ndarray
+            and a.dtype.char in "fd"
+            and a.shape == self.action_space.shape
+            and np.isfinite(a).all()
+        ):
+            a = a.astype(np.float64)
+        else:
+            a = np.ascontiguousarray(_real_array("actions", actions, self.action_space.shape, bound=1.0))
         if self.config.sensor_noise > 0.0:
             self._draw_noise()
         args = (*b.plant[:_N_CONST], *b[1:], a) if self.parallel else (b, a)
-        if self._kernel is None:
-            self._kernel = _entry_point(_step_batch_parallel if self.parallel else _step_batch, *args)
-        else:
-            self._kernel(*args)
+        if self._kernel is None:  # the compiled entry: no numba type dispatch per step
+            self._kernel = compiled_entry(_step_batch_parallel if self.parallel else _step_batch, *args)
+        self._kernel(*args)
         infos: dict[str, Any] = {}
         if b.todo.any():
             for i in np.flatnonzero(b.todo):
