@@ -10,6 +10,7 @@
 
 from gymnasium.envs.registration import register, registry
 
+from . import jit  # noqa: F401  (first: the kernels' cache stamps, before any kernel is compiled)
 from .params import DEFAULT_PARAMS, GearParams
 
 __all__ = ["GearParams", "DEFAULT_PARAMS", "STANDARD_FREQUENCIES", "MAX_EPISODE_STEPS"]

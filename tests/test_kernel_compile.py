@@ -8,6 +8,8 @@ observations, an A-layout or read-only array, an int where a float belongs) comp
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 import controllers
@@ -32,3 +34,42 @@ def test_closed_loop_predict_and_replay_share_one_compiled_kernel():
     assert len(loop.run_samples.signatures) == 1, loop.run_samples.signatures
     for fn in STAGES:  # none when run_samples came from the on-disk cache
         assert len(fn.signatures) <= 1, (fn.__name__, fn.signatures)
+
+
+def test_editing_an_inlined_part_recompiles_the_kernels_that_inline_it(tmp_path):
+    """numba keys a cache entry on the kernel's own file; ``gear_env.jit`` stamps the kernels of
+    ``gear_env`` and ``controllers.kernel`` with all their modules, so an edit of a part in another
+    module is a cache miss (not a stale kernel), and an edit elsewhere is not."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    for pkg in ("gear_env", "controllers"):
+        shutil.copytree(root / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    probe = (
+        "import controllers\n"
+        "import numpy as np\n"
+        "from controllers.kernel.rules import versiera_step\n"
+        "versiera_step(0.1, 0.1, np.ones(4), 0, 2)\n"
+        "assert controllers.__file__.startswith(%r)\n"
+        "print(sum(versiera_step.stats.cache_hits.values()), sum(versiera_step.stats.cache_misses.values()))\n"
+    )
+    probe = probe % str(tmp_path)
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+
+    def hits_misses():
+        run = subprocess.run
+        out = run([sys.executable, "-c", probe], env=env, cwd=tmp_path, capture_output=True, text=True, check=True)
+        return tuple(int(v) for v in out.stdout.split()[-2:])
+
+    assert hits_misses() == (0, 1)  # compiled and cached
+    assert hits_misses() == (1, 0)  # loaded
+    with open(tmp_path / "controllers" / "kernel" / "parts.py", "a") as f:
+        f.write("\n# an edit of another kernel module\n")
+    assert hits_misses() == (0, 1)  # recompiled
+    assert hits_misses() == (1, 0)
+    with open(tmp_path / "controllers" / "cli.py", "a") as f:
+        f.write("\n# an edit outside the kernels\n")
+    assert hits_misses() == (1, 0)

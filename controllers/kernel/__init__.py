@@ -121,6 +121,8 @@ with ``v_k`` the backward difference of sensor ``k`` optionally smoothed by a fi
 filter; gains are pre-scaled to force units per error unit.
 """
 
+import gear_env.jit  # noqa: F401  (first: the kernels' cache stamps)
+
 from . import records
 from .loop import ReplayCache, closed_loop, controller_sample, replay, run_updates
 from .records import *  # noqa: F403  (the typed records, constants and new_state)
