@@ -38,6 +38,7 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     "speed_range": None,
     "standard_fraction": 0.5,
     "initial_log_std": None,
+    "init_model": None,
 }
 TRAINER_KEYS = frozenset(TRAINER_DEFAULTS)
 COMMAND_LINE_KEYS = ("seed", "device", "tensorboard_log", "verbose")
@@ -124,6 +125,13 @@ def _speed_ramps(v):
             raise _Bad(what)
         out.append([a, b])
     return out
+
+
+def _path(v):
+    """A model directory (or ``model.zip``) path: a non-empty string."""
+    if not isinstance(v, str) or not v.strip():
+        raise _Bad("a model directory written by gear-train (a path)")
+    return v
 
 
 def _choice(*options: Any) -> Callable[[Any], Any]:
@@ -281,6 +289,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "speed_range": _optional(_speed_range),
     "standard_fraction": _number(0.0, 1.0),
     "initial_log_std": _optional(_number(-20.0, 2.0)),
+    "init_model": _optional(_path),
     "learning_rate": _number(0.0, 10.0, lo_open=True),
     "buffer_size": _integer(1, 10**9),
     "learning_starts": _integer(0),

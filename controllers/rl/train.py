@@ -60,6 +60,7 @@ from .model_start import zero_action_layer
 from .monitoring import make_callbacks, plot_learning_curve, restore_evaluations, uncontrolled_cost
 from .run import Run, prepare_run
 from .settings import ConfigError, apply_overrides, load_config
+from .warm_start import chain_record, warm_start
 from .wrappers import FeatureConfig, StandardEpisodes, make_env
 
 __all__ = ["main", "train", "build_parser", "load_config", "apply_overrides", "ConfigError"]
@@ -142,6 +143,14 @@ def _new_model(run: Run, venv):
         raise ConfigError(f"{a.algo.upper()} rejects the configuration: {exc}") from None
     if FeatureConfig.from_dict(t["features"]).residual and a.algo != "ars":  # ARS: zero_policy
         zero_action_layer(model, t["initial_log_std"])
+    if t["init_model"] is not None:  # controllers.rl.warm_start
+        if a.algo != "ars":
+            raise ConfigError(f"init_model: a warm start is implemented for ars only, not {a.algo}")
+        base = venv.get_attr("unwrapped")[0]
+        try:
+            warm_start(model, t["init_model"], t["features"], base.sensors, base.actuators)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
     return model
 
 
@@ -279,6 +288,9 @@ def _write_final(run: Run, model, clock: Clock, kept: dict | None = None) -> tup
     }
     if kept is not None:
         meta["kept"] = kept
+    if t["init_model"] is not None:  # the start model's commands and wall time, and the whole chain's
+        meta["init_model"] = chain_record(t["init_model"], clock.wall())
+        meta["chain_train_wall_s"] = meta["init_model"]["chain_train_wall_s"]
     (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=json_default))
     return final, meta
 

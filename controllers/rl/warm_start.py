@@ -1,0 +1,132 @@
+"""Warm start: an ARS run that starts from a trained model's linear policy (``init_model``).
+
+``init_model: controllers/rl/models/ars_speed`` (a model directory written by ``gear-train``,
+or its ``model.zip`` with ``metadata.json`` beside it) starts ``gear-train --algo ars`` from
+that model's weights ``W`` instead of zero. Only the policy's weights are read
+(``policy.pth``, not the pickled ``data``). The model must have been trained with ARS on the
+same sensors and actuators and the same features, so that every column of ``W`` means the
+same input; the one difference allowed is more speed bands (``features.speed_bands`` a
+superset of the model's, same width): the new bands' reference columns start at zero
+(:func:`padded_weights`), which is the same policy, since a band's weight does not depend on
+the other bands (:func:`controllers.rl.wrappers.band_weights`). Anything else raises a
+``ValueError`` naming the mismatch.
+
+:func:`chain_record` gives ``metadata.json``'s ``init_model`` entry: the start model's path,
+commands and training wall time, and the wall time of the whole chain.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .wrappers import FeatureConfig
+
+__all__ = ["init_model_files", "padded_weights", "warm_start", "chain_record"]
+
+
+def init_model_files(init_model: str | Path) -> tuple[Path, dict[str, Any]]:
+    """``(model.zip, checked metadata)`` of ``init_model`` (a model directory or its ``model.zip``)."""
+    from .policy import read_metadata
+
+    path = Path(init_model)
+    zip_file = path / "model.zip" if path.is_dir() else path
+    if not zip_file.is_file() or zip_file.suffix != ".zip":
+        raise ValueError(f"init_model {str(init_model)!r}: no model.zip (give a model directory written by gear-train)")
+    meta = read_metadata(zip_file.parent / "metadata.json")
+    if meta["algorithm"] != "ars":
+        raise ValueError(
+            f"init_model {str(init_model)!r} was trained with {meta['algorithm']!r}; a warm start needs ars"
+        )
+    return zip_file, meta
+
+
+def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[int]:
+    """Per old band, the index of the same band in ``new``'s (``ValueError`` if any other feature differs)."""
+    a, b = old.to_dict(), new.to_dict()
+    for key in a:
+        if key != "speed_bands" and a[key] != b[key]:
+            raise ValueError(f"{where}: features.{key} = {a[key]!r} in the model, {b[key]!r} in this run")
+    index = []
+    for c in old.speed_bands:
+        hits = [i for i, d in enumerate(new.speed_bands) if abs(d - c) <= 1e-9]
+        if len(hits) != 1:
+            raise ValueError(
+                f"{where}: features.speed_bands {list(new.speed_bands)} must hold each of the model's "
+                f"{list(old.speed_bands)} once (got {len(hits)} for {c:g})"
+            )
+        index.append(hits[0])
+    if not old.speed_bands and new.speed_bands:
+        raise ValueError(f"{where}: the model has no speed bands; this run has {list(new.speed_bands)}")
+    return index
+
+
+def padded_weights(w: np.ndarray, old: FeatureConfig, new: FeatureConfig, where: str = "init_model") -> np.ndarray:
+    """The model's weights ``w`` (actions, features of ``old``) laid out for the features of ``new``.
+
+    The reference columns of a band that ``old`` lacks are zero; every other column is copied.
+    """
+    w = np.asarray(w)
+    index = _band_columns(old, new, where)
+    per_band = 2 * old.harmonics
+    n_old = per_band * max(1, len(old.speed_bands))
+    n_new = per_band * max(1, len(new.speed_bands))
+    out = np.zeros((w.shape[0], w.shape[1] - n_old + n_new), dtype=w.dtype)
+    for i, j in enumerate(index or [0]):
+        out[:, j * per_band : (j + 1) * per_band] = w[:, i * per_band : (i + 1) * per_band]
+    out[:, n_new:] = w[:, n_old:]
+    return out
+
+
+def warm_start(model, init_model: str | Path, features: dict[str, Any], sensors, actuators) -> None:
+    """Set the ARS ``model``'s policy (and its search point ``model.weights``) to ``init_model``'s.
+
+    ``features``: this run's feature options; ``sensors`` / ``actuators``: its env's names.
+    """
+    import torch as th
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    zip_file, meta = init_model_files(init_model)
+    where = f"init_model {str(init_model)!r}"
+    for key, now in (("sensors", list(sensors)), ("actuators", list(actuators))):
+        if meta[key] != now:
+            raise ValueError(f"{where}: {key} {meta[key]} in the model, {now} in this run")
+    _, params, _ = load_from_zip_file(str(zip_file), load_data=False, device="cpu")
+    saved = (params or {}).get("policy", {})
+    target = model.policy.state_dict()
+    if set(saved) != set(target):
+        raise ValueError(f"{where}: policy parameters {sorted(saved)}, this run's policy has {sorted(target)}")
+    old, new = FeatureConfig.from_dict(meta["features"]), FeatureConfig.from_dict(features)
+    state = {}
+    for name, tensor in saved.items():
+        value = tensor.detach().cpu().numpy()
+        if name.endswith("weight") and value.ndim == 2:
+            value = padded_weights(value, old, new, where)
+        if tuple(value.shape) != tuple(target[name].shape):
+            raise ValueError(
+                f"{where}: {name} has shape {tuple(value.shape)}, this run's policy {tuple(target[name].shape)}"
+            )
+        state[name] = th.as_tensor(value, dtype=target[name].dtype)
+    model.policy.load_state_dict(state)
+    model.weights = th.nn.utils.parameters_to_vector(model.policy.parameters()).detach().clone()
+
+
+def chain_record(init_model: str | Path, train_wall_s: float) -> dict[str, Any]:
+    """``metadata.json``'s ``init_model``: the start model's path, commands and wall times, and the chain's.
+
+    ``train_wall_s``: this run's training wall time (s). The start model's own chain counts in full.
+    """
+    zip_file, meta = init_model_files(init_model)
+    start = meta.get("init_model", {})
+    before = float(start.get("chain_train_wall_s", meta.get("train_wall_s", 0.0)))
+    return {
+        "path": str(zip_file.parent),
+        "commands": list(meta.get("commands", [])),
+        "train_wall_s": meta.get("train_wall_s"),
+        "time_budget_min": meta.get("time_budget_min"),
+        "timesteps": meta.get("timesteps"),
+        **({"init_model": start} if start else {}),
+        "chain_train_wall_s": round(before + float(train_wall_s), 1),
+    }
