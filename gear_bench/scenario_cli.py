@@ -44,6 +44,11 @@ def add_scenarios(sub: Any, epilog: str, default_out: str) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="joblib", help="joblib (default) or ray")
     p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
     p.add_argument("--plugin", action="append", default=[], metavar="FILE.py|MODULE", help="extra controllers")
+    p.add_argument(
+        "--rl-model",
+        metavar="DIR",
+        help="the rl controller's model directory, written by gear-train (default: the shipped model)",
+    )
     p.add_argument("--reference", default=REFERENCE_CONTROLLER, help="controller of the uncontrolled runs")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -83,5 +88,6 @@ def cmd_scenarios(a: argparse.Namespace, execute) -> int:
         quick=a.quick,
         plugins=list(a.plugin),
         reference=a.reference,
+        rl_model=a.rl_model,
     )
     return execute(a, {}, Path(a.out), tasks, manifest, MANIFEST, write_scenario_report)

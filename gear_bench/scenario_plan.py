@@ -72,16 +72,28 @@ def plan_scenarios(
     quick: bool = False,
     plugins: Sequence[str] = (),
     reference: str = REFERENCE_CONTROLLER,
+    rl_model: str | None = None,
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench scenarios``; ``ValueError`` on a bad argument.
 
     ``seeds``: a number N (0..N-1) or a list (default 3 seeds, ``quick``: one); ``quick``
     shortens every scenario to :data:`~gear_bench.scenarios.QUICK_SCALE` of its length.
     Unavailable scenarios (a setting the environment lacks) plan no task and are listed in
-    the manifest with the reason.
+    the manifest with the reason. ``rl_model``: the ``rl`` controller's model directory
+    (``model_path``; None: the shipped model), checked before anything is planned.
     """
     plugins = tuple(plugins)
     load_plugins(plugins)
+    kwargs = {name: dict(kw) for name, kw in SCENARIO_KWARGS.items()}
+    if rl_model is not None:
+        from pathlib import Path
+
+        from controllers.rl.policy import read_metadata
+
+        if not (Path(rl_model) / "model.zip").is_file():
+            raise ValueError(f"--rl-model {rl_model!r}: no model.zip (give a model directory written by gear-train)")
+        read_metadata(Path(rl_model) / "metadata.json")
+        kwargs["rl"]["model_path"] = str(Path(rl_model).resolve())
     names = parse_scenarios(scenarios)
     ctl_names, not_registered = _controllers(controllers, quick, plugins)
     check_controllers([reference], plugins)
@@ -103,7 +115,7 @@ def plan_scenarios(
         if speed:  # the speed table, for the figures' speed axis
             info[name]["speed"] = [list(p) for p in speed]
         registered = controllers_available()
-        runs = [(c, c, dict(SCENARIO_KWARGS.get(c, {}))) for c in ctl_names]
+        runs = [(c, c, dict(kwargs.get(c, {}))) for c in ctl_names]
         runs += [e[:3] for e in sc.extra if e[3] in ctl_names and e[1] in registered]
         for case, spec in cases:
             for s in seed_list:

@@ -182,6 +182,23 @@ def test_plan_pairs_every_run_with_its_reference(monkeypatch):
         plan_scenarios(scenarios="load-step", controllers=["nope"])
 
 
+def test_plan_runs_the_rl_model_given(monkeypatch, tmp_path):
+    from controllers.rl.policy import DEFAULT_MODEL, model_fingerprint
+
+    _tiny(monkeypatch)
+    shipped, _ = plan_scenarios(scenarios="load-step", controllers=["rl"], seeds=1)
+    tasks, manifest = plan_scenarios(scenarios="load-step", controllers=["rl"], seeds=1, rl_model=str(DEFAULT_MODEL))
+    rl = [t for t in tasks if t.controller == "rl"]
+    assert rl and all(t.kwargs == {"fast_eval": True, "model_path": str(DEFAULT_MODEL)} for t in rl)
+    assert rl[0].config()["rl_model"] == model_fingerprint(DEFAULT_MODEL)  # the model is part of the key
+    assert "model_path=" in rl[0].display and "model_path=" not in shipped[-1].display
+    with pytest.raises(ValueError, match="no model.zip"):
+        plan_scenarios(scenarios="load-step", controllers=["rl"], seeds=1, rl_model=str(tmp_path))
+    (tmp_path / "model.zip").write_bytes(b"")
+    with pytest.raises(ValueError, match="has no metadata.json"):
+        plan_scenarios(scenarios="load-step", controllers=["rl"], seeds=1, rl_model=str(tmp_path))
+
+
 def test_cli_runs_resumes_and_reports(monkeypatch, tmp_path, capsys):
     _tiny(monkeypatch)
     out = tmp_path / "s"
