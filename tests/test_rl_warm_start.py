@@ -126,3 +126,13 @@ def test_gear_train_init_model_starts_from_the_model_and_records_the_chain(tmp_p
     assert main(bad) == 2
     sac = ["--algo", "sac", "--output", str(tmp_path / "sac"), "--hyperparams", f"init_model={DEFAULT_MODEL}"]
     assert main(sac) == 2
+
+
+def test_the_warm_started_model_records_its_chain():
+    folder = DEFAULT_MODEL.parent / "ars_warm_bands"
+    meta = json.loads((folder / "metadata.json").read_text())
+    assert meta["features"]["speed_bands"] == [0.4, 0.52, 1.05, 2.0, 2.49]
+    assert meta["init_model"]["commands"] == SHIPPED["commands"] and len(meta["commands"]) == 1
+    assert meta["chain_train_wall_s"] == pytest.approx(SHIPPED["train_wall_s"] + meta["train_wall_s"], abs=0.11)
+    ctrl = RLController(model_path=folder)
+    assert ctrl.features.n_features == 2 * 4 * 5 + 1

@@ -24,6 +24,8 @@ measured through ``controllers.run_episode``). Load it with
 ``controllers.make("rl", env=env, model_path="runs/.../final")``.
 
 A killed run continues from its newest good checkpoint with the same command plus ``--resume``.
+``init_model: DIR`` (ARS) starts from a trained model's weights (:mod:`controllers.rl.warm_start`);
+``metadata.json``'s ``init_model`` then holds that model's commands and wall time, and the chain's.
 
 Exit status: 0 done; 2 invalid option or configuration (one line naming the file, the key and
 what is expected); 1 training or resuming failed; 130 interrupted (a checkpoint is written).
