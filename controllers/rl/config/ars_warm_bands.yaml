@@ -4,9 +4,10 @@
 # gear-train --algo ars --config controllers/rl/config/ars_warm_bands.yaml --frequencies 0.4 0.52 1.05 2.0 2.49 ...
 # (controllers/rl/models/ars_warm_bands). ars_warm.yaml with two more speed bands, 0.4 and 2.0 (on the ramps the
 # shipped policy is velocity feedback there; a feedforward gains most), which start at zero
-# (controllers.rl.warm_start) and are trained at their own frequencies; a larger first step than ars_warm.yaml's,
-# for the new bands' weights (the exploration smaller than ars.yaml's). Fine-tune ~190 s: with the start
-# model's 700 s the chain is ~14.7 min.
+# (controllers.rl.warm_start) and are trained at their own frequencies; a larger first step than
+# ars_warm.yaml's (ars.yaml's), for the new bands' weights, with less exploration than ars.yaml's (0.03 falling
+# to 0.005: learning_rate 0.03 / delta_std 0.04 lost 0.49 dB at 2.49 with --seed 1). Fine-tune ~180 s: with the
+# start model's 700 s the chain is ~14.7 min.
 # Every update runs 2 n_delta candidates at each training frequency in the batched env (one row per
 # candidate, the same start for all); a candidate's return is -mean_f dB of its normalised cost over
 # the last score_steps samples. The policy sees the mesh-phase references times a Gaussian band in the
@@ -35,9 +36,9 @@ features:
   velocity_gain: [[0.52, 30000.0], [1.05, 66666.67], [2.49, 300000.0]]
 env_kwargs: {reward: normalised}
 n_delta: 8
-learning_rate: 0.03
+learning_rate: 0.02
 learning_rate_final: 0.001  # linear decay over n_timesteps
-delta_std: 0.04
+delta_std: 0.03
 delta_std_final: 0.005
 zero_policy: true           # then replaced by init_model's weights
 init_model: controllers/rl/models/ars_speed
