@@ -326,9 +326,13 @@ def test_shipped_model_loads_and_acts():
     pytest.importorskip("stable_baselines3")
     env = _env(n=400)
     policy = controllers.make("rl", env=env)
-    assert policy.trained_frequencies == (0.52, 1.05, 2.49) and policy.algorithm == "ars"
-    assert policy.metadata["features"]["speed_bands"] == [0.52, 1.05, 2.49]
-    assert policy.metadata["commands"][0].startswith("gear-train --algo ars --frequencies 0.52 1.05 2.49")
+    # ars_warm_bands: ars_speed (the standard frequencies) fine-tuned with two more bands and the ramps
+    assert policy.trained_frequencies == (0.4, 0.52, 1.05, 2.0, 2.49) and policy.algorithm == "ars"
+    assert policy.metadata["features"]["speed_bands"] == [0.4, 0.52, 1.05, 2.0, 2.49]
+    assert policy.metadata["commands"][0].startswith("gear-train --algo ars --config controllers/rl/config/ars_warm")
+    start = policy.metadata["init_model"]
+    assert start["commands"][0].startswith("gear-train --algo ars --frequencies 0.52 1.05 2.49")
+    assert start["chain_train_wall_s"] <= 15 * 60  # the whole chain, in the budget
     assert set(policy.metadata["benchmark"]["results"]) == {"0.52", "1.05", "2.49"}
     obs, _ = env.reset(seed=0)
     a, state = policy.predict(obs)

@@ -13,13 +13,14 @@ import pytest
 pytest.importorskip("sb3_contrib")
 
 from controllers.rl.ars import GearARS  # noqa: E402
-from controllers.rl.policy import DEFAULT_MODEL, RLController  # noqa: E402
+from controllers.rl.policy import MODELS_DIR, RLController  # noqa: E402
 from controllers.rl.settings import ConfigError, split_config  # noqa: E402
 from controllers.rl.train import main  # noqa: E402
 from controllers.rl.warm_start import chain_record, padded_weights, warm_start  # noqa: E402
 from controllers.rl.wrappers import FeatureBuilder, FeatureConfig, make_env  # noqa: E402
 
-SHIPPED = json.loads((DEFAULT_MODEL / "metadata.json").read_text())
+START = MODELS_DIR / "ars_speed"  # the model ars_warm_bands (the shipped one) started from
+SHIPPED = json.loads((START / "metadata.json").read_text())
 
 
 def _ars(features: dict, env_kwargs=None) -> GearARS:
@@ -29,25 +30,25 @@ def _ars(features: dict, env_kwargs=None) -> GearARS:
 
 
 def _shipped_weights() -> np.ndarray:
-    return RLController(model_path=DEFAULT_MODEL).model.policy.action_net[0].weight.detach().numpy()
+    return RLController(model_path=START).model.policy.action_net[0].weight.detach().numpy()
 
 
 def test_warm_start_starts_at_the_model_weights():
     model = _ars(SHIPPED["features"])
     assert not np.any(model.weights.numpy())
-    warm_start(model, DEFAULT_MODEL, SHIPPED["features"], SHIPPED["sensors"], SHIPPED["actuators"])
+    warm_start(model, START, SHIPPED["features"], SHIPPED["sensors"], SHIPPED["actuators"])
     w = _shipped_weights()
     assert np.any(w)
     np.testing.assert_array_equal(model.policy.action_net[0].weight.detach().numpy(), w)
     np.testing.assert_array_equal(model.weights.numpy(), w.reshape(-1))  # ARS's search point too
-    warm_start(model, DEFAULT_MODEL / "model.zip", SHIPPED["features"], SHIPPED["sensors"], SHIPPED["actuators"])
+    warm_start(model, START / "model.zip", SHIPPED["features"], SHIPPED["sensors"], SHIPPED["actuators"])
     np.testing.assert_array_equal(model.weights.numpy(), w.reshape(-1))
 
 
 def test_more_speed_bands_start_with_zero_columns_and_act_the_same():
     new = {**SHIPPED["features"], "speed_bands": [0.52, 0.78, 1.05, 1.77, 2.49]}
     model = _ars(new)
-    warm_start(model, DEFAULT_MODEL, new, SHIPPED["sensors"], SHIPPED["actuators"])
+    warm_start(model, START, new, SHIPPED["sensors"], SHIPPED["actuators"])
     w_old, w_new = _shipped_weights(), model.policy.action_net[0].weight.detach().numpy()
     assert w_new.shape == (2, w_old.shape[1] + 2 * 8)
     np.testing.assert_array_equal(w_new[:, 8:16], 0.0)  # band 0.78
@@ -73,13 +74,13 @@ def test_a_model_that_does_not_fit_raises_naming_the_mismatch(tmp_path):
         ({"speed_bands": [0.52, 2.49]}, r"must hold each of the model's \[0.52, 1.05, 2.49\] once"),
     ):
         with pytest.raises(ValueError, match=match):
-            warm_start(_ars({**f, **change}), DEFAULT_MODEL, {**f, **change}, s, a)
+            warm_start(_ars({**f, **change}), START, {**f, **change}, s, a)
     with pytest.raises(ValueError, match=r"sensors \['y1', 'y2'\] in the model, \['y1'\] in this run"):
-        warm_start(_ars(f), DEFAULT_MODEL, f, ["y1"], a)
+        warm_start(_ars(f), START, f, ["y1"], a)
     with pytest.raises(ValueError, match="no model.zip"):
         warm_start(_ars(f), tmp_path, f, s, a)
     other = tmp_path / "sac"
-    shutil.copytree(DEFAULT_MODEL, other)
+    shutil.copytree(START, other)
     (other / "metadata.json").write_text(json.dumps({**SHIPPED, "algorithm": "sac"}))
     with pytest.raises(ValueError, match="was trained with 'sac'; a warm start needs ars"):
         warm_start(_ars(f), other, f, s, a)
@@ -93,11 +94,11 @@ def test_a_model_that_does_not_fit_raises_naming_the_mismatch(tmp_path):
 
 
 def test_chain_record_counts_the_start_model_and_its_own_start(tmp_path):
-    rec = chain_record(DEFAULT_MODEL, 100.0)
+    rec = chain_record(START, 100.0)
     assert rec["commands"] == SHIPPED["commands"] and rec["train_wall_s"] == SHIPPED["train_wall_s"]
     assert rec["chain_train_wall_s"] == pytest.approx(SHIPPED["train_wall_s"] + 100.0)
     second = tmp_path / "second"  # a model warm-started from the shipped one, trained 100 s
-    shutil.copytree(DEFAULT_MODEL, second)
+    shutil.copytree(START, second)
     (second / "metadata.json").write_text(json.dumps({**SHIPPED, "train_wall_s": 100.0, "init_model": rec}))
     third = chain_record(second, 10.0)
     assert third["train_wall_s"] == 100.0 and third["init_model"] == rec
@@ -109,27 +110,27 @@ def test_gear_train_init_model_starts_from_the_model_and_records_the_chain(tmp_p
     argv = ["--algo", "ars", "--frequencies", "1.05", "--timesteps", "160", "--eval-freq", "10000"]
     argv += ["--eval-steps", "2000", "--eval-episodes", "1", "--keep", "best", "--no-progress", "--no-tensorboard"]
     argv += ["--no-final-eval", "--output", str(out), "--hyperparams", "max_episode_steps=40", "score_steps=20"]
-    argv += ["n_delta=2", f"init_model={DEFAULT_MODEL}"]
+    argv += ["n_delta=2", f"init_model={START}"]
     assert main(argv) == 0
     meta = json.loads((out / "final" / "metadata.json").read_text())
     start = meta["init_model"]
-    assert start["commands"] == SHIPPED["commands"] and start["path"] == str(DEFAULT_MODEL)
+    assert start["commands"] == SHIPPED["commands"] and start["path"] == str(START)
     assert meta["chain_train_wall_s"] == pytest.approx(SHIPPED["train_wall_s"] + meta["train_wall_s"], abs=0.11)
-    assert meta["config"]["init_model"] == str(DEFAULT_MODEL)
+    assert meta["config"]["init_model"] == str(START)
     with np.load(out / "eval" / "evaluations.npz") as d:
         assert d["timesteps"][0] == 0
         step0_db = 10 * np.log10(-d["results"][0].mean() / 2000)
     # the evaluation at step 0 is the shipped model's (its own training evaluated it the same way)
     assert step0_db == pytest.approx(SHIPPED["kept"]["eval_db"][1], abs=0.01)
-    bad = [*argv[:-1], "features.harmonics=3", f"init_model={DEFAULT_MODEL}"]
+    bad = [*argv[:-1], "features.harmonics=3", f"init_model={START}"]
     bad[bad.index(str(out))] = str(tmp_path / "bad")
     assert main(bad) == 2
-    sac = ["--algo", "sac", "--output", str(tmp_path / "sac"), "--hyperparams", f"init_model={DEFAULT_MODEL}"]
+    sac = ["--algo", "sac", "--output", str(tmp_path / "sac"), "--hyperparams", f"init_model={START}"]
     assert main(sac) == 2
 
 
 def test_the_warm_started_model_records_its_chain():
-    folder = DEFAULT_MODEL.parent / "ars_warm_bands"
+    folder = MODELS_DIR / "ars_warm_bands"
     meta = json.loads((folder / "metadata.json").read_text())
     assert meta["features"]["speed_bands"] == [0.4, 0.52, 1.05, 2.0, 2.49]
     assert meta["init_model"]["commands"] == SHIPPED["commands"] and len(meta["commands"]) == 1

@@ -1,8 +1,10 @@
 """A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
 
 ``controllers.make("rl", env=env)`` loads the shipped model, :data:`DEFAULT_MODEL`
-(``controllers/rl/models/ars_speed``): a linear policy trained by ARS (sb3-contrib,
-:mod:`controllers.rl.ars`) at the three standard frequencies on the normalised reward, observing
+(``controllers/rl/models/ars_warm_bands``): a linear policy trained by ARS (sb3-contrib,
+:mod:`controllers.rl.ars`) on the normalised reward, first at the three standard frequencies
+(``ars_speed``), then warm-started from it (:mod:`controllers.rl.warm_start`) at 0.4, 0.52, 1.05,
+2.0 and 2.49 and on the run-up and run-down (``config/ars_warm_bands.yaml``), observing
 the sensors, the mesh-phase references banded in the tachometer's speed
 (``features.speed_bands``) and the speed, as a residual on velocity feedback with gains
 interpolated in the speed (:class:`controllers.rl.wrappers.VelocityBase`). Under a scheduled speed
@@ -61,7 +63,7 @@ __all__ = [
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-DEFAULT_MODEL = MODELS_DIR / "ars_speed"
+DEFAULT_MODEL = MODELS_DIR / "ars_warm_bands"
 ACROSS_MODEL = DEFAULT_MODEL
 ALGORITHMS = ("sac", "td3", "ppo", "ars")
 
