@@ -137,3 +137,20 @@ def test_the_warm_started_model_records_its_chain():
     assert meta["chain_train_wall_s"] == pytest.approx(SHIPPED["train_wall_s"] + meta["train_wall_s"], abs=0.11)
     ctrl = RLController(model_path=folder)
     assert ctrl.features.n_features == 2 * 4 * 5 + 1
+
+
+def test_the_metadata_commands_paths_resolve_from_any_folder(tmp_path, monkeypatch):
+    """The shipped model's command names its config and start model as repository paths; from
+    another folder (a pip install) they are the package's own files; anything else stays an error."""
+    from controllers.rl.settings import load_config
+    from controllers.rl.warm_start import init_model_files
+
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config("ars", "controllers/rl/config/ars_warm_bands.yaml")
+    assert cfg["init_model"] == "controllers/rl/models/ars_speed"
+    zip_file, meta = init_model_files(cfg["init_model"])
+    assert zip_file == START / "model.zip" and meta["algorithm"] == "ars"
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config("ars", "elsewhere/ars_warm_bands.yaml")  # not the package's folder: not guessed
+    with pytest.raises(ValueError, match="no model.zip"):
+        init_model_files("controllers/rl/models/no_such_model")

@@ -22,7 +22,7 @@ from gear_env.config import EnvConfig
 
 from .wrappers import FeatureConfig
 
-__all__ = ["ConfigError", "load_config", "apply_overrides", "split_config", "TRAINER_KEYS", "CONFIG_DIR"]
+__all__ = ["ConfigError", "load_config", "apply_overrides", "split_config", "packaged", "TRAINER_KEYS", "CONFIG_DIR"]
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 TRAINER_DEFAULTS: dict[str, Any] = {
@@ -343,11 +343,25 @@ def _yaml_error_line(exc: Exception) -> str:
     return f"not valid YAML{where}: {problem}".replace("\n", " ")
 
 
+def packaged(path: Path, folder: Path, parent: tuple[str, str]) -> Path:
+    """``path``, or the package's own file of that name when ``path`` is relative, does not exist
+    here, and is a bare name or ``.../controllers/rl/<parent>/<name>`` (so that the commands in a
+    model's metadata, written from the repository, run from any folder after ``pip install``)."""
+    if path.exists() or path.is_absolute():
+        return path
+    if len(path.parts) == 1 or tuple(path.parts[-3:-1]) == parent:
+        own = folder / path.name
+        if own.exists():
+            return own
+    return path
+
+
 def load_config(algo: str, path: str | Path | None = None) -> dict[str, Any]:
     """The YAML configuration of ``algo`` (the repository's default, or ``path``); ``ConfigError`` if unreadable."""
     import yaml
 
     p = Path(path) if path is not None else CONFIG_DIR / f"{algo}.yaml"
+    p = packaged(p, CONFIG_DIR, ("rl", "config"))
     if not p.is_file():
         raise ConfigError(f"{p}: the configuration file does not exist")
     try:
