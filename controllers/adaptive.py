@@ -310,9 +310,7 @@ class KernelController(Controller):
         row = self._obs_row
         if observation.shape[0] != row.shape[1]:
             raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives {row.shape[1]}")
-        # the env's observations are float32: use the float32 specialisation, the one the compiled
-        # closed loop runs, so both paths give bit-identical results
-        row[0] = observation
+        row[0] = observation  # float32, as the closed loop reads it: both paths are bit-identical
         self._replay(self._cfg, self._state, row, self._noise_rows(1), self._act_row)
         act = self._act_row.copy()
         self._vpos += int(self.online_modelling)

@@ -86,14 +86,9 @@ def plan_scenarios(
     load_plugins(plugins)
     kwargs = {name: dict(kw) for name, kw in SCENARIO_KWARGS.items()}
     if rl_model is not None:
-        from pathlib import Path
+        from controllers.rl.policy import model_directory
 
-        from controllers.rl.policy import read_metadata
-
-        if not (Path(rl_model) / "model.zip").is_file():
-            raise ValueError(f"--rl-model {rl_model!r}: no model.zip (give a model directory written by gear-train)")
-        read_metadata(Path(rl_model) / "metadata.json")
-        kwargs["rl"]["model_path"] = str(Path(rl_model).resolve())
+        kwargs["rl"]["model_path"] = str(model_directory(rl_model, "--rl-model")[0].resolve())
     names = parse_scenarios(scenarios)
     ctl_names, not_registered = _controllers(controllers, quick, plugins)
     check_controllers([reference], plugins)

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import reprlib
 from typing import Any
 
 import numpy as np
 
-__all__ = ["_real_array"]
+__all__ = ["_real_array", "action_array"]
 
 _KIND_WORDS = {"b": "bool", "c": "complex", "O": "non-numeric (object)", "U": "string", "S": "bytes"}
 _SHOW = reprlib.Repr()  # short reprs of refused values in error messages
@@ -45,6 +46,23 @@ def _real_array(name: str, value: Any, shape: tuple[int, ...], bound: float | No
     if not np.all(np.isfinite(out)):  # a long double beyond the float64 range
         raise ValueError(f"{name} has values beyond the float64 range: {_SHOW.repr(value)}")
     return out
+
+
+def action_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as the fresh float64 array the compiled step takes (native, contiguous, writeable).
+
+    The common case, a finite float32/float64 array of the right shape, costs a few cheap checks
+    (values beyond +-1 are clipped by the step itself); anything else goes through
+    :func:`_real_array` (its errors, values clipped to +-1 first).
+    """
+    if (
+        type(value) is np.ndarray
+        and value.dtype.char in "fd"
+        and value.shape == shape
+        and all(map(math.isfinite, value.ravel().tolist()))
+    ):
+        return value.astype(np.float64)
+    return np.ascontiguousarray(_real_array(name, value, shape, bound=1.0))
 
 
 def _leaves(value: Any):

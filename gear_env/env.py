@@ -5,7 +5,6 @@ The sample step itself is :func:`gear_env.plant.plant_step` on the record ``env.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -13,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .actuators import actuator_model
-from .checks import _SHOW, _real_array
+from .checks import _real_array, action_array
 from .config import ACTUATOR_NAMES, SENSOR_NAMES, EnvConfig, check_number, constructor_signature
 from .dynamics import FORCE_NAMES, N_STATE, STATUS_OK, GearSystem, P
 from .fixed_rate import switch_phases
@@ -424,14 +423,7 @@ class GearVibrationEnv(gym.Env):
 
     def step(self, action):
         plant = self.plant
-        a = action
-        # the common case, a float32/float64 array of the right shape, costs three cheap checks
-        if type(a) is not np.ndarray or a.dtype.char not in "fd" or a.shape != self.action_space.shape:
-            a = _real_array("action", a, self.action_space.shape, bound=1.0)
-        elif not all(map(math.isfinite, a.tolist())):
-            raise ValueError(f"action contains NaN or inf: {_SHOW.repr(a)}")
-        else:  # a fresh float64 copy: native byte order, contiguous, writeable (the compiled entry's type)
-            a = a.astype(np.float64)
+        a = action_array("action", action, self.action_space.shape)  # the compiled entry's type
         if plant.clock[CLOCK_DIVERGED]:
             raise RuntimeError("the episode has ended (the response diverged): call reset()")
         if self.sensor_noise > 0.0:

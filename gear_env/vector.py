@@ -48,8 +48,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import MAX_EPISODE_STEPS
+from .checks import action_array
 from .config import EnvConfig
-from .env import GearVibrationEnv, _real_array
+from .env import GearVibrationEnv
 from .jit import compiled_entry
 from .plant import CLOCK_DIVERGED, TIME_PERIODS, TIME_PHASE, TIME_S, TIME_SAMPLE, PlantState, plant_step, step_reward
 from .reward import normalised_reward
@@ -298,18 +299,7 @@ class GearVibrationVectorEnv(VectorEnv):
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         b = self._b
-        # the single env's checks (TypeError for non-real values, ValueError for shape / NaN / inf); the
-        # common case, a finite float array of the right shape, as the single env: a float64 copy (the kernel clips)
-        a = actions
-        if (
-            type(a) is np.ndarray
-            and a.dtype.char in "fd"
-            and a.shape == self.action_space.shape
-            and np.isfinite(a).all()
-        ):
-            a = a.astype(np.float64)
-        else:
-            a = np.ascontiguousarray(_real_array("actions", actions, self.action_space.shape, bound=1.0))
+        a = action_array("actions", actions, self.action_space.shape)  # the single env's checks
         if self.config.sensor_noise > 0.0:
             self._draw_noise()
         args = (*b.plant[:_N_CONST], *b[1:], a) if self.parallel else (b, a)

@@ -8,6 +8,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from rollouts import predict_actions  # noqa: E402
+
 import gear_env  # noqa: E402, F401
 from controllers.rl.fast_policy import FastActor  # noqa: E402
 from controllers.rl.policy import RLController  # noqa: E402
@@ -43,16 +45,7 @@ def test_short_episode_same_actions(shipped):
     env = gym.make("GearVibration-v0", **BURN_IN)
     fast = RLController(env, fast_eval=True)
     assert fast.fast_actor is not None and shipped.fast_actor is None
-    runs = []
-    for ctrl in (shipped, fast):
-        obs, _ = env.reset(seed=4)
-        ctrl.reset()
-        acts = []
-        for _ in range(200):
-            a, _ = ctrl.predict(obs)
-            acts.append(a)
-            obs, *_ = env.step(a)
-        runs.append(np.array(acts))
+    runs = [predict_actions(ctrl, env, 4, 200) for ctrl in (shipped, fast)]
     np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-6)
     assert np.max(np.abs(runs[0])) > 0.05  # the policy acts
 

@@ -7,6 +7,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from rollouts import predict_actions  # noqa: E402
+
 from controllers.rl.policy import RLController  # noqa: E402
 from controllers.rl.wrappers import SPEED_CENTRE, SPEED_HALF_RANGE, FeatureConfig, VelocityBase  # noqa: E402
 from controllers.scheduled import current_speed  # noqa: E402
@@ -63,14 +65,7 @@ def test_constant_schedule_gives_the_actions_of_no_schedule():
     for schedule in (None, {"excitation_frequency": [(0.0, 0.52)]}):
         env = GearVibrationEnv(excitation_frequency=0.52, schedule=schedule)
         ctrl = RLController(env=env)
-        obs, _ = env.reset(seed=1)
-        ctrl.reset()
-        out = []
-        for _ in range(200):
-            a, _ = ctrl.predict(obs)
-            out.append(a)
-            obs, *_ = env.step(a)
-        actions.append(np.array(out))
+        actions.append(predict_actions(ctrl, env, 1, 200))
     assert ctrl.speed_env is not None
     np.testing.assert_allclose(actions[1], actions[0], rtol=1e-5, atol=1e-6)
 

@@ -60,6 +60,7 @@ __all__ = [
     "load_sb3_model",
     "make_rl_controller",
     "model_fingerprint",
+    "model_directory",
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -209,6 +210,22 @@ class _Normalization:
         return np.clip((x - self.mean) / self.std, -self.clip, self.clip).astype(np.float32)
 
 
+def model_directory(model_path: str | Path | None, what: str = "model_path") -> tuple[Path, dict[str, Any]]:
+    """``(directory, checked metadata)`` of a model written by ``gear-train``, given as its directory
+    or its ``model.zip`` (None: the shipped model); a ``ModelFileError`` naming ``what`` otherwise."""
+    path = DEFAULT_MODEL if model_path is None else Path(model_path)
+    if path.is_file() and path.suffix == ".zip":
+        path = path.parent
+    zip_file, meta_file = path / "model.zip", path / "metadata.json"
+    if not zip_file.is_file():
+        also = "" if meta_file.is_file() else " and no metadata.json"
+        raise ModelFileError(
+            f"{what} {str(model_path)!r}: {zip_file}: the model file does not exist "
+            f"(no model.zip{also}: give a model directory written by gear-train)"
+        )
+    return path, read_metadata(meta_file)
+
+
 def read_metadata(meta_file: Path) -> dict[str, Any]:
     """The checked ``metadata.json`` of a model directory (:class:`ModelFileError` naming the problem)."""
     if not meta_file.is_file():
@@ -278,12 +295,7 @@ class RLController(Controller):
         device: str = "cpu",
         fast_eval: bool = False,
     ) -> None:
-        path = DEFAULT_MODEL if model_path is None else Path(model_path)
-        if path.is_file() and path.suffix == ".zip":
-            path = path.parent
-        if not path.is_dir():
-            raise ModelFileError(f"model_path {str(path)!r} is not a model directory written by gear-train")
-        self.metadata = read_metadata(path / "metadata.json")
+        path, self.metadata = model_directory(model_path)
         self.algorithm = self.metadata["algorithm"]
         self.sensors = tuple(self.metadata["sensors"])
         self.actuators = tuple(self.metadata["actuators"])

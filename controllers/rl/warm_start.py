@@ -29,14 +29,11 @@ __all__ = ["init_model_files", "padded_weights", "warm_start", "chain_record"]
 
 def init_model_files(init_model: str | Path) -> tuple[Path, dict[str, Any]]:
     """``(model.zip, checked metadata)`` of ``init_model`` (a model directory or its ``model.zip``)."""
-    from .policy import MODELS_DIR, read_metadata
+    from .policy import MODELS_DIR, model_directory
     from .settings import packaged
 
-    path = packaged(Path(init_model), MODELS_DIR, ("rl", "models"))
-    zip_file = path / "model.zip" if path.is_dir() else path
-    if not zip_file.is_file() or zip_file.suffix != ".zip":
-        raise ValueError(f"init_model {str(init_model)!r}: no model.zip (give a model directory written by gear-train)")
-    meta = read_metadata(zip_file.parent / "metadata.json")
+    folder, meta = model_directory(packaged(Path(init_model), MODELS_DIR, ("rl", "models")), "init_model")
+    zip_file = folder / "model.zip"
     if meta["algorithm"] != "ars":
         raise ValueError(
             f"init_model {str(init_model)!r} was trained with {meta['algorithm']!r}; a warm start needs ars"
