@@ -59,7 +59,7 @@ import numba as nb
 import numpy as np
 
 from .grid import phase_grid
-from .jit import CALLEE
+from .jit import CALLEE, COMPILED
 from .params import KERNEL_LAYOUT, GearParams
 
 __all__ = [
@@ -135,7 +135,7 @@ def _pair_stiffness(p, xi, k):
     return k * (1.0 - a * u * u) / (1.0 - a / 3.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**COMPILED, inline="always")
 def geometric_transmission_error(x, off, p):
     """``y1 - y2 + rb1 th1 - rb2 th2`` of state ``x``: positions (``off = 0``, m) or velocities (8, m/s).
 
@@ -145,7 +145,7 @@ def geometric_transmission_error(x, off, p):
     return x[off + 2] - x[off + 5] + p[_rb1] * x[off + 3] - p[_rb2] * x[off + 6]
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def transmission_error_at(x, s, p):
     """Dynamic transmission error ``Y = y1 - y2 + rb1 th1 - rb2 th2 - e0 sin(2 pi s)`` (m) of ``x``.
 
@@ -154,7 +154,7 @@ def transmission_error_at(x, s, p):
     return geometric_transmission_error(x, 0, p) - p[_e0] * math.sin(TWO_PI * s)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def mesh_forces(x, s, s_ref, p):
     """Mesh and friction forces: ``(F1, F2, Ff1, Ff2, L11, L12, Y, Ydot)``.
 
@@ -194,7 +194,7 @@ def mesh_forces(x, s, s_ref, p):
     return F1, F2, Ff1, Ff2, L11, L12, Y, Yd
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def rhs(x, s, s_ref, u, p, dx):
     """Pure right-hand side: writes ``dx/dt`` of state ``x`` into ``dx``.
 
@@ -227,7 +227,7 @@ def rhs(x, s, s_ref, u, p, dx):
     dx[15] = (T2 - p[_TT]) / p[_IT]
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def remove_rigid_rotation(x, p):
     """Remove the free rigid-body rotation (position and velocity): an exact symmetry."""
     rho = p[_rb1] / p[_rb2]
@@ -302,7 +302,7 @@ def advance(x, step, n_steps, u, p, grid, work):
     return step
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def is_diverged(x, p):
     """Non-finite state or a response outside the model's physical range."""
     for i in range(N_STATE):
@@ -326,7 +326,7 @@ def advance_and_record(x, step, n_steps, u, p, grid, work, record, i):
     return step, is_diverged(x, p)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED, no_cfunc_wrapper=True)
 def rollout(x, step, n_samples, substeps, forces, p, grid, record):
     """Whole-episode rollout in compiled code.
 
@@ -365,7 +365,7 @@ def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray)
     return out.reshape(shape)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def _transmission_error_many(states, s, p):
     out = np.empty(states.shape[0])
     for i in range(states.shape[0]):
@@ -380,7 +380,7 @@ def mesh_force(states: np.ndarray, s: np.ndarray, p: np.ndarray) -> np.ndarray:
     return _mesh_force_many(np.ascontiguousarray(states), np.ascontiguousarray(s), p)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def _mesh_force_many(states, s, p):
     out = np.empty(states.shape[0])
     for i in range(states.shape[0]):

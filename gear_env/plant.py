@@ -43,7 +43,7 @@ from .actuators import actuator_force
 from .dynamics import N_STATE, GearSystem, P, crack_factors, is_diverged, remove_rigid_rotation, transmission_error_at
 from .fixed_rate import advance_fixed
 from .instruments import measure, sample_step
-from .jit import CALLEE
+from .jit import CALLEE, COMPILED, KERNEL
 from .params import KERNEL_LAYOUT
 from .schedule import set_operating_point, table_value
 
@@ -82,7 +82,7 @@ TIME_PHASE = 3  # mesh phase of the current sample instant (0..1)
 _Tmesh, _crack, _omega_n = P.T_mesh, P.crack, P.omega_n
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def step_reward(diverged, mse, effort, w_e, w_u):
     """The reward of one step: ``-w_e mean_k(e_k^2) - w_u mean_j(a_j^2)``; ``-w_e OBS_BOUND^2`` on divergence.
 
@@ -291,7 +291,7 @@ def plant_measure(plant):
     plant_observe(plant, plant.clock[CLOCK_DIVERGED] != 0)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**KERNEL, no_cfunc_wrapper=True)
 def plant_restart(plant, step):
     """Start an episode at global RK4 step ``step`` (a phase-grid point) from ``plant.x``.
 
@@ -335,7 +335,7 @@ def _fixed_rate_sample(plant, dphase):
     return is_diverged(plant.x, p)
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**KERNEL, no_cfunc_wrapper=True)
 def plant_step(plant, action):
     """One control sample (module docstring). Returns ``(diverged, mse, effort)``.
 

@@ -36,6 +36,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .jit import COMPILED
 from .metrics import rms_per_channel
 from .plant import OBS_BOUND
 
@@ -97,7 +98,7 @@ def new_te_window(samples_per_mesh: int) -> np.ndarray:
     return np.zeros(3 + int(samples_per_mesh))
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def normalised_reward(obs, te, levels, window, weights, effort, diverged):
     """The normalised reward of one step (module docstring); updates ``window`` in place.
 

@@ -33,7 +33,7 @@ import numba as nb
 import numpy as np
 
 from .dynamics import P
-from .jit import CALLEE
+from .jit import CALLEE, KERNEL
 
 __all__ = [
     "SCHEDULE_NAMES",
@@ -154,7 +154,7 @@ def table_value(times, values, n, t):
     return values[n - 1]
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**KERNEL)
 def set_operating_point(p0, values, counts, p, zero):
     """Write the scheduled ``values`` (order of :data:`SCHEDULE_NAMES`) into the kernel vector ``p``.
 

@@ -51,7 +51,7 @@ from . import MAX_EPISODE_STEPS
 from .checks import action_array
 from .config import EnvConfig
 from .env import GearVibrationEnv
-from .jit import compiled_entry
+from .jit import COMPILED, compiled_entry
 from .plant import CLOCK_DIVERGED, TIME_PERIODS, TIME_PHASE, TIME_S, TIME_SAMPLE, PlantState, plant_step, step_reward
 from .reward import normalised_reward
 
@@ -147,7 +147,7 @@ def _info_row(b, i):
     info[i, 5 + J + K] = b.sched_now[i, 0]
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def _step_batch(b, actions):
     """The step of every row, one after the other."""
     for i in range(b.x.shape[0]):
@@ -176,13 +176,13 @@ def _step_batch_parallel(
         _step_row_call(b, i, actions)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def _step_row_call(b, i, actions):
     """:func:`_step_row` as a call (inlined into a parallel loop, its locals would look like reductions)."""
     _step_row(b, i, actions)
 
 
-@nb.njit(cache=True)
+@nb.njit(**COMPILED)
 def _refresh_info(b, i):
     """Info row and divergence flag of row ``i`` after a reset."""
     b.status[i, _DIVERGED] = b.clock[i, CLOCK_DIVERGED] != 0

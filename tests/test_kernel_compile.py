@@ -9,6 +9,7 @@ observations, an A-layout or read-only array, an int where a float belongs) comp
 from __future__ import annotations
 
 import os
+from typing import NamedTuple
 
 import numpy as np
 
@@ -73,3 +74,55 @@ def test_editing_an_inlined_part_recompiles_the_kernels_that_inline_it(tmp_path)
     with open(tmp_path / "controllers" / "cli.py", "a") as f:
         f.write("\n# an edit outside the kernels\n")
     assert hits_misses() == (1, 0)
+
+
+# -- the kernels' lowering (gear_env.jit.KernelCompiler) ------------------------------------------
+class _Pair(NamedTuple):
+    a: np.ndarray
+    b: np.ndarray
+
+
+def _records_across_blocks(rec, n, flag):
+    """A record and its arrays used in blocks after the one that assigns them (loops, branches)."""
+    other = rec  # a copy of the record: kept as a value
+    a = other.a  # an attribute: kept as a value
+    if flag:
+        b = rec.b
+    else:
+        b = other.a  # assigned in two blocks: a stack slot, as numba does it
+    total = 0.0
+    for i in range(n):
+        if i % 2:
+            total += a[i] * b[i]
+        else:
+            total -= other.b[i]
+    return total
+
+
+def test_kernel_lowering_keeps_records_in_registers_and_computes_the_same():
+    import numba as nb
+
+    from gear_env import jit
+
+    rec = _Pair(np.arange(6.0), np.arange(6.0) ** 2)
+    expected = [_records_across_blocks(rec, 6, f) for f in (True, False)]
+    before = jit.LOWERING_STATS["variables"]
+    kernel = nb.njit(pipeline_class=jit.KernelCompiler)(_records_across_blocks)
+    plain = nb.njit(_records_across_blocks)
+    assert [kernel(rec, 6, f) for f in (True, False)] == expected == [plain(rec, 6, f) for f in (True, False)]
+    assert jit.LOWERING_STATS["variables"] - before >= 3  # rec, other, a (b is assigned twice)
+
+
+def test_register_variables_leaves_variables_assigned_twice_on_the_stack():
+    import numba as nb
+    from numba.core.compiler import run_frontend
+
+    from gear_env import jit
+
+    rec = _Pair(np.arange(6.0), np.arange(6.0) ** 2)
+    func_ir = run_frontend(_records_across_blocks)
+    typemap = {"rec": nb.typeof(rec), "other": nb.typeof(rec), "a": nb.typeof(rec.a), "b": nb.typeof(rec.a)}
+    kept = jit.register_variables(func_ir, typemap)
+    assert {"rec", "other", "a"} <= kept
+    assert "b" not in kept  # assigned in both branches
+    assert not kept - set(typemap) - {n for n in kept if n.startswith("$")}  # only records, arrays, temporaries

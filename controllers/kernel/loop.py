@@ -16,6 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
+from gear_env.jit import KERNEL as JIT_KERNEL
 from gear_env.jit import compiled_entry
 from gear_env.plant import PlantState, mesh_phase, plant_step
 
@@ -171,7 +172,7 @@ def controller_sample(cfg, st, ob, vnoise, it):
     sample_output(cfg, st, ob, vnoise, it, diverged)
 
 
-@nb.njit(cache=True, _nrt=False, no_cfunc_wrapper=True)
+@nb.njit(**JIT_KERNEL, no_cfunc_wrapper=True)
 def run_samples(
     plant, cfg, st, n_samples, obs_seq, actions, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces
 ):

@@ -12,6 +12,8 @@ import math
 
 import numba as nb
 
+from gear_env.jit import KERNEL as JIT_KERNEL
+
 from .records import REF_IMC
 
 FASTMATH = {"reassoc", "contract", "nsz"}  # reassociation lets LLVM vectorise; no no-NaN/no-inf assumption
@@ -19,7 +21,7 @@ TWO_PI = 2.0 * math.pi
 # Options of every kernel part: inlined into the per-sample function (numba IR), and without
 # reference counting (``_nrt=False``: the kernel allocates nothing and only borrows the records'
 # arrays; with counting, every inlined call would count every array of the records it copies).
-KERNEL = {"cache": True, "inline": "always", "fastmath": FASTMATH, "error_model": "numpy", "_nrt": False}
+KERNEL = {**JIT_KERNEL, "inline": "always", "fastmath": FASTMATH, "error_model": "numpy"}
 
 
 @nb.njit(**KERNEL)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numba as nb
 
+from gear_env.jit import KERNEL as JIT_KERNEL
+
 from .records import NORM_MATRIX, NORM_ORDER
 from .references import KERNEL
 
@@ -37,7 +39,7 @@ def versiera_mu(beta, alpha, s):
     return beta * (1.0 - 1.0 / (1.0 + alpha * s))
 
 
-@nb.njit(cache=True, _nrt=False)
+@nb.njit(**JIT_KERNEL)
 def versiera_step(beta, alpha, eh, head, L):
     """Eq. 15: ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) E(n-L+l)))``, ``E`` = error energy.
 
