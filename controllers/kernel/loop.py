@@ -93,13 +93,12 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 # The sample's three stages are compiled as functions of their own (their parts are inlined
 # into them): numba's IR inlining and LLVM's scalar replacement grow faster than linearly with
 # the size of the function they work on, so three medium functions compile faster than one large
-# one. LLVM then inlines the references and the output into the loop; the adaptation stays a
-# call (inlining it too costs more compile time than the call costs per sample).
-STAGE = {**KERNEL, "inline": "never", "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-INLINED_STAGE = {**STAGE, "forceinline": True}  # LLVM inlines it (no call: no flattened records passed)
+# one. LLVM then inlines all three into the loop, so no call passes the records' arrays one by
+# one (for the adaptation inlining it costs about 0.3 s of compile and gains 2-3 % per sample).
+STAGE = {**KERNEL, "inline": "never", "forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
-@nb.njit(**INLINED_STAGE)
+@nb.njit(**STAGE)
 def sample_references(cfg, st, ob):
     """Errors ``e(n)``, mesh phase ``Phi(n)`` (Eq. 9), the references (Eqs. 9-13) and error energy (Eq. 15).
 
@@ -140,7 +139,7 @@ def sample_adaptation(cfg, st, head, finite, diverged):
         modelling_update(cfg, st)
 
 
-@nb.njit(**INLINED_STAGE)
+@nb.njit(**STAGE)
 def sample_output(cfg, st, ob, vnoise, it, diverged):
     """New reference ``x(n)`` (Eq. 10), outputs and divergence guard, feedback, force limit, anti-windup."""
     n = st.n[0]
