@@ -20,13 +20,16 @@ PERTURBATIONS = (0.0, 1e-15, -1e-15, 1e-14, -1e-14, 1e-13, -1e-13, 1e-12)
 
 
 def main() -> None:
+    from gear_bench.episodes import STANDARD_FREQUENCIES
     from gear_bench.plan import plan_run
     from gear_bench.runner import run_task
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frequency", type=float, default=2.49)
+    ap.add_argument("--frequency", type=float, help="excitation frequency (default: the chaotic standard one, 2.49)")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
+    if args.frequency is None:
+        args.frequency = STANDARD_FREQUENCIES[-1]
     tasks, _ = plan_run(frequencies=[args.frequency], seeds=[args.seed])
     task = next(t for t in tasks if t.controller == "vsmfxlms" and t.config().get("kwargs") == {"beta": 1e-6})
     base = task.config()
