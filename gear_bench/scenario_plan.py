@@ -88,7 +88,7 @@ def plan_scenarios(
     if rl_model is not None:
         from controllers.rl.policy import model_directory
 
-        kwargs["rl"]["model_path"] = str(model_directory(rl_model, "--rl-model")[0].resolve())
+        kwargs.setdefault("rl", {})["model_path"] = str(model_directory(rl_model, "--rl-model")[0].resolve())
     names = parse_scenarios(scenarios)
     ctl_names, not_registered = _controllers(controllers, quick, plugins)
     check_controllers([reference], plugins)

@@ -4,7 +4,7 @@ One per-sample function, :func:`~controllers.kernel.loop.controller_sample`, run
 sample of every controller built on :class:`controllers.adaptive.KernelController` (FxLMS,
 notch FxLMS, the combined structure, VSMFxLMS, velocity feedback, no control): which parts
 act is configuration. It is assembled from small functions, one equation each, inlined
-(numba IR, no reference counting: ``controllers.kernel.references.KERNEL``) into its three
+(numba IR, no reference counting: ``controllers.kernel.references.PART``) into its three
 stages, references, adaptation and output, each compiled once (``loop.STAGE``). Configuration
 and state are typed records (:mod:`~controllers.kernel.records`); the Python-side settings
 are :mod:`controllers.settings`, turned into records by :mod:`~controllers.kernel.build`:

@@ -16,14 +16,13 @@ import math
 import numba as nb
 import numpy as np
 
-from gear_env.jit import KERNEL as JIT_KERNEL
-from gear_env.jit import compiled_entry
+from gear_env.jit import KERNEL, compiled_entry
 from gear_env.plant import PlantState, mesh_phase, plant_step
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .records import REF_IMC
 from .references import (
-    KERNEL,
+    PART,
     broadband_filtered_references,
     imc_disturbance,
     notch_filtered_references,
@@ -36,7 +35,7 @@ from .rules import anti_windup_update, broadband_update, clipped_shares, notch_u
 __all__ = ["controller_sample", "run_samples", "closed_loop", "replay", "replay_entry", "ReplayCache", "run_updates"]
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def _read_errors(cfg, st, ob):
     """``e_k(n)`` from the observation; returns ``(all finite, sum_k e_k^2)``."""
     finite = True
@@ -50,7 +49,7 @@ def _read_errors(cfg, st, ob):
     return finite, esum
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def _actuator_command(cfg, st, ob, vnoise, it, n):
     """Sum of filters, feedback and modelling noise, clipped; the broadband model's own share.
 
@@ -95,7 +94,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 # the size of the function they work on, so three medium functions compile faster than one large
 # one. LLVM then inlines all three into the loop, so no call passes the records' arrays one by
 # one (for the adaptation inlining it costs about 0.3 s of compile and gains 2-3 % per sample).
-STAGE = {**KERNEL, "inline": "never", "forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+STAGE = {**PART, "inline": "never", "forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
 @nb.njit(**STAGE)
@@ -158,7 +157,7 @@ def sample_output(cfg, st, ob, vnoise, it, diverged):
     st.n[0] = n + 1
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def controller_sample(cfg, st, ob, vnoise, it):
     """One control sample: observation ``ob`` in, action ``st.out`` (units of the force limit) out.
 
@@ -171,7 +170,7 @@ def controller_sample(cfg, st, ob, vnoise, it):
     sample_output(cfg, st, ob, vnoise, it, diverged)
 
 
-@nb.njit(**JIT_KERNEL, no_cfunc_wrapper=True)
+@nb.njit(**KERNEL, no_cfunc_wrapper=True)
 def run_samples(
     plant, cfg, st, n_samples, obs_seq, actions, inject, noise, vnoise, rec_states, rec_phase, rec_obs, rec_forces
 ):

@@ -9,10 +9,10 @@ import math
 
 import numba as nb
 
-from .references import KERNEL
+from .references import PART
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def filter_outputs(cfg, st):
     """Eq. 10's outputs ``y_bj = sum_rt w_jrt x_r(n - t)`` and ``y_nj = sum_o a_jo sin + b_jo cos``.
 
@@ -50,7 +50,7 @@ def filter_outputs(cfg, st):
     return ok
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def stop_filters(st):
     """A diverged filter: weights zeroed, no output, no adaptation (never NaN to the plant)."""
     st.diverged[0] = True
@@ -63,7 +63,7 @@ def stop_filters(st):
     st.wn_prev[:] = 0.0
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def feedback_force(cfg, st, ob, j, n):
     """Inner collocated feedback of actuator ``j``: ``u_fb = -(g v_k + kp e_k)``.
 
@@ -82,7 +82,7 @@ def feedback_force(cfg, st, ob, j, n):
     return -(fb.velocity_gain[j] * st.velocity[j] + fb.displacement_gain[j] * ek)
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def modelling_error(cfg, st):
     """``f_k(n) = e_k(n) - sum_j (Sh_kj * v_j)(n)``: replaces ``e_k`` in every update; returns ``sum_k f_k^2``."""
     pv = st.v.head[0]
@@ -103,7 +103,7 @@ def modelling_error(cfg, st):
     return esum
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def modelling_update(cfg, st):
     """``Sh_kj[i] <- Sh_kj[i] + mu_s f_k(n) v_j(n-1-i)`` (NLMS: over ``eps + sum v^2``); after its last use.
 

@@ -12,7 +12,7 @@ import math
 
 import numba as nb
 
-from gear_env.jit import KERNEL as JIT_KERNEL
+from gear_env.jit import KERNEL
 
 from .records import REF_IMC
 
@@ -21,10 +21,10 @@ TWO_PI = 2.0 * math.pi
 # Options of every kernel part: inlined into the per-sample function (numba IR), and without
 # reference counting (``_nrt=False``: the kernel allocates nothing and only borrows the records'
 # arrays; with counting, every inlined call would count every array of the records it copies).
-KERNEL = {**JIT_KERNEL, "inline": "always", "fastmath": FASTMATH, "error_model": "numpy"}
+PART = {**KERNEL, "inline": "always", "fastmath": FASTMATH, "error_model": "numpy"}
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def unwrap_mesh_phase(st, ob, phase_at):
     """Eq. 9's mesh phase, unwrapped: ``Phi(n) = Phi(n-1) + mod(phi(n) - phi(n-1), 2 pi)``.
 
@@ -45,7 +45,7 @@ def unwrap_mesh_phase(st, ob, phase_at):
     return st.phase[0]
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def notch_references(nc, st, Phi):
     """Eq. 9's references of the notch filter: ``sin(o Phi), cos(o Phi)`` of every order ``o``.
 
@@ -74,7 +74,7 @@ def notch_references(nc, st, Phi):
             trig[m, 1] = math.cos(a)
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def notch_filtered_references(nc, st):
     """Eq. 13's filtered references through the harmonic transfer matrix ``C``::
 
@@ -95,7 +95,7 @@ def notch_filtered_references(nc, st):
                 rn[q] += row[q] * t
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def broadband_filtered_references(cfg, st):
     """Eq. 11-12's filtered reference ``r_kjr(n) = sum_i Sh_kj[i] x_r(n - 1 - i)``, pushed onto its line."""
     bc = cfg.broadband
@@ -119,7 +119,7 @@ def broadband_filtered_references(cfg, st):
     st.r.head[0] = pf
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def imc_disturbance(cfg, st, ob):
     """The internal-model reference ``d_hat_k = e_k - sum_j (Sh_kj * u_j) - (notch part via C)``.
 
@@ -144,7 +144,7 @@ def imc_disturbance(cfg, st, ob):
         st.dhat[k] = acc
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def push_reference(bc, st, ob):
     """Eq. 10's reference ``x_r(n)`` onto its line: ``d_hat`` (IMC) or observation channels.
 

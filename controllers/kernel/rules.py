@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numba as nb
 
-from gear_env.jit import KERNEL as JIT_KERNEL
+from gear_env.jit import KERNEL
 
 from .records import NORM_MATRIX, NORM_ORDER
-from .references import KERNEL
+from .references import PART
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def weighted_energy(eh, head, L):
     """Eq. 15's weighted error energy ``sum_l (l/L) E(n-L+l)``, ``l = 1..L``; ``eh`` circular, newest at ``head``.
 
@@ -33,13 +33,13 @@ def weighted_energy(eh, head, L):
     return s
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def versiera_mu(beta, alpha, s):
     """Eq. 15's step from the weighted energy ``s``: ``beta (1 - 1 / (1 + alpha s))``, ``0 <= mu < beta``."""
     return beta * (1.0 - 1.0 / (1.0 + alpha * s))
 
 
-@nb.njit(**JIT_KERNEL)
+@nb.njit(**KERNEL)
 def versiera_step(beta, alpha, eh, head, L):
     """Eq. 15: ``mu(n) = beta (1 - 1 / (1 + alpha sum_l (l/L) E(n-L+l)))``, ``E`` = error energy.
 
@@ -49,7 +49,7 @@ def versiera_step(beta, alpha, eh, head, L):
     return versiera_mu(beta, alpha, weighted_energy(eh, head, L))
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def step_size(rule, energy):
     """The set's step before normalisation: fixed ``mu`` or versiera (Eqs. 14-15) of the weighted energy."""
     if rule.versiera:
@@ -57,13 +57,13 @@ def step_size(rule, energy):
     return rule.mu
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def momentum_step(w, g, mu, keep, eta, w_prev):
     """Eq. 22 with leakage: ``(1 - lambda) w - 2 mu g + eta (w - w_prev)``."""
     return keep * w - 2.0 * mu * g + eta * (w - w_prev)
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def filtered_reference_power(cfg, st):
     """NLMS normaliser of the broadband set: ``sum_kjrt r_kjr(n - t)^2``."""
     bc = cfg.broadband
@@ -80,7 +80,7 @@ def filtered_reference_power(cfg, st):
     return pw
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def broadband_update(cfg, st, energy):
     """Eq. 12: ``w_jrt <- (1 - lambda) w_jrt - 2 mu(n) sum_k e_k(n) r_kjr(n - t) + eta (w - w_prev)``."""
     bc = cfg.broadband
@@ -108,7 +108,7 @@ def broadband_update(cfg, st, energy):
                 st.wb_prev[j, r, t] = w
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def notch_gradient(cfg, st):
     """Gradient of ``mean(e^2) + rho |w|^2``: ``g_joc = sum_k e_k r'_kjoc + rho w_joc`` (Eq. 13, effort)."""
     nc = cfg.notch
@@ -127,7 +127,7 @@ def notch_gradient(cfg, st):
             st.gv[q + 1] = gc + nc.effort * st.wn[j, o, 1]
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def newton_direction(nc, st):
     """Matrix normalisation: ``d = P g``, ``P = (C^T C / 2 + (rho + eps) I)^-1`` (else ``d = g``)."""
     nW = st.gv.shape[0]
@@ -142,7 +142,7 @@ def newton_direction(nc, st):
             st.dv[q] = st.gv[q]
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def notch_update(cfg, st, energy):
     """Eq. 13: ``a_jo <- a_jo - 2 mu(n) d_jo,s``, ``b_jo <- b_jo - 2 mu(n) d_jo,c`` with leakage and momentum.
 
@@ -168,7 +168,7 @@ def notch_update(cfg, st, energy):
                 st.wn[j, o, c] = wnew
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def clipped_shares(st, j, total, umax):
     """The weight sets' shares of the excess of the unclipped command ``total`` (anti-windup).
 
@@ -191,7 +191,7 @@ def clipped_shares(st, j, total, umax):
     st.excess[j, 1] = d * pb / (pn + pb)
 
 
-@nb.njit(**KERNEL)
+@nb.njit(**PART)
 def anti_windup_update(cfg, st):
     """Back-calculation anti-windup: the filters' clipped share is taken out of their weights.
 
