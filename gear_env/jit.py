@@ -1,10 +1,16 @@
 """Compile options shared by the plant's numba kernels.
 
-Every kernel is cached on disk (``cache=True``). A kernel that only other kernels call
-(never Python) is compiled with :data:`CALLEE`: numba then builds neither its Python entry
-wrapper (unboxing every argument: for the plant record, 25 arrays) nor its C-callable one,
-which is a large part of a cold first call's compile time (``benchmarks/cold_compile.py``).
-Such a kernel cannot be called from Python; tests reach it through ``.py_func`` or a caller.
+Every kernel that Python calls is cached on disk (``cache=True``). A kernel that only other
+kernels call (never Python) is compiled with :data:`CALLEE`: numba then builds neither its
+Python entry wrapper (unboxing every argument: for the plant record, 25 arrays) nor its
+C-callable one, and its code goes only into its callers' (:class:`CalleeCompiler`): numba
+otherwise optimises and translates to machine code every kernel's module on its own and then
+again inside each caller's module, which links it in. Such a kernel is not cached either (its
+callers' cache entries hold its code) and cannot be called from Python; tests reach it through
+``.py_func`` or a caller. :data:`FASTMATH_CALLEE` is the same for code compiled with fast-math
+flags, whose rounding depends on the order in which LLVM optimises it: its module is optimised
+on its own first, as numba does, so the results do not change. Both are a large part of a cold
+first call's compile time (``benchmarks/cold_compile.py``).
 
 :func:`compiled_entry` gives a kernel's compiled entry for fixed argument types, which
 ``env.step``, the batched env and ``predict`` call without numba's per-call type dispatch.
@@ -19,7 +25,8 @@ in a block that dominates all its uses, is kept as an LLVM value instead of a st
 assigns them; the records (named tuples of up to 45 arrays) that every inlined part receives
 are used across blocks, and each stack slot holding one cost LLVM's scalar replacement
 (SROA) time in proportion to the record's size: about 2 s of a cold first call. The code and
-the results are the same (``tests/test_kernel_compile.py``).
+the results are the same (``tests/test_kernel_compile.py``). Its flags compare faster than
+numba's (:class:`KernelFlags`).
 """
 
 from __future__ import annotations
@@ -29,7 +36,18 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ["COMPILED", "KERNEL", "CALLEE", "KernelCompiler", "register_variables", "compiled_entry", "sources_digest"]
+__all__ = [
+    "COMPILED",
+    "KERNEL",
+    "CALLEE",
+    "FASTMATH_CALLEE",
+    "KernelCompiler",
+    "CalleeCompiler",
+    "KernelFlags",
+    "register_variables",
+    "compiled_entry",
+    "sources_digest",
+]
 
 
 def register_variables(func_ir, typemap) -> set[str]:
@@ -95,7 +113,7 @@ def _kernel_compiler():
     base_lower = getattr(lowering, "Lower", None)
     native = getattr(typed_passes, "NativeLowering", None)
     if base_lower is None or native is None or not hasattr(base_lower, "_find_singly_assigned_variable"):
-        return compiler.Compiler
+        return compiler.Compiler, compiler.Compiler, compiler.Compiler, compiler.Flags
 
     class KernelLower(base_lower):
         """numba's lowering; also keeps :func:`register_variables` out of stack slots."""
@@ -116,25 +134,113 @@ def _kernel_compiler():
         def lowering_class(self):
             return KernelLower
 
+    class KernelFlags(compiler.Flags):
+        """numba's compile flags, compared fast: typing an ``@overload``-ed call (an array ``getitem``,
+        about 20 000 of a cold first call) looks its implementation up under the compile's flags,
+        and numba's own ``__hash__`` / ``__eq__`` evaluate all 40 options each time."""
+
+        __slots__ = ()
+
+        def __hash__(self):
+            return _FLAGS_HASH  # numba's own: the options' names only
+
+        def __eq__(self, other):  # numba's (all options' values equal), over the options set in either
+            if self is other:
+                return True
+            if type(other) not in (compiler.Flags, KernelFlags):
+                return super().__eq__(other)
+            mine, theirs, options = self._values, other._values, self.options
+            if mine == theirs:
+                return True
+            default = {k: options[k].default for k in mine.keys() | theirs}
+            return all(mine.get(k, d) == theirs.get(k, d) for k, d in default.items())
+
+    _FLAGS_HASH = hash(tuple(sorted(compiler.Flags.options)))
+
     class KernelCompiler(compiler.CompilerBase):
         """numba's nopython pipeline with :class:`KernelLowering` in place of its native lowering."""
 
+        lowering_pass = KernelLowering
+
+        def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
+            super().__init__(typingctx, targetctx, library, args, return_type, KernelFlags(flags), locals)
+
         def define_pipelines(self):
             pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
-            pm.passes = [(KernelLowering if p is native else p, d) for p, d in pm.passes]
+            pm.passes = [(self.lowering_pass if p is native else p, d) for p, d in pm.passes]
             pm.finalize()
             return [pm]
 
-    return KernelCompiler
+    def callee_compiler(optimise: bool):
+        @register_pass(mutates_CFG=True, analysis_only=False)
+        class CalleeLowering(KernelLowering):
+            _name = "gear_callee_lowering" + ("_optimised" if optimise else "")
+
+            def run_pass(self, state):
+                if state.library is None and _links_only(state.targetctx.codegen()):
+                    library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
+                    library.enable_object_caching()
+                    library.__class__ = _linked_only_library(type(library), optimise)
+                    state.library = library
+                return super().run_pass(state)
+
+        class CalleeCompiler(KernelCompiler):
+            """:class:`KernelCompiler` for a kernel that only other kernels call (:data:`CALLEE`)."""
+
+            lowering_pass = CalleeLowering
+
+        return CalleeCompiler
+
+    return KernelCompiler, callee_compiler(False), callee_compiler(True), KernelFlags
 
 
-LOWERING_STATS = {"variables": 0}  # variables kept out of stack slots (for the tests)
-KernelCompiler = _kernel_compiler()
+def _links_only(codegen) -> bool:
+    """Whether ``codegen``'s libraries have the numba internals :func:`_linked_only_library` replaces."""
+    base = getattr(codegen, "_library_class", None)
+    need = ("_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals")
+    need += ("_verify_declare_only_symbols",)
+    return base is not None and all(hasattr(base, n) for n in need) and hasattr(codegen, "_add_module")
+
+
+@functools.lru_cache(maxsize=8)
+def _linked_only_library(base, optimise: bool):
+    """``base`` (numba's code library class), for a kernel whose code is only linked into callers'.
+
+    Its final module gets no machine code (the callers' modules, which link it in, do) and, unless
+    ``optimise``, no module optimisation (the callers' optimise it, after inlining it).
+    """
+    import llvmlite.binding as ll
+
+    class LinkedOnlyLibrary(base):
+        """numba's library, finalised without machine code (and, unless ``optimise``, unoptimised)."""
+
+        def _optimize_final_module(self):
+            if optimise:
+                super()._optimize_final_module()
+            else:
+                LOWERING_STATS["unoptimised_modules"] += 1
+
+        def _finalize_final_module(self):
+            self._finalize_dynamic_globals()
+            self._verify_declare_only_symbols()
+            # numba stores the function's environment in its global (set_env): that global alone
+            env = [g.name for g in self._final_module.global_variables if g.name.startswith("_ZN08NumbaEnv")]
+            self._codegen._add_module(ll.parse_assembly("".join(f'@"{n}" = common global i8* null\n' for n in env)))
+            self._finalized = True
+
+    return LinkedOnlyLibrary
+
+
+# for the tests: variables kept out of stack slots; callee modules finalised without optimisation
+LOWERING_STATS = {"variables": 0, "unoptimised_modules": 0}
+KernelCompiler, CalleeCompiler, OptimisedCalleeCompiler, KernelFlags = _kernel_compiler()
 COMPILED = {"cache": True, "pipeline_class": KernelCompiler}  # every kernel of gear_env and controllers.kernel
 # ``_nrt=False`` (numba's switch for its reference-counting runtime, underscored but long-standing):
 # these kernels allocate nothing, so no reference counting is emitted for the arrays they touch.
 KERNEL = {**COMPILED, "_nrt": False}
-CALLEE = {**KERNEL, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+CALLEE = {**KERNEL, "cache": False, "pipeline_class": CalleeCompiler, "no_cpython_wrapper": True}
+CALLEE["no_cfunc_wrapper"] = True
+FASTMATH_CALLEE = {**CALLEE, "pipeline_class": OptimisedCalleeCompiler}
 
 
 def compiled_entry(dispatcher, *args):

@@ -51,6 +51,7 @@ __all__ = [
     "PlantState",
     "OBS_BOUND",
     "plant_step",
+    "plant_sample",
     "starting_state",
     "step_reward",
     "plant_observe",
@@ -342,7 +343,17 @@ def plant_step(plant, action):
     ``mse``: mean square of the dimensionless sensor signals (0 when diverged); ``effort``:
     mean square of the acting (clipped, delayed) actions. ``plant.sensors`` holds the SI
     sensor values of the new sample, also on the sample that diverges.
+
+    This is the entry for Python (``GearVibrationEnv.step``); compiled loops call the same
+    step as :func:`plant_sample`, so that a loop that never steps from Python does not compile
+    (and LLVM does not optimise) the step twice.
     """
+    return plant_sample(plant, action)
+
+
+@nb.njit(**CALLEE)
+def plant_sample(plant, action):
+    """:func:`plant_step`, for compiled loops (the controllers' closed loop, the batched env)."""
     if plant.scheduled:
         apply_schedule(plant)
     dt = sample_time(plant)

@@ -52,7 +52,7 @@ from .checks import action_array
 from .config import EnvConfig
 from .env import GearVibrationEnv
 from .jit import COMPILED, compiled_entry
-from .plant import CLOCK_DIVERGED, TIME_PERIODS, TIME_PHASE, TIME_S, TIME_SAMPLE, PlantState, plant_step, step_reward
+from .plant import CLOCK_DIVERGED, TIME_PERIODS, TIME_PHASE, TIME_S, TIME_SAMPLE, PlantState, plant_sample, step_reward
 from .reward import normalised_reward
 
 __all__ = ["GearVibrationVectorEnv"]
@@ -114,7 +114,7 @@ def _step_row(b, i, actions):
         b.p[i], b.zero[i], b.x[i], b.clock[i], b.delay[i], b.noise[i], b.u4[i], b.sensors[i], b.obs[i], b.te[i],
         b.work[i], b.timing[i], b.sched_now[i], b.actuator[i], b.act_state[i],
     )  # fmt: skip
-    div, mse, effort = plant_step(plant, actions[i])
+    div, mse, effort = plant_sample(plant, actions[i])
     if b.normalised:
         b.rewards[i] = normalised_reward(b.obs[i], b.te[i, 0], b.levels, b.te_window[i], b.nweights, effort, div)
     else:

@@ -12,6 +12,7 @@ import os
 from typing import NamedTuple
 
 import numpy as np
+import pytest
 
 import controllers
 from controllers.kernel import loop, run_updates
@@ -126,3 +127,64 @@ def test_register_variables_leaves_variables_assigned_twice_on_the_stack():
     assert {"rec", "other", "a"} <= kept
     assert "b" not in kept  # assigned in both branches
     assert not kept - set(typemap) - {n for n in kept if n.startswith("$")}  # only records, arrays, temporaries
+
+
+# -- kernels that only other kernels call (gear_env.jit.CALLEE) -----------------------------------
+def _weighted(a, w):
+    total = 0.0
+    for i in range(a.shape[0]):
+        total += w * a[i]
+    if not np.isfinite(total):
+        raise ValueError("not finite")
+    return total
+
+
+def _twice_weighted(a, w):
+    return 2.0 * _CALLEE_KERNEL(a, w)
+
+
+_CALLEE_KERNEL = None
+
+
+def test_a_callee_is_compiled_only_into_its_callers_and_computes_the_same():
+    """A CALLEE kernel's library has no machine code (its caller's has its code), and it is not
+    optimised on its own unless it is the fast-math kind (FASTMATH_CALLEE)."""
+    import numba as nb
+
+    from gear_env import jit
+
+    global _CALLEE_KERNEL
+    a = np.linspace(0.0, 1.0, 7)
+    for options, optimised in ((jit.CALLEE, False), (jit.FASTMATH_CALLEE, True)):
+        before = jit.LOWERING_STATS["unoptimised_modules"]
+        _CALLEE_KERNEL = nb.njit(**options)(_weighted)
+        caller = nb.njit(**{**jit.KERNEL, "cache": False})(_twice_weighted)
+        assert caller(a, 0.5) == 2.0 * _weighted(a, 0.5)
+        with pytest.raises(ValueError, match="not finite"):
+            caller(np.array([np.inf]), 1.0)
+        (cres,) = _CALLEE_KERNEL.overloads.values()
+        library = cres.library
+        assert type(library).__name__ == "LinkedOnlyLibrary"
+        assert library.get_pointer_to_function(cres.fndesc.llvm_func_name) == 0  # no machine code of its own
+        assert jit.LOWERING_STATS["unoptimised_modules"] - before == (0 if optimised else 1)
+        assert _CALLEE_KERNEL._cache.__class__.__name__ == "NullCache"  # its callers' cache entries hold it
+        (caller_cres,) = caller.overloads.values()
+        assert caller_cres.library.get_pointer_to_function(caller_cres.fndesc.llvm_func_name) != 0
+
+
+def test_kernel_flags_compare_as_numbas_flags_do():
+    from numba.core.compiler import Flags
+
+    from gear_env import jit
+
+    kernel_flags = jit.KernelFlags
+    plain = Flags()
+    plain.nrt = True
+    same = kernel_flags(plain)
+    assert same == plain and plain == same and hash(same) == hash(plain)
+    default_set = kernel_flags(plain)
+    default_set.boundscheck = Flags().boundscheck  # set to its default: still equal
+    assert default_set == same and hash(default_set) == hash(same)
+    other = kernel_flags(plain)
+    other.fastmath = {"reassoc"}
+    assert other != same and other != plain

@@ -16,8 +16,8 @@ import math
 import numba as nb
 import numpy as np
 
-from gear_env.jit import KERNEL, compiled_entry
-from gear_env.plant import PlantState, mesh_phase, plant_step
+from gear_env.jit import FASTMATH_CALLEE, KERNEL, compiled_entry
+from gear_env.plant import PlantState, mesh_phase, plant_sample
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .records import REF_IMC
@@ -94,7 +94,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 # the size of the function they work on, so three medium functions compile faster than one large
 # one. LLVM then inlines all three into the loop, so no call passes the records' arrays one by
 # one (for the adaptation inlining it costs about 0.3 s of compile and gains 2-3 % per sample).
-STAGE = {**PART, "inline": "never", "forceinline": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+STAGE = {**PART, **FASTMATH_CALLEE, "inline": "never", "forceinline": True}
 
 
 @nb.njit(**STAGE)
@@ -209,7 +209,7 @@ def run_samples(
         if noise.shape[0] > 0:
             for k in range(K):
                 plant.noise[k] = noise[it, k]
-        div, _, _ = plant_step(plant, act)
+        div, _, _ = plant_sample(plant, act)
         if rec_states.shape[0] > 0:
             for c in range(plant.x.shape[0]):
                 rec_states[it, c] = plant.x[c]
