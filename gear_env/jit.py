@@ -7,10 +7,12 @@ C-callable one, and its code goes only into its callers' (:class:`CalleeCompiler
 otherwise optimises and translates to machine code every kernel's module on its own and then
 again inside each caller's module, which links it in. Such a kernel is not cached either (its
 callers' cache entries hold its code) and cannot be called from Python; tests reach it through
-``.py_func`` or a caller. :data:`FASTMATH_CALLEE` is the same for code compiled with fast-math
-flags, whose rounding depends on the order in which LLVM optimises it: its module is optimised
-on its own first, as numba does, so the results do not change. Both are a large part of a cold
-first call's compile time (``benchmarks/cold_compile.py``).
+``.py_func`` or a caller. :data:`OPTIMISED_CALLEE` is the same except that its module is
+optimised on its own first, as numba does, and then again inside its callers': slower to
+compile, and for some code (the filter's adaptation stage) faster to run. Both are a large part
+of a cold first call's compile time (``benchmarks/cold_compile.py``). Code compiled with
+fast-math flags rounds according to the order in which LLVM optimises it, so moving a kernel
+between the two changes its results at round-off level.
 
 :func:`compiled_entry` gives a kernel's compiled entry for fixed argument types, which
 ``env.step``, the batched env and ``predict`` call without numba's per-call type dispatch.
@@ -40,7 +42,7 @@ __all__ = [
     "COMPILED",
     "KERNEL",
     "CALLEE",
-    "FASTMATH_CALLEE",
+    "OPTIMISED_CALLEE",
     "KernelCompiler",
     "CalleeCompiler",
     "KernelFlags",
@@ -240,7 +242,7 @@ COMPILED = {"cache": True, "pipeline_class": KernelCompiler}  # every kernel of 
 KERNEL = {**COMPILED, "_nrt": False}
 CALLEE = {**KERNEL, "cache": False, "pipeline_class": CalleeCompiler, "no_cpython_wrapper": True}
 CALLEE["no_cfunc_wrapper"] = True
-FASTMATH_CALLEE = {**CALLEE, "pipeline_class": OptimisedCalleeCompiler}
+OPTIMISED_CALLEE = {**CALLEE, "pipeline_class": OptimisedCalleeCompiler}
 
 
 def compiled_entry(dispatcher, *args):

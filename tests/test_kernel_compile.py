@@ -148,14 +148,14 @@ _CALLEE_KERNEL = None
 
 def test_a_callee_is_compiled_only_into_its_callers_and_computes_the_same():
     """A CALLEE kernel's library has no machine code (its caller's has its code), and it is not
-    optimised on its own unless it is the fast-math kind (FASTMATH_CALLEE)."""
+    optimised on its own unless it is OPTIMISED_CALLEE."""
     import numba as nb
 
     from gear_env import jit
 
     global _CALLEE_KERNEL
     a = np.linspace(0.0, 1.0, 7)
-    for options, optimised in ((jit.CALLEE, False), (jit.FASTMATH_CALLEE, True)):
+    for options, optimised in ((jit.CALLEE, False), (jit.OPTIMISED_CALLEE, True)):
         before = jit.LOWERING_STATS["unoptimised_modules"]
         _CALLEE_KERNEL = nb.njit(**options)(_weighted)
         caller = nb.njit(**{**jit.KERNEL, "cache": False})(_twice_weighted)

@@ -16,7 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from gear_env.jit import FASTMATH_CALLEE, KERNEL, compiled_entry
+from gear_env.jit import CALLEE, KERNEL, OPTIMISED_CALLEE, compiled_entry
 from gear_env.plant import PlantState, mesh_phase, plant_sample
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
@@ -90,11 +90,14 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 
 
 # The sample's three stages are compiled as functions of their own (their parts are inlined
-# into them): numba's IR inlining and LLVM's scalar replacement grow faster than linearly with
-# the size of the function they work on, so three medium functions compile faster than one large
-# one. LLVM then inlines all three into the loop, so no call passes the records' arrays one by
-# one (for the adaptation inlining it costs about 0.3 s of compile and gains 2-3 % per sample).
-STAGE = {**PART, **FASTMATH_CALLEE, "inline": "never", "forceinline": True}
+# into them): numba's IR inlining and typing grow faster than linearly with the size of the
+# function they work on, so three medium functions compile faster than one large one. LLVM then
+# inlines all three into the loop, so no call passes the records' arrays one by one. References
+# and outputs are optimised once, in the loop (gear_env.jit.CALLEE); the adaptation also on its
+# own first (OPTIMISED_CALLEE: numba's way), which costs about 0.4 s of a cold compile and makes
+# the update about 25 % faster (benchmarks/controller_speed.py, update alone).
+STAGE = {**PART, **CALLEE, "inline": "never", "forceinline": True}
+ADAPTATION_STAGE = {**STAGE, **OPTIMISED_CALLEE, "inline": "never", "forceinline": True}
 
 
 @nb.njit(**STAGE)
@@ -120,7 +123,7 @@ def sample_references(cfg, st, ob):
     return finite, head
 
 
-@nb.njit(**STAGE)
+@nb.njit(**ADAPTATION_STAGE)
 def sample_adaptation(cfg, st, head, finite, diverged):
     """The weight updates (Eqs. 12-15, 22), then the online model (after its last use of the sample)."""
     n = st.n[0]
