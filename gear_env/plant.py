@@ -4,8 +4,9 @@ r"""The compiled plant step: one control sample of the gear pair and its instrum
 :class:`~gear_env.env.GearVibrationEnv` owns and lends as ``env.plant``. Its arrays are the
 environment's state: nothing is copied back and forth. :func:`plant_step` advances it by one
 control sample; ``GearVibrationEnv.step`` calls it from Python and the controllers' compiled
-closed loop (:mod:`controllers.kernel.loop`) calls the same function inside its own loop, so
-the two paths cannot drift apart. One sample is::
+closed loop (:mod:`controllers.kernel.loop`) and the batched env call the same step inside their
+own loops (as :func:`plant_sample`, which is what :func:`plant_step` runs), so the paths cannot
+drift apart. One sample is::
 
     a_j    = clip(action_j, -1, 1)                      (values outside [-1, 1] act like the bound)
     a_j   <- delay line of actuator_delay samples       (the oldest entry acts)

@@ -17,7 +17,7 @@ sensor noise, actuator delay and actuator dynamics): it holds N ordinary
 ``(N, 16)``, ``obs`` ``(N, K + 2H)`` ...). ``reset`` is each env's own ``reset`` (its
 ``np_random``, its options, its validation); ``step`` draws each env's sensor noise from its own
 ``np_random`` exactly as the single env does, then advances all N plants in one compiled call
-that runs the one plant step, :func:`gear_env.plant.plant_step`, on each row. With
+that runs the one plant step, :func:`gear_env.plant.plant_sample`, on each row. With
 ``parallel=True`` the rows are spread over the cores (numba ``prange``; ``NUMBA_NUM_THREADS``
 sets how many); the results are the same.
 

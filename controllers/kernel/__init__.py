@@ -5,7 +5,8 @@ sample of every controller built on :class:`controllers.adaptive.KernelControlle
 notch FxLMS, the combined structure, VSMFxLMS, velocity feedback, no control): which parts
 act is configuration. It is assembled from small functions, one equation each, inlined
 (numba IR, no reference counting: ``controllers.kernel.references.PART``) into its three
-stages, references, adaptation and output, each compiled once (``loop.STAGE``). Configuration
+stages, references, adaptation and output, each compiled once into the loop (``loop.STAGE``,
+``loop.ADAPTATION_STAGE``). Configuration
 and state are typed records (:mod:`~controllers.kernel.records`); the Python-side settings
 are :mod:`controllers.settings`, turned into records by :mod:`~controllers.kernel.build`:
 
@@ -19,7 +20,7 @@ are :mod:`controllers.settings`, turned into records by :mod:`~controllers.kerne
 :mod:`~controllers.kernel.parts`       outputs and the divergence guard, inner feedback,
                                        online secondary-path modelling
 :mod:`~controllers.kernel.loop`        the sample (Fig. 3); one compiled loop for the closed
-                                       loop with the plant step ``gear_env.plant.plant_step``
+                                       loop with the plant step (``gear_env.plant.plant_sample``)
                                        and for the replay of recorded observations
 =================================  =====================================================
 

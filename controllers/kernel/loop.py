@@ -3,7 +3,7 @@ r"""The per-sample controller (the paper's Fig. 3), the compiled closed loop and
 :func:`controller_sample` is one control sample of every filter controller; it reads like
 the block diagram: errors and mesh phase in, references, filtered references, adaptation,
 outputs, feedback, actuator command out. :func:`run_samples` runs it either with the plant
-(:func:`gear_env.plant.plant_step`, the step ``GearVibrationEnv.step`` runs) for a whole
+(:func:`gear_env.plant.plant_sample`, the step ``GearVibrationEnv.step`` runs) for a whole
 episode in compiled code (:func:`closed_loop`) or over recorded observations (:func:`replay`,
 which ``predict`` uses): one compiled loop, so the controller is compiled (and optimised
 by LLVM) once.
@@ -184,7 +184,7 @@ def run_samples(
     controller reads ``plant.obs``, its action is rounded to float32 and clipped as
     ``Controller.predict`` does, ``inject`` ((n, J) or (0, J), identification signals, action
     units) is added, the pre-drawn sensor noise row ``noise[i]`` ((n, K) or (0, K)) is the
-    plant's noise of sample ``i``, and :func:`gear_env.plant.plant_step` (the step
+    plant's noise of sample ``i``, and :func:`gear_env.plant.plant_sample` (the step
     ``GearVibrationEnv.step`` runs) advances the plant; states (if ``rec_states`` has rows),
     phases, observations and forces are recorded. One function for both, so the controller is
     compiled once. Returns the number of samples done (fewer when the plant diverged).
