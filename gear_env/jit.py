@@ -1,4 +1,4 @@
-"""Compile options shared by the plant's numba kernels.
+"""Compile options and the compiler of the numba kernels of ``gear_env`` and ``controllers.kernel``.
 
 Every kernel that Python calls is cached on disk (``cache=True``). A kernel that only other
 kernels call (never Python) is compiled with :data:`CALLEE`: numba then builds neither its
@@ -240,8 +240,13 @@ COMPILED = {"cache": True, "pipeline_class": KernelCompiler}  # every kernel of 
 # ``_nrt=False`` (numba's switch for its reference-counting runtime, underscored but long-standing):
 # these kernels allocate nothing, so no reference counting is emitted for the arrays they touch.
 KERNEL = {**COMPILED, "_nrt": False}
-CALLEE = {**KERNEL, "cache": False, "pipeline_class": CalleeCompiler, "no_cpython_wrapper": True}
-CALLEE["no_cfunc_wrapper"] = True
+CALLEE = {
+    **KERNEL,
+    "cache": False,  # its callers' cache entries hold its code
+    "pipeline_class": CalleeCompiler,
+    "no_cpython_wrapper": True,
+    "no_cfunc_wrapper": True,
+}
 OPTIMISED_CALLEE = {**CALLEE, "pipeline_class": OptimisedCalleeCompiler}
 
 

@@ -139,11 +139,11 @@ def _weighted(a, w):
     return total
 
 
-def _twice_weighted(a, w):
-    return 2.0 * _CALLEE_KERNEL(a, w)
+def _twice(callee):
+    def twice_weighted(a, w):
+        return 2.0 * callee(a, w)
 
-
-_CALLEE_KERNEL = None
+    return twice_weighted
 
 
 def test_a_callee_is_compiled_only_into_its_callers_and_computes_the_same():
@@ -153,21 +153,20 @@ def test_a_callee_is_compiled_only_into_its_callers_and_computes_the_same():
 
     from gear_env import jit
 
-    global _CALLEE_KERNEL
     a = np.linspace(0.0, 1.0, 7)
     for options, optimised in ((jit.CALLEE, False), (jit.OPTIMISED_CALLEE, True)):
         before = jit.LOWERING_STATS["unoptimised_modules"]
-        _CALLEE_KERNEL = nb.njit(**options)(_weighted)
-        caller = nb.njit(**{**jit.KERNEL, "cache": False})(_twice_weighted)
+        callee = nb.njit(**options)(_weighted)
+        caller = nb.njit(**{**jit.KERNEL, "cache": False})(_twice(callee))
         assert caller(a, 0.5) == 2.0 * _weighted(a, 0.5)
         with pytest.raises(ValueError, match="not finite"):
             caller(np.array([np.inf]), 1.0)
-        (cres,) = _CALLEE_KERNEL.overloads.values()
+        (cres,) = callee.overloads.values()
         library = cres.library
         assert type(library).__name__ == "LinkedOnlyLibrary"
         assert library.get_pointer_to_function(cres.fndesc.llvm_func_name) == 0  # no machine code of its own
         assert jit.LOWERING_STATS["unoptimised_modules"] - before == (0 if optimised else 1)
-        assert _CALLEE_KERNEL._cache.__class__.__name__ == "NullCache"  # its callers' cache entries hold it
+        assert callee._cache.__class__.__name__ == "NullCache"  # its callers' cache entries hold it
         (caller_cres,) = caller.overloads.values()
         assert caller_cres.library.get_pointer_to_function(caller_cres.fndesc.llvm_func_name) != 0
 

@@ -97,7 +97,7 @@ def _actuator_command(cfg, st, ob, vnoise, it, n):
 # own first (OPTIMISED_CALLEE: numba's way), which costs about 0.4 s of a cold compile and makes
 # the update about 25 % faster (benchmarks/controller_speed.py, update alone).
 STAGE = {**PART, **CALLEE, "inline": "never", "forceinline": True}
-ADAPTATION_STAGE = {**STAGE, **OPTIMISED_CALLEE, "inline": "never", "forceinline": True}
+ADAPTATION_STAGE = {**STAGE, "pipeline_class": OPTIMISED_CALLEE["pipeline_class"]}
 
 
 @nb.njit(**STAGE)
