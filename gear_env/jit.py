@@ -28,11 +28,15 @@ assigns them; the records (named tuples of up to 45 arrays) that every inlined p
 are used across blocks, and each stack slot holding one cost LLVM's scalar replacement
 (SROA) time in proportion to the record's size: about 2 s of a cold first call. The code and
 the results are the same (``tests/test_kernel_compile.py``). Its flags compare faster than
-numba's (:class:`KernelFlags`).
+numba's (:class:`KernelFlags`). LLVM optimises the kernels' IR as numba has it except in two
+ways (:func:`_kernel_library`): non-trivial loop unswitching is off (:data:`LLVM_OPTIONS`, set
+only while a kernel is optimised, then restored), and a kernel without reference counting
+(``_nrt=False``) gets numba's full module pipeline once, without the cheaper run before it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -46,6 +50,8 @@ __all__ = [
     "KernelCompiler",
     "CalleeCompiler",
     "KernelFlags",
+    "LLVM_OPTIONS",
+    "kernel_llvm_options",
     "register_variables",
     "compiled_entry",
     "sources_digest",
@@ -136,6 +142,12 @@ def _kernel_compiler():
         def lowering_class(self):
             return KernelLower
 
+        def run_pass(self, state):
+            if state.library is None and _scopes_options(state.targetctx.codegen()):
+                single_pass = not state.flags.nrt
+                state.library = _new_library(state, functools.partial(_kernel_library, single_pass=single_pass))
+            return super().run_pass(state)
+
     class KernelFlags(compiler.Flags):
         """numba's compile flags, compared fast: typing an ``@overload``-ed call (an array ``getitem``,
         about 20 000 of a cold first call) looks its implementation up under the compile's flags,
@@ -180,10 +192,7 @@ def _kernel_compiler():
 
             def run_pass(self, state):
                 if state.library is None and _links_only(state.targetctx.codegen()):
-                    library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
-                    library.enable_object_caching()
-                    library.__class__ = _linked_only_library(type(library), optimise)
-                    state.library = library
+                    state.library = _new_library(state, functools.partial(_linked_only_library, optimise=optimise))
                 return super().run_pass(state)
 
         class CalleeCompiler(KernelCompiler):
@@ -196,12 +205,92 @@ def _kernel_compiler():
     return KernelCompiler, callee_compiler(False), callee_compiler(True), KernelFlags
 
 
+def _new_library(state, library_class):
+    """A code library for the kernel being lowered, as numba's lowering makes one, of class
+    ``library_class(numba's class)``."""
+    library = state.targetctx.codegen().create_library(state.func_id.func_qualname)
+    library.enable_object_caching()
+    library.__class__ = library_class(type(library))
+    return library
+
+
+# LLVM options set while a kernel's IR is optimised, with the values to restore after (LLVM's
+# defaults). Non-trivial loop unswitching (threshold 1: off) clones a loop for a loop-invariant
+# condition: in the closed loop (one loop over every stage's inner loops, whose branches on the
+# configuration's switches are all loop-invariant) it multiplied the code that LLVM then
+# optimises and translates (about 15 % of a cold first call's instructions, under callgrind);
+# without it the closed loop runs as fast (benchmarks/controller_speed.py). Only for LLVM versions
+# that have the option with this default: an unknown option would end the process.
+LLVM_OPTIONS = {"unswitch-threshold": ("1", "50")}
+_LLVM_OPTION_VERSIONS = range(14, 23)
+
+
+@contextlib.contextmanager
+def kernel_llvm_options():
+    """:data:`LLVM_OPTIONS` in force (numba's compiler lock makes this the only compile running)."""
+    import llvmlite.binding as ll
+
+    if ll.llvm_version_info[0] not in _LLVM_OPTION_VERSIONS:
+        yield
+        return
+    for name, (value, _) in LLVM_OPTIONS.items():
+        ll.set_option("gear_env", f"-{name}={value}")
+    try:
+        yield
+    finally:
+        for name, (_, default) in LLVM_OPTIONS.items():
+            ll.set_option("gear_env", f"-{name}={default}")
+
+
+def _scopes_options(codegen) -> bool:
+    """Whether ``codegen``'s libraries have the numba internals :func:`_kernel_library` wraps."""
+    base = getattr(codegen, "_library_class", None)
+    need = ("_optimize_final_module", "_optimize_functions")
+    return base is not None and all(hasattr(base, n) for n in need) and hasattr(codegen, "_module_pass_manager")
+
+
+@functools.lru_cache(maxsize=8)
+def _kernel_library(base, single_pass: bool):
+    """``base`` (numba's code library class), optimising under :func:`kernel_llvm_options`.
+
+    numba optimises a module twice: a cheaper pipeline first, so that inlining brings the
+    reference-count operations into one function for its pruning, then the full one. With
+    ``single_pass`` (a kernel without reference counting, ``_nrt=False``) only the full one
+    runs: the first changes nothing then (the same machine code, ``tests/test_kernel_compile.py``).
+    """
+
+    class KernelLibrary(base):
+        """numba's library; its IR optimised with :data:`LLVM_OPTIONS` (and, for kernels without
+        reference counting, by numba's full pipeline only)."""
+
+        def _optimize_functions(self, ll_module):
+            with kernel_llvm_options():
+                super()._optimize_functions(ll_module)
+
+        def _optimize_final_module(self):
+            with kernel_llvm_options():
+                if not single_pass:
+                    super()._optimize_final_module()
+                    return
+                mpm, mpb = self._codegen._module_pass_manager()
+                timings = getattr(self, "_recorded_timings", None)  # NUMBA_LLVM_PASS_TIMINGS's record
+                with contextlib.nullcontext() if timings is None else timings.record("Module passes", mpb):
+                    mpm.run(self._final_module, mpb)
+
+    return KernelLibrary
+
+
 def _links_only(codegen) -> bool:
     """Whether ``codegen``'s libraries have the numba internals :func:`_linked_only_library` replaces."""
     base = getattr(codegen, "_library_class", None)
     need = ("_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals")
     need += ("_verify_declare_only_symbols",)
-    return base is not None and all(hasattr(base, n) for n in need) and hasattr(codegen, "_add_module")
+    return (
+        base is not None
+        and all(hasattr(base, n) for n in need)
+        and hasattr(codegen, "_add_module")
+        and _scopes_options(codegen)
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -213,7 +302,7 @@ def _linked_only_library(base, optimise: bool):
     """
     import llvmlite.binding as ll
 
-    class LinkedOnlyLibrary(base):
+    class LinkedOnlyLibrary(_kernel_library(base, single_pass=True)):  # CALLEE: no reference counting
         """numba's library, finalised without machine code (and, unless ``optimise``, unoptimised)."""
 
         def _optimize_final_module(self):

@@ -187,3 +187,78 @@ def test_kernel_flags_compare_as_numbas_flags_do():
     other = kernel_flags(plain)
     other.fastmath = {"reassoc"}
     assert other != same and other != plain
+
+
+def _filtered_energy(x, h, out):
+    """A small FIR filter and its output energy: loops, no loop-invariant branch."""
+    n, m = x.shape[0], h.shape[0]
+    energy = 0.0
+    for i in range(m - 1, n):
+        acc = 0.0
+        for k in range(m):
+            acc += h[k] * x[i - k]
+        out[i] = acc
+        energy += acc * acc
+    return energy
+
+
+def _code(dispatcher) -> str:
+    """The function's own machine code (its Python wrapper dropped), symbols and labels renamed."""
+    import re
+
+    (sig,) = dispatcher.signatures
+    asm = dispatcher.inspect_asm(sig)
+    body = asm.split(".globl")[1]  # the function itself: the first global symbol
+    body = re.sub(r"_ZN\w+", "SYM", body)
+    return re.sub(r"\.LBB\d+_\d+|\.LCPI\d+_\d+|\.Ltmp\d+|\.Lfunc_end\d+", "L", body)
+
+
+def test_a_kernel_without_reference_counting_is_optimised_once_to_the_same_code(monkeypatch):
+    """numba optimises a module twice (a cheaper pipeline for its reference-count pruning, then
+    the full one); a kernel with ``_nrt=False`` gets the full one only, and the same machine code."""
+    import numba as nb
+    from numba.core import codegen
+
+    from gear_env import jit
+
+    runs = []
+    real = codegen.CPUCodegen._module_pass_manager
+    monkeypatch.setattr(
+        codegen.CPUCodegen, "_module_pass_manager", lambda self, **kw: (runs.append(kw), real(self, **kw))[1]
+    )
+    x, h = np.sin(np.arange(64.0)), np.array([0.5, -0.25, 0.125])
+    nb.njit(**{**jit.KERNEL, "cache": False})(_filtered_energy)(x, h, np.zeros(64))  # numba's own helpers compiled
+    results = []
+    library_class = jit._kernel_library
+    for forced in (True, False):
+        monkeypatch.setattr(jit, "_kernel_library", lambda base, single_pass, f=forced: library_class(base, f))
+        kernel = nb.njit(**{**jit.KERNEL, "cache": False})(_filtered_energy)
+        out = np.zeros(64)
+        runs.clear()
+        results.append((kernel(x, h, out), out, len(runs), _code(kernel)))
+        (cres,) = kernel.overloads.values()
+        assert type(cres.library).__name__ == "KernelLibrary"
+    (energy_once, out_once, runs_once, code_once), (energy_twice, out_twice, runs_twice, code_twice) = results
+    assert (runs_once, runs_twice) == (1, 2)
+    assert energy_once == energy_twice and np.array_equal(out_once, out_twice)
+    assert code_once == code_twice
+
+
+def test_kernel_llvm_options_are_set_for_the_optimisation_and_restored(monkeypatch):
+    import llvmlite.binding as ll
+    import numba as nb
+
+    from gear_env import jit
+
+    calls = []
+    real = ll.set_option
+    monkeypatch.setattr(ll, "set_option", lambda name, option: (calls.append(option), real(name, option)))
+    kernel = nb.njit(**{**jit.KERNEL, "cache": False})(_filtered_energy)
+    kernel(np.ones(8), np.ones(2), np.zeros(8))
+    if ll.llvm_version_info[0] not in jit._LLVM_OPTION_VERSIONS:
+        assert calls == []
+        return
+    ((name, (value, default)),) = jit.LLVM_OPTIONS.items()
+    assert calls and len(calls) % 2 == 0
+    assert calls[0::2] == [f"-{name}={value}"] * (len(calls) // 2)  # set, then restored, each time
+    assert calls[1::2] == [f"-{name}={default}"] * (len(calls) // 2)
