@@ -218,8 +218,9 @@ def _new_library(state, library_class):
 # defaults). Non-trivial loop unswitching (threshold 1: off) clones a loop for a loop-invariant
 # condition: in the closed loop (one loop over every stage's inner loops, whose branches on the
 # configuration's switches are all loop-invariant) it multiplied the code that LLVM then
-# optimises and translates (about 15 % of a cold first call's instructions, under callgrind);
-# without it the closed loop runs as fast (benchmarks/controller_speed.py). Only for LLVM versions
+# optimises and translates: 10 % of a cold first call's instructions (callgrind: 74.1 -> 66.9 G,
+# benchmarks/cold_compile.py); without it the closed loop runs as fast (benchmarks/controller_speed.py,
+# the same ratios to the plant within this machine's noise). Only for LLVM versions
 # that have the option with this default: an unknown option would end the process.
 LLVM_OPTIONS = {"unswitch-threshold": ("1", "50")}
 _LLVM_OPTION_VERSIONS = range(14, 23)
