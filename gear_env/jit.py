@@ -243,11 +243,20 @@ def kernel_llvm_options():
             ll.set_option("gear_env", f"-{name}={default}")
 
 
-def _scopes_options(codegen) -> bool:
-    """Whether ``codegen``'s libraries have the numba internals :func:`_kernel_library` wraps."""
+def _has_internals(codegen, library_methods, codegen_methods) -> bool:
+    """Whether numba's ``codegen`` and its library class have the internals named (this module
+    replaces them; on a numba without them the kernels compile numba's own way)."""
     base = getattr(codegen, "_library_class", None)
-    need = ("_optimize_final_module", "_optimize_functions")
-    return base is not None and all(hasattr(base, n) for n in need) and hasattr(codegen, "_module_pass_manager")
+    return (
+        base is not None
+        and all(hasattr(base, n) for n in library_methods)
+        and all(hasattr(codegen, n) for n in codegen_methods)
+    )
+
+
+def _scopes_options(codegen) -> bool:
+    """Whether :func:`_kernel_library` can wrap ``codegen``'s libraries."""
+    return _has_internals(codegen, ("_optimize_final_module", "_optimize_functions"), ("_module_pass_manager",))
 
 
 @functools.lru_cache(maxsize=8)
@@ -282,16 +291,9 @@ def _kernel_library(base, single_pass: bool):
 
 
 def _links_only(codegen) -> bool:
-    """Whether ``codegen``'s libraries have the numba internals :func:`_linked_only_library` replaces."""
-    base = getattr(codegen, "_library_class", None)
-    need = ("_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals")
-    need += ("_verify_declare_only_symbols",)
-    return (
-        base is not None
-        and all(hasattr(base, n) for n in need)
-        and hasattr(codegen, "_add_module")
-        and _scopes_options(codegen)
-    )
+    """Whether :func:`_linked_only_library` can replace ``codegen``'s libraries' finalisation."""
+    need = ("_finalize_final_module", "_finalize_dynamic_globals", "_verify_declare_only_symbols")
+    return _scopes_options(codegen) and _has_internals(codegen, need, ("_add_module",))
 
 
 @functools.lru_cache(maxsize=8)
