@@ -222,6 +222,7 @@ def _new_library(state, library_class):
 # benchmarks/cold_compile.py); without it the closed loop runs as fast (benchmarks/controller_speed.py,
 # the same ratios to the plant within this machine's noise). Only for LLVM versions
 # that have the option with this default: an unknown option would end the process.
+# llvmlite cannot read an option back, so a value a user set for it is replaced by the default.
 LLVM_OPTIONS = {"unswitch-threshold": ("1", "50")}
 _LLVM_OPTION_VERSIONS = range(14, 23)
 
