@@ -37,6 +37,7 @@ __all__ = [
     "preset_frequencies",
     "nearest_preset_kwargs",
     "tuned_frequency",
+    "rig_preset",
 ]
 
 TUNED_TOLERANCE = 0.02  # |Omega - tuned Omega| beyond which make() warns that the preset is not tuned here
@@ -165,6 +166,27 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
         },
     },
 }
+
+# "realistic": the settings of the realistic rig (gear_env.rig.realistic_rig: housing, accelerometers, 100 kHz,
+# piezo actuator); the filters adapt on the housing accelerometers. Until benchmarks/tune_controllers.py
+# --rig realistic has chosen them, the standard settings with the accelerometers as error sensors.
+_HOUSING_ERROR_SENSORS = ["ahy1", "ahy2"]  # gear_env.rig.REALISTIC_ERROR_SENSORS (not imported: no env import here)
+PRESETS["realistic"] = {
+    name: {
+        f: ({**kw, "error_sensors": list(_HOUSING_ERROR_SENSORS)} if name != "velocity-feedback" else dict(kw))
+        for f, kw in table.items()
+    }
+    for name, table in PRESETS["standard"].items()
+}
+
+
+def rig_preset(rig: str) -> str:
+    """The preset tuned for rig ``rig`` (:data:`gear_env.rig.RIGS`): ``"standard"`` on the paper's, ``"realistic"``."""
+    if rig == "paper":
+        return "standard"
+    if rig == "realistic":
+        return "realistic"
+    raise ValueError(f"rig {rig!r} is unknown: choose from paper, realistic")
 
 
 def preset_frequencies(name: str, preset: str = "standard") -> tuple[float, ...]:

@@ -13,7 +13,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-from .presets import PRESETS, TUNED_TOLERANCE, nearest_preset_kwargs, preset_frequencies
+from .presets import PRESETS, TUNED_TOLERANCE, nearest_preset_kwargs, preset_frequencies, rig_preset
 
 __all__ = ["register", "make", "available", "LAZY_FACTORIES"]
 
@@ -59,7 +59,8 @@ def make(name: str, *, preset: str | None = _UNSET, **kwargs: Any) -> Any:
     ``preset`` (see :mod:`controllers.presets`): start from the settings of that preset at the
     tuned frequency nearest to the excitation frequency of ``kwargs["env"]`` (a ``UserWarning``
     when it is farther than ``presets.TUNED_TOLERANCE``). Default: ``"standard"`` when an
-    ``env`` is given, for the controllers it covers (the others, e.g. ``none`` and ``rl``,
+    ``env`` is given (``"realistic"`` when it is the realistic rig, :func:`gear_env.rig.rig_of`), for the
+    controllers it covers (the others, e.g. ``none`` and ``rl``,
     are built as before); ``"paper"``: the paper's literal step sizes; ``None``: the bare
     class defaults. A preset's keys act as class defaults under ``kwargs``: a keyword overrides
     a preset key, a preset key that no longer applies is dropped, and a keyword that does
@@ -80,8 +81,8 @@ def _make(name: str, preset: Any, kwargs: dict[str, Any]) -> Any:
     factory = _factory(name)
     env = kwargs.get("env")
     if preset is _UNSET:
-        preset = _DEFAULT_PRESET if env is not None else None
-        if name not in PRESETS[_DEFAULT_PRESET]:
+        preset = _env_preset(env) if env is not None else None
+        if preset is not None and name not in PRESETS[preset]:
             preset = None
     if preset is None:
         return factory(**kwargs)
@@ -92,6 +93,17 @@ def _make(name: str, preset: Any, kwargs: dict[str, Any]) -> Any:
     if layered is None:  # a plain factory: its keywords always apply
         return factory(**{**tuned, **kwargs})
     return layered(tuned, **kwargs)
+
+
+def _env_preset(env: Any) -> str:
+    """The default preset of ``env``: ``"realistic"`` on the realistic rig (:func:`gear_env.rig.rig_of`), else
+    ``"standard"``."""
+    config = getattr(getattr(env, "unwrapped", None), "config", None)
+    if config is None:
+        return _DEFAULT_PRESET
+    from gear_env.rig import rig_of
+
+    return rig_preset(rig_of(config))
 
 
 def _preset_settings(name: str, frequency: float, preset: str) -> dict[str, Any]:

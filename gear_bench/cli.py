@@ -118,6 +118,13 @@ def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
         default=None,
         help=f"controller of the uncontrolled reference episode (default: {REFERENCE_CONTROLLER})",
     )
+    p.add_argument(
+        "--rig",
+        default=None,
+        help="the rig(s) to score on: paper (rigid ground, ideal actuator, shaft probe y1), realistic "
+        "(housing, accelerometers, piezo actuator, 100 kHz with one sample of latency) or all "
+        "(run: default all, the claims on the paper rig; sweep: one rig, default paper; claims-scan: paper)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures in the report")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
@@ -286,6 +293,7 @@ def _common(a: argparse.Namespace, cfg: dict[str, Any]) -> dict[str, Any]:
         "episode": dict(cfg.get("episode") or {}) | opt.episode_from_cli(a.episode),
         "plugins": list(cfg.get("plugins") or []) + list(a.plugin),
         "reference": _pick(a.reference, cfg, "reference", REFERENCE_CONTROLLER),
+        **({"rig": rig} if (rig := _pick(a.rig, cfg, "rig")) is not None else {}),
     }
 
 
@@ -307,7 +315,11 @@ def _cmd_run(a: argparse.Namespace) -> int:
     out = _out(a, cfg, DEFAULT_OUT, quick)
     claims = a.claims if a.claims is not None else cfg.get("claims", not quick)
     tasks, manifest = plan_run(
-        quick=quick, controllers=controllers, overrides=overrides, claims=claims, **_common(a, cfg)
+        quick=quick,
+        controllers=controllers,
+        overrides=overrides,
+        claims=claims,
+        **_common(a, cfg),
     )
     writer = partial(write_report, **_companions(out, quick))
     return _execute(a, cfg, out, tasks, manifest, "run.json", writer)

@@ -56,6 +56,7 @@ from .instruments import HOUSING_SENSORS
 from .sensors import accelerometer_noise, probe_noise
 
 __all__ = [
+    "RIGS",
     "CONTROLLER_SAMPLE_RATE",
     "CONTROLLER_LATENCY",
     "REALISTIC_SENSORS",
@@ -64,8 +65,14 @@ __all__ = [
     "RIG_LIMITS",
     "paper_rig",
     "realistic_rig",
+    "rig_config",
+    "rig_of",
+    "rig_error_sensors",
+    "operating_point",
     "rig_sensor_noise",
 ]
+
+RIGS: tuple[str, ...] = ("paper", "realistic")  # the benchmark's two rigs, in the order the reports list them
 
 CONTROLLER_SAMPLE_RATE = 100e3  # Hz: the filters on a dSPACE MicroLabBox's FPGA (module docstring)
 CONTROLLER_LATENCY = 1  # samples from a measurement to the force it produces
@@ -119,3 +126,43 @@ def realistic_rig(excitation_frequency: float, **overrides: Any) -> EnvConfig:
     if "sensor_noise" not in overrides:
         config = config.replace(sensor_noise=rig_sensor_noise(config))
     return config
+
+
+def rig_config(rig: str, excitation_frequency: float, **overrides: Any) -> EnvConfig:
+    """The settings of rig ``rig`` (one of :data:`RIGS`) at ``excitation_frequency``, ``overrides`` on top."""
+    if rig == "paper":
+        return paper_rig(excitation_frequency, **overrides)
+    if rig == "realistic":
+        return realistic_rig(excitation_frequency, **overrides)
+    raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
+
+
+def rig_of(config: EnvConfig) -> str:
+    """``"realistic"`` for settings with a housing whose accelerometers are among the sensors, else ``"paper"``.
+
+    The rule that picks a controller's defaults: on a housing with accelerometers the adaptive
+    filters adapt on them (:func:`rig_error_sensors`) with the ``"realistic"`` presets; anything
+    else is scored as the paper's rig is, on the shaft probes.
+    """
+    if config.housing is not None and any(n in REALISTIC_ERROR_SENSORS for n in config.sensors):
+        return "realistic"
+    return "paper"
+
+
+def rig_error_sensors(config: EnvConfig) -> tuple[str, ...] | None:
+    """The error sensors of the adaptive filters: the housing accelerometers of a realistic rig, else None
+    (the controllers' own default: every sensor but ``"te"``)."""
+    if rig_of(config) != "realistic":
+        return None
+    return tuple(n for n in config.sensors if n in REALISTIC_ERROR_SENSORS)
+
+
+def operating_point(excitation_frequency: float, params: Any = None) -> tuple[float, float]:
+    """``(mesh frequency in Hz, pinion speed in rpm)`` of this gear pair at ``Omega`` (the defaults' parameters
+    unless ``params``, a :class:`gear_env.params.GearParams`): ``f_mesh = Omega omega_n / 2 pi``,
+    ``n_1 = 60 f_mesh / z_1``."""
+    from .params import GearParams
+
+    p = GearParams() if params is None else params
+    f_mesh = p.mesh_frequency(excitation_frequency)
+    return f_mesh, 60.0 * f_mesh / p.geometry.teeth_pinion

@@ -16,7 +16,9 @@ from .dynamics import (
     STATUS_OK,
     P,
     mesh_forces,
+    mount_forces,
     remove_rigid_rotation,
+    rhs,
     rollout,
     state_size,
     transmission_error_at,
@@ -26,7 +28,10 @@ from .jit import COMPILED
 from .params import GearParams
 from .support import HousingParams, housing_point
 
-__all__ = ["GearSystem", "transmission_error", "mesh_force"]
+__all__ = ["GearSystem", "transmission_error", "mesh_force", "housing_outputs", "bearing_forces"]
+
+_BEARING_DIRECTIONS = ("x1", "y1", "x2", "y2")  # the order of the bearing force and mount outputs
+_hM = P.hM
 
 
 def transmission_error(states: np.ndarray, s: np.ndarray | float, p: np.ndarray) -> np.ndarray:
@@ -52,6 +57,52 @@ def _transmission_error_many(states, s, p):
     for i in range(states.shape[0]):
         out[i] = transmission_error_at(states[i], s[i], p)
     return out
+
+
+def bearing_forces(forces: np.ndarray, actuators) -> np.ndarray:
+    """Actuator forces (n, J) on ``actuators`` (names ``x1, y1, x2, y2``) as (n, 4) in the order ``x1, y1, x2, y2``."""
+    forces = np.atleast_2d(np.asarray(forces, dtype=np.float64))
+    actuators = tuple(actuators)
+    if forces.shape[1] != len(actuators) or any(a not in _BEARING_DIRECTIONS for a in actuators):
+        raise ValueError(f"forces of shape {forces.shape} do not match the actuators {list(actuators)}")
+    u4 = np.zeros((forces.shape[0], 4))
+    for j, a in enumerate(actuators):
+        u4[:, _BEARING_DIRECTIONS.index(a)] = forces[:, j]
+    return u4
+
+
+def housing_outputs(states: np.ndarray, s: np.ndarray, u4: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(mount_force, housing_acceleration)``, each (n, 4) in ``x1, y1, x2, y2``, of recorded states (n, 16 or 22)
+    at mesh phases ``s`` (n,) under the bearing forces ``u4`` (n, 4) held over each sample (:func:`bearing_forces`).
+
+    What ``info["mount_force"]`` and ``info["housing_acceleration"]`` give sample by sample: the force
+    into the ground (:func:`gear_env.dynamics.mount_forces`) and, with the housing, its acceleration
+    at the bearings from the equations of motion (zero on rigid ground). A cracked tooth's
+    stiffness factors are not re-evaluated per sample here.
+    """
+    states = np.ascontiguousarray(np.atleast_2d(states), dtype=np.float64)
+    n = states.shape[0]
+    s = np.ascontiguousarray(np.broadcast_to(np.asarray(s, dtype=np.float64), (n,)))
+    u4 = np.ascontiguousarray(u4, dtype=np.float64)
+    if u4.shape != (n, 4):
+        raise ValueError(f"u4 must have shape ({n}, 4), got {u4.shape}")
+    return _housing_outputs_many(states, s, u4, p)
+
+
+@nb.njit(**COMPILED)
+def _housing_outputs_many(states, s, u4, p):
+    n = states.shape[0]
+    mount = np.zeros((n, 4))
+    acc = np.zeros((n, 4))
+    dx = np.zeros(states.shape[1])
+    for i in range(n):
+        mount_forces(states[i], u4[i], p, mount[i])
+        if p[_hM] != 0.0:
+            rhs(states[i], s[i], s[i] + 1e-9, u4[i], p, dx)
+            a = housing_point(dx, 19, p)
+            for c in range(4):
+                acc[i, c] = a[c]
+    return mount, acc
 
 
 def mesh_force(states: np.ndarray, s: np.ndarray, p: np.ndarray) -> np.ndarray:

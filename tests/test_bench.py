@@ -23,7 +23,7 @@ from gear_bench.core.runner import run_tasks
 from gear_env.config import EnvConfig
 
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
-BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-claims", "--no-progress"]
+BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--rig", "paper", "--no-claims", "--no-progress"]
 TIMING = {"wall_s", "samples_per_s", "prepare_wall_s", "make_wall_s"}
 
 
@@ -79,7 +79,7 @@ def test_quick_run_writes_tables_report_and_figures(tmp_path, capsys):
     data = json.loads((out / "results.json").read_text())
     assert len(data) == 4 and len(data[0]["group_rms"]) == 40
     report = (out / "report.md").read_text()
-    assert "## Summary" in report and "## Paper claims C1-C10" in report
+    assert "## Paper rig" in report and "## Paper claims C1-C10" in report
     assert report.count("| **C") == 10 and "not run (needs" in report
     for f in ("0p52", "2p49"):
         for kind in ("time", "fft", "groups"):
@@ -89,7 +89,7 @@ def test_quick_run_writes_tables_report_and_figures(tmp_path, capsys):
     # the report is rebuilt from the cache alone
     (out / "report.md").unlink()
     assert main(["report", str(out), "--no-figures", "--no-progress"]) == 0
-    assert "## Summary" in (out / "report.md").read_text()
+    assert "## Paper rig" in (out / "report.md").read_text()
 
 
 def test_reference_metrics_match_a_direct_computation(tmp_path):

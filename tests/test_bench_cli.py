@@ -24,7 +24,17 @@ from gear_bench.core.runner import check_entry, effective_kwargs, task_cost
 
 REPO = Path(__file__).resolve().parents[1]
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
-BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-claims", "--no-progress", "--no-figures"]
+BASE = [
+    "--plugin",
+    PLUGIN,
+    "--reference",
+    "test-zero",
+    "--rig",
+    "paper",
+    "--no-claims",
+    "--no-progress",
+    "--no-figures",
+]
 TWO = ["--controllers", "test-zero,test-feedback", "--frequencies", "0.52", "--jobs", "1"]
 TIMING = {"wall_s", "samples_per_s", "prepare_wall_s", "make_wall_s", "prepare_cost_wall_s"}
 
@@ -568,6 +578,8 @@ def test_resumed_run_csv_equals_uninterrupted_with_identification(tmp_path, monk
         "0.52",
         "--jobs",
         "1",
+        "--rig",
+        "paper",
         "--no-claims",
         "--no-progress",
         "--no-figures",

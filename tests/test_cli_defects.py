@@ -25,7 +25,17 @@ from gear_bench.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
-BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-claims", "--no-progress", "--no-figures"]
+BASE = [
+    "--plugin",
+    PLUGIN,
+    "--reference",
+    "test-zero",
+    "--rig",
+    "paper",
+    "--no-claims",
+    "--no-progress",
+    "--no-figures",
+]
 TWO = ["--controllers", "test-zero,test-feedback", "--frequencies", "0.52", "--jobs", "1"]
 
 RAISING_PLUGIN = "raise RuntimeError('the plugin is broken')\n"
@@ -347,10 +357,11 @@ def test_wall_time_covers_the_command(tmp_path, capsys):
     assert "episodes" in line and "tables" in line and "worker(s)" not in line and "1 worker)" in line
     md = (tmp_path / "o" / "report.md").read_text()
     assert "on all cores worker" not in md
-    # the summary's headline: one sentence above the table
-    after = md.split("## Summary (seed means)\n", 1)[1].lstrip()
-    assert after.startswith("**Best controller at transmission-error change <= 0 dB**")
-    assert "Omega = 0.52: " in after.splitlines()[0]
+    # the summary's headline: one sentence above the table, after what the rig assumes and the episodes
+    after = md.split("## Paper rig (seed means)\n", 1)[1].lstrip().split("\n\n")
+    assert after[0].startswith("**Paper rig**") and after[1].startswith("Episodes: ")
+    assert after[2].startswith("**Best controller at transmission-error change <= 0 dB**")
+    assert "Omega = 0.52: " in after[2]
 
 
 def test_claims_without_their_runs_say_what_they_need(monkeypatch, capsys):

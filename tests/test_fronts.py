@@ -14,7 +14,7 @@ from gear_bench.fronts import plan as fr
 from gear_bench.fronts.report import load_headline
 
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
-BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--no-progress", "--jobs", "1"]
+BASE = ["--plugin", PLUGIN, "--reference", "test-zero", "--rig", "paper", "--no-progress", "--jobs", "1"]
 
 
 def _p(name: str, te: float, err: float, knob: str = "k", value=None, unstable: int = 0) -> fr.Point:

@@ -60,13 +60,26 @@ __all__ = [
     "load_sb3_model",
     "make_rl_controller",
     "model_fingerprint",
+    "default_model",
+    "REALISTIC_MODEL",
     "model_directory",
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "ars_warm_bands"
 ACROSS_MODEL = DEFAULT_MODEL
+REALISTIC_MODEL = MODELS_DIR / "ars_realistic"  # trained on gear_env.rig.realistic_rig (docs/rl.md)
 ALGORITHMS = ("sac", "td3", "ppo", "ars")
+
+
+def default_model(rig: str) -> Path:
+    """The shipped model of rig ``rig`` (:data:`gear_env.rig.RIGS`): paper ``ars_warm_bands``, realistic
+    ``ars_realistic``."""
+    if rig == "paper":
+        return DEFAULT_MODEL
+    if rig == "realistic":
+        return REALISTIC_MODEL
+    raise ValueError(f"rig {rig!r} is unknown: choose from paper, realistic")
 
 
 def model_fingerprint(model_path=None) -> str:

@@ -50,6 +50,8 @@ def plan_claims_scan(
     """
     if "frequencies" in settings or "controllers" in settings:
         raise ValueError("the claims scan runs the claims' own controllers and frequencies")
+    if settings.pop("rig", "paper") != "paper":
+        raise ValueError("--rig: the claims are about the paper's rig; the claims scan runs on --rig paper only")
     scale_list = parse_scales(SCALES_UM if scales is None else scales, "scales")
     reference = settings.get("reference", REFERENCE_CONTROLLER)
     tasks: list[Task] = []
@@ -58,7 +60,9 @@ def plan_claims_scan(
     for b in scale_list:
         ep = dict(episode or {})
         ep["params"] = dict(ep.get("params") or {}) | {"displacement_scale": b / 1e6}
-        t, manifest = plan_run(controllers=[reference], frequencies=claims_mod.ALL, episode=ep, claims=True, **settings)
+        t, manifest = plan_run(
+            controllers=[reference], frequencies=claims_mod.ALL, episode=ep, claims=True, rig="paper", **settings
+        )
         tasks += t
         entries += [e | {"scale_um": b} for e in manifest["tasks"]]
     base = episode_spec((QUICK if settings.get("quick") else STANDARD).spec, episode)

@@ -69,6 +69,8 @@ __all__ = [
     "STANDARD",
     "QUICK",
     "make_env",
+    "rig_spec",
+    "parse_rigs",
     "parse_frequencies",
     "parse_seeds",
     "STANDARD_JITTER_PERIODS",
@@ -106,6 +108,7 @@ class EpisodeSpec:
     final_fraction: float = 0.25  # final window = last 25 % of the episode
     n_groups: int = 40  # the paper's 40-group RMS (Figs. 12-13)
     seeded_identification: bool = False  # identification_seed = 12345 + episode seed (identification_seed)
+    rig: str = "paper"  # the rig the episode is scored on (gear_env.rig.RIGS): names its presets and headline
 
     def __post_init__(self) -> None:
         if isinstance(self.env, dict):
@@ -121,6 +124,10 @@ class EpisodeSpec:
         if not isinstance(self.seeded_identification, (bool, np.bool_)):
             raise ValueError(f"seeded_identification = {self.seeded_identification!r} is invalid: give True or False")
         object.__setattr__(self, "seeded_identification", bool(self.seeded_identification))
+        from gear_env.rig import RIGS
+
+        if self.rig not in RIGS:
+            raise ValueError(f"rig = {self.rig!r} is invalid: choose from {', '.join(RIGS)}")
         if self.n_samples < self.n_groups:
             raise ValueError(f"the episode has {self.n_samples} samples, fewer than n_groups = {self.n_groups}")
 
@@ -137,15 +144,28 @@ class EpisodeSpec:
 
     # -- derived sizes -----------------------------------------------------------------------
     @property
+    def samples_per_mesh_period(self) -> float:
+        """Control samples per mesh period: ``samples_per_mesh`` when synchronous, else ``sample_rate / f_mesh``."""
+        e = self.env
+        if e.sample_rate is None:
+            return float(e.samples_per_mesh)
+        return e.sample_rate / e.params.mesh_frequency(e.excitation_frequency)
+
+    def _samples(self, periods: int) -> int:
+        if self.env.sample_rate is None:
+            return periods * self.env.samples_per_mesh
+        return max(1, int(round(periods * self.samples_per_mesh_period)))
+
+    @property
     def n_samples(self) -> int:
-        """Control samples in the episode."""
-        return self.n_mesh_periods * self.env.samples_per_mesh
+        """Control samples in the episode (``n_mesh_periods`` mesh periods; rounded at a fixed sample rate)."""
+        return self._samples(self.n_mesh_periods)
 
     @property
     def final_window_samples(self) -> int:
-        """Samples in the final window (a whole number of mesh periods, at least one)."""
+        """Samples in the final window (a whole number of mesh periods, at least one; rounded at a fixed rate)."""
         periods = max(1, int(round(self.final_fraction * self.n_mesh_periods)))
-        return periods * self.env.samples_per_mesh
+        return self._samples(periods)
 
     @property
     def group_samples(self) -> int:
@@ -172,7 +192,7 @@ class EpisodeSpec:
         d["params"] = self.params
         d.update({k: getattr(self, k) for k in _OWN})
         if not complete:
-            defaults = {**bench_env_config().to_dict(), "seeded_identification": False}
+            defaults = {**bench_env_config().to_dict(), "seeded_identification": False, "rig": "paper"}
             for k in _ONLY_WHEN_SET:
                 if d[k] == defaults[k]:
                     del d[k]
@@ -195,10 +215,9 @@ class EpisodeSpec:
         e = self.env
         return (
             f"burn-in {e.burn_in_periods} mesh periods + a seeded 0-{e.burn_in_jitter_periods}, "
-            f"then {self.n_mesh_periods} mesh periods "
-            f"({self.n_samples} samples, {e.samples_per_mesh} per mesh period) with control; "
+            f"then {self.n_mesh_periods} mesh periods ({self.n_samples} samples, {self._rate_text()}) with control; "
             f"final window = last {self.final_window_samples} samples "
-            f"({self.final_window_samples // e.samples_per_mesh} mesh periods); "
+            f"({int(round(self.final_fraction * self.n_mesh_periods)) or 1} mesh periods); "
             f"{self.n_groups} groups; force limit {e.force_limit:g} N; "
             f"sensors {', '.join(e.sensors)}; actuators {', '.join(e.actuators)}; "
             f"sensor noise {_noise_text(e.sensor_noise)}; actuator "
@@ -208,6 +227,7 @@ class EpisodeSpec:
                 if e.actuator_bandwidth or e.actuator_slew_rate
                 else "ideal"
             )
+            + (f"; actuator delay {e.actuator_delay} sample(s)" if e.actuator_delay else "")
             + ("; identification seed 12345 + seed" if self.seeded_identification else "")
             + (
                 "; bearings on rigid ground"
@@ -215,6 +235,12 @@ class EpisodeSpec:
                 else f"; housing {e.housing.mass:g} kg on mounts of {e.housing.mount_stiffness:.3g} N/m"
             )
         )
+
+    def _rate_text(self) -> str:
+        e = self.env
+        if e.sample_rate is None:
+            return f"{e.samples_per_mesh} per mesh period, locked to the tachometer"
+        return f"a fixed {e.sample_rate / 1e3:g} kHz, {self.samples_per_mesh_period:.2f} per mesh period"
 
 
 # the benchmark's episodes use the sensor reward: no benchmark number depends on the reward, and the
@@ -227,7 +253,7 @@ def bench_env_config(**settings: Any) -> EnvConfig:
     return EnvConfig(**{"reward": BENCH_REWARD, **settings})
 
 
-_OWN = ("n_mesh_periods", "final_fraction", "n_groups", "seeded_identification")  # EpisodeSpec's own fields
+_OWN = ("n_mesh_periods", "final_fraction", "n_groups", "seeded_identification", "rig")  # EpisodeSpec's own fields
 # settings in the flat settings (the cache key) only when not at their default: the reward (no benchmark
 # number depends on it) and the settings added after results were first cached
 _ONLY_WHEN_SET = (
@@ -247,6 +273,7 @@ _ONLY_WHEN_SET = (
     "seeded_identification",
     "observe_speed",
     "housing",
+    "rig",
 )
 
 
@@ -312,6 +339,40 @@ STANDARD = BenchmarkPreset("standard", _STANDARD_SPEC, STANDARD_FREQUENCIES, STA
 QUICK = BenchmarkPreset(
     "quick", replace(_STANDARD_SPEC, n_mesh_periods=60), STANDARD_FREQUENCIES, (0,), QUICK_CONTROLLERS
 )
+
+
+def rig_spec(base: EpisodeSpec, rig: str) -> EpisodeSpec:
+    """``base`` on rig ``rig`` (:data:`gear_env.rig.RIGS`): the paper's is ``base`` itself; the realistic rig's
+    settings (:func:`gear_env.rig.realistic_rig`) keep ``base``'s episode fields, reward and burn-in."""
+    from gear_env.rig import RIGS, realistic_rig
+
+    if rig not in RIGS:
+        raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
+    if rig == base.rig:
+        return base
+    if rig == "paper":
+        raise ValueError("a realistic-rig episode is not moved back to the paper rig: start from the paper's")
+    e = base.env
+    env = realistic_rig(
+        e.excitation_frequency,
+        reward=e.reward,
+        burn_in_periods=e.burn_in_periods,
+        burn_in_jitter_periods=e.burn_in_jitter_periods,
+    )
+    return replace(base, env=env, rig=rig)
+
+
+def parse_rigs(value: Any) -> tuple[str, ...]:
+    """``"all"`` (both rigs), ``"paper"``, ``"realistic"`` or a comma-separated list of them."""
+    from gear_env.rig import RIGS
+
+    items = _split(value)
+    if items == ["all"]:
+        return RIGS
+    bad = [v for v in items if v not in RIGS]
+    if not items or bad:
+        raise ValueError(f"rig {', '.join(map(str, bad)) or value!r} is invalid: choose all, paper or realistic")
+    return tuple(r for r in RIGS if r in items)
 
 
 def make_env(spec: EpisodeSpec):

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from gear_env.demand import actuator_demand, mesh_order_amplitudes, mesh_order_rms
 from gear_env.metrics import (
     CONVERGENCE_BAND_DB,
     amplitude_spectrum,
@@ -113,6 +114,34 @@ prepare_wall_s                | -    | s            | wall time of building the 
                                                       (identification)
 prepare_cost_*                | -    | -            | the cost the controller's prepare(env, seed) reported
                                                       (samples, injected force RMS N, ...)
+housing_acc_rms_change_db     | AC   | dB           | RMS change of the housing acceleration at the bearings
+                                                      (x1, y1, x2, y2 pooled; true signal, no sensor noise),
+                                                      final window; NaN on rigid ground
+housing_acc_orders_change_db  | AC   | dB           | the same for the mesh-order lines 1-3 together (fitted
+                                                      over whole mesh periods): the whine; realistic headline
+housing_acc_order{h}_change_db| AC   | dB           | the same for mesh order h (h = 1..3)
+mount_force_rms_change_db     | AC   | dB           | RMS change of the force into the ground (4 directions
+                                                      pooled): the mounts with the housing, bearing + actuator
+                                                      on rigid ground
+mount_force_orders_change_db  | AC   | dB           | the same for the mesh-order lines 1-3 together
+mount_force_raised            | -    | -            | mount_force_rms_change_db above +0.5 dB: the controller
+                                                      pushes more force into the ground
+shaft_y1_change_db            | AC   | dB           | RMS change of the shaft probe y1 (the shaft relative to
+                                                      its bearing seat; true signal), final window
+shaft_probes_change_db        | AC   | dB           | the same with both probes y1, y2 pooled
+dte_orders_change_db          | AC   | dB           | change of the transmission error's mesh-order lines 1-3
+dte_off_orders_change_db      | AC   | dB           | change of the transmission error off those lines (its RMS
+                                                      with the fitted lines removed)
+demand_force_rms_N            | full | N            | RMS actuator force, worst actuator, final window
+demand_force_peak_N           | full | N            | peak actuator force (limit: the stack's blocked force)
+demand_slew_peak_N_per_s      | full | N/s          | peak force slew rate (limit: the amplifier's slew rate)
+demand_stroke_peak_um         | full | um           | peak displacement across the actuator (shaft relative to
+                                                      housing; limit: the stack's free stroke)
+demand_power_W                | full | W            | amplifier apparent power V_rms I_rms of the stack's
+                                                      capacitance (limit: the amplifier's rating)
+demand_*_ratio                | -    | -            | each demand over the realistic actuator's limit
+                                                      (gear_env.rig.RIG_LIMITS, on both rigs): above 1, a real
+                                                      actuator cannot deliver the result
 """
 
 
@@ -144,7 +173,17 @@ _CHANGES: dict[str, str] = {
     "mesh_force_rms_change_db": "mesh_force_rms",
     "mesh_force_rms_change_full_db": "mesh_force_rms_full",
     **{f"harmonic{h}_reduction_db": f"harmonic{h}_amplitude" for h in range(1, N_HARMONICS + 1)},
+    "housing_acc_rms_change_db": "housing_acc_rms",
+    "housing_acc_orders_change_db": "housing_acc_orders",
+    **{f"housing_acc_order{h}_change_db": f"housing_acc_order{h}" for h in range(1, N_HARMONICS + 1)},
+    "mount_force_rms_change_db": "mount_force_rms",
+    "mount_force_orders_change_db": "mount_force_orders",
+    "shaft_y1_change_db": "shaft_y1_rms",
+    "shaft_probes_change_db": "shaft_probes_rms",
+    "dte_orders_change_db": "dte_orders",
+    "dte_off_orders_change_db": "dte_off_orders",
 }
+MOUNT_FORCE_RAISED_DB = 0.5  # a mount force change above this is flagged (mount_force_raised)
 
 # final-window RMS entries of episode_stats: name -> (signal, AC)
 _WINDOW_RMS: dict[str, tuple[str, bool]] = {
@@ -176,10 +215,104 @@ def _signals(rec, env) -> dict[str, np.ndarray]:
         "dte": np.asarray(dte),
         "mesh_force": np.asarray(mf),
         "forces": np.asarray(rec.forces, dtype=np.float64),
+        **_support_signals(rec, env),
     }
 
 
-def _window_stats(sig: dict[str, np.ndarray], spec, complete: bool) -> dict[str, float]:
+def _support_signals(rec, env) -> dict[str, np.ndarray]:
+    """The housing acceleration and mount force (n, 4) and the shaft probes ``y1, y2`` relative to their
+    bearing seats (n, 2, m) of an episode, from its states and applied forces (true signals, no noise)."""
+    from gear_env.dynamics import N_STATE, P
+    from gear_env.system import bearing_forces, housing_outputs
+
+    base = env.unwrapped
+    p = base.system.p
+    x = np.asarray(rec.states, dtype=np.float64)
+    if rec.n_done == 0:
+        z4 = np.zeros((0, 4))
+        return {"housing_acc": z4, "mount": z4, "probes": np.zeros((0, 2)), "gap": z4, "u4": z4}
+    u4 = bearing_forces(rec.forces, base.actuators)
+    mount, acc = housing_outputs(x, rec.phases, u4, p)
+    gap = x[:, [1, 2, 4, 5]].copy()  # the shaft at the bearings relative to its seat: x1, y1, x2, y2
+    if x.shape[1] > N_STATE:  # the housing point of gear_env.support.housing_point
+        rx, ry = p[P.hrx], p[P.hry]
+        hx, hy, psi = x[:, 16], x[:, 17], x[:, 18]
+        gap -= np.column_stack([hx + psi * ry, hy - psi * rx, hx - psi * ry, hy + psi * rx])
+    gap -= base.system.bearing_equilibrium()  # about the loaded rest position, where the stack is preloaded
+    probes = gap[:, [1, 3]]
+    return {"housing_acc": acc, "mount": mount, "probes": probes, "gap": gap, "u4": u4}
+
+
+def _line_rms(x: np.ndarray, phases: np.ndarray) -> tuple[np.ndarray, float]:
+    """RMS of the mesh-order lines 1..N_HARMONICS (pooled over channels) and of their sum."""
+    lines = mesh_order_rms(x, phases, tuple(range(1, N_HARMONICS + 1)))
+    return lines, float(np.sqrt(np.sum(lines * lines)))
+
+
+def _support_stats(sig: dict[str, np.ndarray], rec, env, spec, complete: bool) -> dict[str, Any]:
+    """The housing, mount, shaft, TE-line and actuator-demand numbers of the final window (NaN if incomplete)."""
+    from gear_env.rig import RIG_LIMITS
+
+    names = [
+        "housing_acc_rms",
+        "housing_acc_orders",
+        *[f"housing_acc_order{h}" for h in range(1, N_HARMONICS + 1)],
+        "mount_force_rms",
+        "mount_force_orders",
+        "shaft_y1_rms",
+        "shaft_probes_rms",
+        "dte_orders",
+        "dte_off_orders",
+    ]
+    demand = ["demand_force_rms_N", "demand_force_peak_N", "demand_slew_peak_N_per_s", "demand_stroke_peak_um"]
+    demand += ["demand_power_W", *[f"demand_{k}_ratio" for k in ("force", "slew", "stroke", "power")]]
+    if not complete:
+        return dict.fromkeys(names + demand, math.nan)
+    win, n_req = spec.final_window_samples, spec.n_samples
+    ph = final_window(np.asarray(rec.phases, dtype=np.float64), win, n_req)
+    out: dict[str, Any] = {}
+    if env.unwrapped.config.housing is not None:
+        acc = final_window(sig["housing_acc"], win, n_req)
+        out["housing_acc_rms"] = _pooled_ac_rms(acc)
+        lines, total = _line_rms(acc, ph)
+        out["housing_acc_orders"] = total
+        out.update({f"housing_acc_order{h}": float(v) for h, v in enumerate(lines, 1)})
+    else:
+        out.update(dict.fromkeys(names[: 2 + N_HARMONICS], math.nan))
+    mount = final_window(sig["mount"], win, n_req)
+    out["mount_force_rms"] = _pooled_ac_rms(mount)
+    out["mount_force_orders"] = _line_rms(mount, ph)[1]
+    probes = final_window(sig["probes"], win, n_req)
+    out["shaft_y1_rms"] = rms(probes[:, 0], True)
+    out["shaft_probes_rms"] = _pooled_ac_rms(probes)
+    dte = final_window(sig["dte"], win, n_req)
+    out["dte_orders"] = _line_rms(dte, ph)[1]
+    out["dte_off_orders"] = math.sqrt(max(rms(dte, True) ** 2 - out["dte_orders"] ** 2, 0.0))
+    u4 = final_window(sig["u4"], win, n_req)
+    acting = [("x1", "y1", "x2", "y2").index(a) for a in env.unwrapped.actuators]
+    gap = final_window(sig["gap"], win, n_req)[:, acting]  # each actuator spans its shaft's gap to the seat
+    d = actuator_demand(u4[:, acting], env.unwrapped.sample_time, RIG_LIMITS, relative_displacement=gap)
+    out.update(
+        demand_force_rms_N=d["rms_force"],
+        demand_force_peak_N=d["peak_force"],
+        demand_slew_peak_N_per_s=d["peak_slew_rate"],
+        demand_stroke_peak_um=d["peak_stroke"] * 1e6,
+        demand_power_W=d["amplifier_power"],
+        demand_force_ratio=d["peak_force"] / d["force_limit"],
+        demand_slew_ratio=d["peak_slew_rate"] / d["slew_rate_limit"],
+        demand_stroke_ratio=d["load_line_use"],
+        demand_power_ratio=d["amplifier_power"] / d["amplifier_power_limit"],
+    )
+    return out
+
+
+def _pooled_ac_rms(x: np.ndarray) -> float:
+    """RMS over all channels of ``x`` (samples, channels), each with its own mean removed."""
+    x = np.asarray(x, dtype=np.float64)
+    return float(np.sqrt(np.mean((x - x.mean(axis=0)) ** 2)))
+
+
+def _window_stats(sig: dict[str, np.ndarray], spec, complete: bool, phases) -> dict[str, float]:
     """The final-window RMS values and the spectrum of ``e`` (NaN unless the episode is complete)."""
     win, n_req = spec.final_window_samples, spec.n_samples
     if not complete:
@@ -188,7 +321,12 @@ def _window_stats(sig: dict[str, np.ndarray], spec, complete: bool) -> dict[str,
         out.update(peak_amplitude=math.nan, peak_order=math.nan, off_harmonic_rms=math.nan)
         return out
     out = {name: rms(final_window(sig[s], win, n_req), ac) for name, (s, ac) in _WINDOW_RMS.items()}
-    out.update(mesh_spectrum_stats(final_window(sig["e"], win, n_req), spec.env.samples_per_mesh, N_HARMONICS))
+    e = final_window(sig["e"], win, n_req)
+    out.update(mesh_spectrum_stats(e, spec.samples_per_mesh_period, N_HARMONICS))
+    if spec.env.sample_rate is not None:  # not locked to the mesh: the lines fitted at the recorded phases
+        ph = final_window(np.asarray(phases, dtype=np.float64), win, n_req)
+        amp = mesh_order_amplitudes(e, ph, tuple(range(1, N_HARMONICS + 1)))[:, 0]
+        out.update({f"harmonic{h}_amplitude": float(a) for h, a in enumerate(amp, 1)})
     return out
 
 
@@ -198,7 +336,8 @@ def episode_stats(rec, env, spec) -> dict[str, Any]:
     n_req, n = spec.n_samples, rec.n_done
     complete = (n == n_req) and not rec.diverged
     out: dict[str, Any] = {"n_done": n, "n_requested": n_req, "diverged": bool(rec.diverged)}
-    out.update(_window_stats(sig, spec, complete))
+    out.update(_window_stats(sig, spec, complete, rec.phases))
+    out.update(_support_stats(sig, rec, env, spec, complete))
     groups = group_rms(sig["e"], spec.n_groups, n_req, ac=True)
     out["group_rms"] = [float(v) for v in groups]
     out["group_rms_full"] = [float(v) for v in group_rms(sig["e"], spec.n_groups, n_req, ac=False)]
@@ -207,7 +346,7 @@ def episode_stats(rec, env, spec) -> dict[str, Any]:
         out["convergence_periods"] = out["convergence_s"] = math.nan
     else:
         samples = gi * spec.group_samples
-        out["convergence_periods"] = samples / spec.env.samples_per_mesh
+        out["convergence_periods"] = samples / spec.samples_per_mesh_period
         out["convergence_s"] = samples * env.unwrapped.sample_time
     finite = groups[np.isfinite(groups)]
     out["late_growth_db"] = db(groups[-1], finite.min()) if complete and finite.size else math.nan
@@ -237,7 +376,10 @@ def episode_arrays(rec, env) -> dict[str, np.ndarray]:
 
 def compare(stats: dict[str, Any], ref: dict[str, Any]) -> dict[str, float]:
     """The dB changes of a controlled episode against its uncontrolled reference (see :data:`METRICS`)."""
-    return {name: db(number(stats.get(k)), number(ref.get(k))) for name, k in _CHANGES.items()}
+    out = {name: db(number(stats.get(k)), number(ref.get(k))) for name, k in _CHANGES.items()}
+    mount = out["mount_force_rms_change_db"]
+    out["mount_force_raised"] = bool(math.isfinite(mount) and mount > MOUNT_FORCE_RAISED_DB)
+    return out
 
 
 def number(v: Any) -> float:

@@ -309,6 +309,19 @@ _COMMON: dict[str, Check] = {
     "out": _as_str,
     "quick": as_bool,
 }
+
+
+def _rigs(value: Any, where: str) -> Any:
+    from gear_bench.core.episodes import parse_rigs
+
+    try:
+        parse_rigs(value)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    return value
+
+
+_COMMON["rig"] = _rigs
 RUN_KEYS: dict[str, Check] = {**_COMMON, "controllers": _run_controllers, "claims": as_bool}
 SWEEP_KEYS: dict[str, Check] = {
     **_COMMON,

@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from gear_bench.core import options as opt
-from gear_bench.core.episodes import EpisodeSpec, parse_frequencies
+from gear_bench.core.episodes import EpisodeSpec, parse_frequencies, rig_spec
 from gear_bench.core.runner import Task, label_of
 
 __all__ = [
@@ -30,10 +30,16 @@ def episode_spec(base: EpisodeSpec, episode: dict[str, Any] | None) -> EpisodeSp
     """``base`` with a user's episode settings (``--episode`` / ``episode:``) on top, checked."""
     if not episode:
         return base
-    d = base.to_dict() | opt.episode_settings(dict(episode), "episode")
+    given = opt.episode_settings(dict(episode), "episode")
+    d = base.to_dict() | given
     d["sensors"] = tuple(d["sensors"])
     d["actuators"] = tuple(d["actuators"])
     try:
+        if base.rig == "realistic" and "sensor_noise" not in given:  # the rig's noise follows the sensors
+            from gear_env.rig import rig_sensor_noise
+
+            d["sensor_noise"] = 0.0
+            d["sensor_noise"] = rig_sensor_noise(EpisodeSpec.from_dict(d).env)
         return EpisodeSpec.from_dict(d)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"episode settings: {exc}") from None
@@ -59,11 +65,12 @@ def manifest_entry(t: Task, ref: Task, **extra: Any) -> dict[str, Any]:
     }
 
 
-def episode_grid(bench, frequencies: Any, seeds: Any, episode: dict[str, Any] | None):
-    """``(frequencies, seeds, base spec)`` of a plan: the given ones, checked, or the preset's."""
+def episode_grid(bench, frequencies: Any, seeds: Any, episode: dict[str, Any] | None, rig: str = "paper"):
+    """``(frequencies, seeds, base spec)`` of a plan: the given ones, checked, or the preset's; the base spec
+    on rig ``rig`` (:func:`gear_bench.core.episodes.rig_spec`) with the user's ``episode`` settings on top."""
     freqs = parse_frequencies(bench.frequencies if frequencies is None else frequencies)
     seed_list = opt.check_seeds(bench.seeds if seeds is None else seeds, "seeds")
-    return freqs, seed_list, episode_spec(bench.spec, episode)
+    return freqs, seed_list, episode_spec(rig_spec(bench.spec, rig), episode)
 
 
 def with_references(base: EpisodeSpec, freqs, seed_list, reference: str, plugins: tuple[str, ...]):
@@ -81,20 +88,23 @@ def plan_manifest(kind, preset_name, reference, base, freqs, seeds, plugins, ent
 
 
 def tuned_task(name: str, spec: EpisodeSpec, seed: int, kwargs: dict[str, Any], plugins, group: str) -> Task:
-    """A controller's task on its ``"standard"`` preset: at an untuned frequency, the settings tuned nearest.
+    """A controller's task on the preset of its episode's rig (``"standard"`` on the paper's, ``"realistic"``):
+    at an untuned frequency, the settings tuned nearest.
 
     The rule of ``controllers.make(name, env=env)`` (:func:`controllers.presets.tuned_frequency`); the
     tuned frequency is then part of the task's key.
     """
-    from controllers.presets import tuned_frequency
+    from controllers.presets import rig_preset, tuned_frequency
 
+    preset = rig_preset(spec.rig)
     return Task(
         name,
         spec,
         seed,
         kwargs,
         plugins,
-        label=label_of(name, kwargs, "standard"),
+        label=label_of(name, kwargs, preset),
         group=group,
-        preset_frequency=tuned_frequency(name, spec.frequency),
+        preset=preset,
+        preset_frequency=tuned_frequency(name, spec.frequency, preset),
     )

@@ -122,7 +122,12 @@ class Task:
         if self.controller == "rl":  # the model's files are part of what is scored
             from controllers.rl.policy import model_fingerprint
 
-            cfg["rl_model"] = model_fingerprint(self.kwargs.get("model_path"))
+            path = self.kwargs.get("model_path")
+            if path is None and self.spec.rig != "paper":  # the rig's own model (the paper's key stays as it was)
+                from controllers.rl.policy import default_model
+
+                path = default_model(self.spec.rig)
+            cfg["rl_model"] = model_fingerprint(path)
         # the tuned settings (controllers.presets) at this frequency, under the task's kwargs; they are
         # part of the key, so re-tuning invalidates the cached result
         at = self.spec.frequency if self.preset_frequency is None else self.preset_frequency

@@ -121,6 +121,7 @@ def plan_fronts(
     plugins: Sequence[str] = (),
     reference: str = REFERENCE_CONTROLLER,
     optimum: str | None = str(DEFAULT_OPTIMUM),
+    rig: str = "paper",
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench fronts``; raises ``ValueError`` on bad arguments.
 
@@ -130,6 +131,8 @@ def plan_fronts(
     """
     import controllers as ctl
 
+    if rig != "paper":
+        raise ValueError(f"--rig {rig}: gear-bench fronts runs on the paper rig (--rig paper)")
     bench = QUICK if quick else STANDARD
     plugins = tuple(plugins)
     load_plugins(plugins)

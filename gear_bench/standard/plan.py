@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gear_bench.claims import catalog as claims_mod
-from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD
+from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, parse_rigs
 from gear_bench.core.plan import episode_grid, manifest_entry, plan_manifest, tuned_task, with_references
 from gear_bench.core.runner import Task, check_controllers, label_of, load_plugins
 
@@ -28,12 +28,15 @@ def plan_run(
     claims: bool = True,
     plugins: Sequence[str] = (),
     reference: str = REFERENCE_CONTROLLER,
+    rig: Any = "all",
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench run``; raises ``ValueError`` on bad arguments.
 
-    A controller of the standard set runs its tuned settings (``controllers.presets``
-    ``"standard"``) at each frequency with its ``overrides`` merged on top, key by key; the
-    claims' runs are their literal settings on the class defaults.
+    ``rig``: ``"all"`` (default), ``"paper"``, ``"realistic"`` (:func:`gear_bench.core.episodes.parse_rigs`);
+    every controller runs on each. A controller of the standard set runs the tuned settings of its
+    rig (``controllers.presets`` ``"standard"`` on the paper's, ``"realistic"``) at each frequency
+    with its ``overrides`` merged on top, key by key; the claims' runs (about the paper: on its rig
+    only) are their literal settings on the class defaults.
     """
     import controllers as ctl
 
@@ -58,24 +61,28 @@ def plan_run(
     for name in overrides:
         if name not in names:
             raise ValueError(f"--set names controller {name!r}, which is not in this run: {names}")
-    freqs, seed_list, base = episode_grid(preset, frequencies, seeds, episode)
+    rigs = parse_rigs(rig)
     tasks: list[Task] = []
     entries: list[dict[str, Any]] = []
-    for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
-        if reference not in names:
-            tasks.append(ref)
-            entries.append(manifest_entry(ref, ref, group="reference"))
-        for name in names:
-            kw = overrides.get(name, {})
-            t = tuned_task(name, spec, s, kw, plugins, group="standard")
-            tasks.append(t)
-            entries.append(manifest_entry(t, ref))
-        if claims:
-            for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
-                if cf != spec.frequency or cname not in registered:
-                    continue
-                t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
+    specs: dict[str, Any] = {}
+    for r in rigs:
+        freqs, seed_list, base = episode_grid(preset, frequencies, seeds, episode, rig=r)
+        specs[r] = base.to_dict()
+        for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
+            if reference not in names:
+                tasks.append(ref)
+                entries.append(manifest_entry(ref, ref, group="reference", rig=r))
+            for name in names:
+                t = tuned_task(name, spec, s, overrides.get(name, {}), plugins, group="standard")
                 tasks.append(t)
-                entries.append(manifest_entry(t, ref, claim_run=run_name))
-    specific = {"controllers": names, "not_registered": not_registered}
-    return tasks, plan_manifest("run", preset.name, reference, base, freqs, seed_list, plugins, entries, specific)
+                entries.append(manifest_entry(t, ref, rig=r))
+            if claims and r == "paper":
+                for run_name, cname, kw, cf in claims_mod.claim_tasks_needed():
+                    if cf != spec.frequency or cname not in registered:
+                        continue
+                    t = Task(cname, spec, s, kw, plugins, label=label_of(cname, kw), group="claims", preset=None)
+                    tasks.append(t)
+                    entries.append(manifest_entry(t, ref, claim_run=run_name, rig=r))
+    specific = {"controllers": names, "not_registered": not_registered, "rigs": list(rigs), "rig_specs": specs}
+    first = episode_grid(preset, frequencies, seeds, episode, rig=rigs[0])[2]
+    return tasks, plan_manifest("run", preset.name, reference, first, freqs, seed_list, plugins, entries, specific)

@@ -19,6 +19,14 @@ from gear_bench.core.cache import atomic_write_text
 from gear_bench.core.episodes import EpisodeSpec
 from gear_bench.core.metrics import METRICS
 from gear_bench.standard.figures import make_figures
+from gear_bench.standard.rigs import (
+    RIG_SENTENCES,
+    operating_points_table,
+    rig_best_sentence,
+    rig_table,
+    rigs_in,
+    rows_of_rig,
+)
 from gear_bench.standard.tables import (
     aggregate,
     best_sentence,
@@ -104,28 +112,48 @@ def write_report(
     headline = load_headline(fronts or out)
     scan = reproduced_at(claims_scan or out)
     write_tables(out, rows, "results")
-    spec = EpisodeSpec.from_dict(manifest["spec"])
+    rigs = rigs_in(rows) or ["paper"]
     md = [f"# gear-bench report ({manifest['preset']})\n"]
     md.append(
-        f"Episodes: {spec.describe()}. Frequencies {', '.join(f'{f:g}' for f in manifest['frequencies'])}; "
-        f"seeds {', '.join(str(s) for s in manifest['seeds'])}. Uncontrolled reference: the same episode "
-        f"with controller `{manifest['reference']}`. Error signal: the first sensor "
-        f"(`{spec.env.sensors[0]}`, dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n"
+        f"Frequencies {', '.join(f'{f:g}' for f in manifest['frequencies'])}; seeds "
+        f"{', '.join(str(s) for s in manifest['seeds'])}; rigs {', '.join(rigs)}. Uncontrolled reference: the "
+        f"same episode with controller `{manifest['reference']}`. What the frequencies mean for this gear pair "
+        "(27 / 55 teeth):\n"
     )
+    md.append(operating_points_table(manifest["frequencies"]) + "\n")
     if manifest.get("preset") == "quick":
         md.append("**Quick run**: short episodes and one seed, for smoke tests; do not draw conclusions.\n")
-    md.append("## Summary (seed means)\n")
-    md.append(best_sentence(rows, manifest["reference"], headline) + "\n")
-    md += _seeds_note(len(manifest["seeds"]))
-    if headline is not None:
+    printed: list[str] = []
+    if "realistic" in rigs:
+        md += _realistic_section(rows_of_rig(rows, "realistic"), manifest, printed)
+    paper = rows_of_rig(rows, "paper")
+    spec = EpisodeSpec.from_dict(_rig_spec_dict(manifest, "paper"))
+    if "paper" in rigs:
+        md.append("## Paper rig (seed means)\n")
+        md.append(RIG_SENTENCES["paper"] + "\n")
         md.append(
-            "The first two columns: the controller's best point at transmission-error change <= 0 dB "
-            f"over its effort knob (`gear-bench fronts`, {fronts or out}); the others: its tuned point.\n"
+            f"Episodes: {spec.describe()}. Error signal: the first sensor (`{spec.env.sensors[0]}`, "
+            "dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n"
         )
-    md.append(summary_table(rows, headline=headline) + "\n")
-    md.append(damping_line(spec.env.params))
-    if any(abs(float(f) - 1.05) < 1e-9 for f in manifest["frequencies"]):
-        md.append(QUASI_PERIODIC_NOTE + "\n")
+        md.append(best_sentence(paper, manifest["reference"], headline) + "\n")
+        md += _seeds_note(len(manifest["seeds"]))
+        if headline is not None:
+            md.append(
+                "The first two columns: the controller's best point at transmission-error change <= 0 dB "
+                f"over its effort knob (`gear-bench fronts`, {fronts or out}); the others: its tuned point.\n"
+            )
+        md.append(summary_table(paper, headline=headline) + "\n")
+        md.append(
+            "The same episodes on the housing side: the mount force is the bearing and actuator force into the "
+            "rigid ground; the actuator demand is set against the realistic rig's piezo stack and amplifier (a "
+            "ratio above 1 in bold: a real actuator cannot deliver it).\n"
+        )
+        md.append(rig_table(paper) + "\n")
+        md.append(damping_line(spec.env.params))
+        if any(abs(float(f) - 1.05) < 1e-9 for f in manifest["frequencies"]):
+            md.append(QUASI_PERIODIC_NOTE + "\n")
+        best = best_sentence(paper, manifest["reference"], headline).replace("**", "").replace("`", "")
+        printed.append("Paper rig. " + best + "\n\n" + summary_table(paper, markdown=False, headline=headline))
     notes = _notes(rows, manifest)
     if notes:
         md.append("## Notes\n")
@@ -153,9 +181,9 @@ def write_report(
         where = Path(claims_scan or out) / "claims_scan.md"
         md.append(f"\nThe last column: the claim at each displacement scale of `gear-bench claims-scan` ({where}).")
     md.append("\n" + damping_line(spec.env.params))
-    if figures:
+    if figures and paper:
         md.append("## Figures\n")
-        md += make_figures(out, rows, manifest, progress)
+        md += make_figures(out, paper, manifest, progress)
     md += _timing(manifest, rows)
     md.append("## Metric definitions (gear_bench/metrics.py)\n")
     md.append("| column | variant | unit | definition |")
@@ -167,8 +195,30 @@ def write_report(
         "samples and injected force). Full rows: `results.csv`, `results.json`.\n"
     )
     atomic_write_text(out / "report.md", "\n".join(md))
-    best = best_sentence(rows, manifest["reference"], headline).replace("**", "").replace("`", "")
-    return best + "\n\n" + summary_table(rows, markdown=False, headline=headline)
+    return "\n\n".join(printed)
+
+
+def _rig_spec_dict(manifest: dict[str, Any], rig: str) -> dict[str, Any]:
+    """The episode settings of ``rig`` in a run's manifest (older manifests: the one ``spec``)."""
+    return (manifest.get("rig_specs") or {}).get(rig) or manifest["spec"]
+
+
+def _realistic_section(rows: list[dict[str, Any]], manifest: dict[str, Any], printed: list[str]) -> list[str]:
+    """The realistic rig's part of the report (its table first: what a rig that can be built shows)."""
+    spec = EpisodeSpec.from_dict(_rig_spec_dict(manifest, "realistic"))
+    best = rig_best_sentence(rows, manifest["reference"])
+    md = ["## Realistic rig (seed means)\n", RIG_SENTENCES["realistic"] + "\n"]
+    md.append(f"Episodes: {spec.describe()}.\n")
+    md.append(best + "\n")
+    md.append(
+        "Columns: dB changes against the uncontrolled episode (negative is quieter; ± the 95 % interval over "
+        "the seeds); the mount force flagged **raised** above +0.5 dB; the actuator demand against the stack "
+        "and amplifier (ratios above 1 in bold: beyond what the actuator can deliver).\n"
+    )
+    md.append(rig_table(rows) + "\n")
+    plain = best.replace("**", "").replace("`", "")
+    printed.append("Realistic rig. " + plain + "\n\n" + rig_table(rows, markdown=False))
+    return md
 
 
 def _notes(rows: list[dict[str, Any]], manifest: dict[str, Any]) -> list[str]:

@@ -79,6 +79,15 @@ SCALAR_STATS = (
     "controller_diverged",
     "n_done",
     "n_requested",
+    "demand_force_rms_N",
+    "demand_force_peak_N",
+    "demand_slew_peak_N_per_s",
+    "demand_stroke_peak_um",
+    "demand_power_W",
+    "demand_force_ratio",
+    "demand_slew_ratio",
+    "demand_stroke_ratio",
+    "demand_power_ratio",
 )
 
 
@@ -147,6 +156,7 @@ def build_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
             "frequency": t["frequency"],
             "seed": t["seed"],
             "claim_run": t.get("claim_run") or "",
+            "rig": t.get("rig") or "paper",
             "key": t["key"],
             "reference_key": t["reference_key"],
         }

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gear_bench.core.config import parse_value
-from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD
+from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, parse_rigs
 from gear_bench.core.plan import episode_grid, manifest_entry, plan_manifest, with_references
 from gear_bench.core.runner import Task, check_controllers, label_of
 
@@ -83,12 +83,17 @@ def plan_sweep(
     plugins: Sequence[str] = (),
     reference: str = REFERENCE_CONTROLLER,
     preset: str | None = None,
+    rig: str = "paper",
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench sweep``; raises ``ValueError`` on bad arguments.
 
     ``preset``: the tuned settings the fixed and swept keywords are merged onto (default
-    ``None``: the class defaults, as in the paper's Figs. 12-13).
+    ``None``: the class defaults, as in the paper's Figs. 12-13). ``rig``: the one rig the sweep
+    runs on (``paper`` or ``realistic``).
     """
+    rigs = parse_rigs(rig)
+    if len(rigs) != 1:
+        raise ValueError(f"rig {rig!r}: a sweep runs on one rig, paper or realistic")
     if preset is not None:
         from controllers.presets import PRESETS
 
@@ -102,7 +107,7 @@ def plan_sweep(
         raise ValueError(f"parameter(s) {sorted(both)} are both fixed and swept")
     points = expand_grid(grid)
     bench = QUICK if quick else STANDARD
-    freqs, seed_list, base = episode_grid(bench, frequencies, seeds, episode)
+    freqs, seed_list, base = episode_grid(bench, frequencies, seeds, episode, rig=rigs[0])
     tasks, entries = [], []
     for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
         tasks.append(ref)
