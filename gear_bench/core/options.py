@@ -219,10 +219,15 @@ def episode_settings(value: Any, where: str) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"{where}: unknown episode setting(s) {unknown}: allowed are {sorted(defaults)}")
     out = {k: _episode_value(k, v, defaults[k], f"{where}.{k}") for k, v in value.items()}
-    try:  # the ranges and the settings together, named where they came from
+    try:  # the ranges and the settings together, named where they came from: valid on the paper rig ...
         STANDARD.spec.with_(**out)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {' '.join(str(exc).split())}") from None
+        try:  # ... or on the realistic one (housing sensors); plan.episode_spec checks them on each rig run
+            from gear_bench.core.episodes import rig_spec
+
+            rig_spec(STANDARD.spec, "realistic").with_(**{"sensor_noise": 0.0, **out})
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: {' '.join(str(exc).split())}") from None
     return out
 
 

@@ -77,7 +77,9 @@ __all__ = [
     "check_controllers",
 ]
 
-FORMAT_VERSION = 2  # 2: preset-merged kwargs, task-property identification cost
+FORMAT_VERSION = (
+    3  # 2: preset-merged kwargs, task-property identification cost; 3: the housing, shaft, TE-line, demand stats
+)
 BACKENDS = ("joblib", "ray")
 TIMING_KEYS = ("wall_s", "samples_per_s", "prepare_wall_s", "make_wall_s")
 
