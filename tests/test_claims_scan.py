@@ -23,7 +23,7 @@ def test_parse_scales():
 
 def test_plan_runs_the_claim_tasks_at_each_scale():
     tasks, manifest = cs.plan_claims_scan(scales="1,10", seeds=1)
-    std, _ = plan_run(controllers=["none"], seeds=1, claims=True, frequencies=claims_mod.ALL)
+    std, _ = plan_run(controllers=["none"], seeds=1, claims=True, frequencies=claims_mod.ALL, rig="paper")
     at = {b: {e["key"] for e in manifest["tasks"] if e["scale_um"] == b} for b in (1.0, 10.0)}
     assert at[1.0] == {t.key for t in std}  # the standard scale: the very tasks (and cache) of gear-bench run
     assert not at[1.0] & at[10.0]
@@ -58,7 +58,10 @@ def test_claims_scan_command_and_report_column(tmp_path, capsys):
     assert "gear-bench claims-scan --scales 1,10" in md and "Not reproduced at any scale" in md
     # the run at 10 um in the same folder reuses the scan's cache and judges the claims alike
     ep = json.dumps({"displacement_scale": 1e-5})
-    assert main(["run", "--controllers", "none", "--claims", "--episode", f"params={ep}", *base]) in (0, 1)
+    assert main(["run", "--rig", "paper", "--controllers", "none", "--claims", "--episode", f"params={ep}", *base]) in (
+        0,
+        1,
+    )
     assert "(0 computed," in capsys.readouterr().err
     report = (out / "report.md").read_text()
     assert "reproduced at b_c =" in report
