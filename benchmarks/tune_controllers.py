@@ -14,8 +14,18 @@ seed means and a setting unstable on any seed is unstable. The result is printed
 JSON with every row. ``--controllers`` restricts the run to the named controllers (the velocity-feedback
 grid still runs when ``vsmfxlms+vfb`` is named, since its gain candidates come from it).
 
+``--rig realistic`` tunes on the realistic rig's standard episodes (``gear_bench.core.episodes.rig_spec``:
+housing, 100 kHz fixed rate, one sample of latency, piezo actuator) with that rig's headline as the
+objective: the change of the housing acceleration at mesh orders 1-3 (``housing_acc_orders_change_db``),
+under the same TE tolerance. Its grids (:func:`realistic_grids`) adapt the filters on the housing
+accelerometers, whose signals are about 30 times smaller than the shaft probes' (dimensionless
+acceleration ``b_c omega_n^2``), so they are mostly normalised steps (unit-free) and wide log grids; where no
+velocity-feedback gain lowers the housing, the one that raises it least is kept (so the preset has a gain
+at every frequency) and marked. The table is printed as ``PRESETS["realistic"]``. The paper rig
+(``--rig paper``, the default) keeps its objective, the error sensor ``y1``.
+
     python benchmarks/tune_controllers.py [--frequencies 0.52 1.05 2.49] [--seeds 0 1 2] [--jobs 2]
-        [--controllers fxlms vsmfxlms] [--json tune.json]
+        [--controllers fxlms vsmfxlms] [--rig paper|realistic] [--json tune.json]
 """
 
 from __future__ import annotations
@@ -33,9 +43,24 @@ NOTCH = {
     2.49: {"harmonics": 2, "subharmonic_denominator": 4},
 }
 VFB_GAINS = (1e4, 3e4, 1e5, 2e5, 3e5, 6e5, 1e6)
+RIGS = ("paper", "realistic")  # gear_env.rig.RIGS (not imported: usage errors come before any import of the env)
+# the score each rig is tuned on (a column of gear_bench.core.metrics.compare): its headline
+OBJECTIVE = {"paper": "rms_reduction_db", "realistic": "housing_acc_orders_change_db"}
+REALISTIC_ERROR_SENSORS = ("ahy1", "ahy2")  # gear_env.rig.REALISTIC_ERROR_SENSORS: the housing accelerometers
+# collocated velocity feedback on the shaft probes pushes the housing: small gains beside the paper's
+REALISTIC_VFB_GAINS = (1e2, 1e3, 3e3, 1e4, 3e4, 1e5)
+REALISTIC_EFFORTS = (0.0, 1e-4, 1e-3)  # notch_effort rho of the matrix-normalised notch (realistic_grids)
+# the identification of the realistic rig: the default injection (10 % of the force limit, 500 N RMS) is far
+# beyond the actuator's slew rate (1.2e7 N/s = 120 N per 10 us sample), which then distorts the identified
+# path; 10 N RMS of white noise (14 N RMS per sample) and sines of 14 N amplitude (3.9e6 N/s at 44.8 kHz,
+# order 3 at 2.49) keep the injection linear
+REALISTIC_IDENTIFICATION = {"max_length": 128, "injection_rms": 10.0, "harmonic_rms": 10.0}
 
 
-def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
+def grids(omega: float, vfb_gain: float | None, rig: str = "paper") -> dict[str, list[dict]]:
+    """The settings tried at ``omega`` on rig ``rig``; ``vfb_gain``: the best velocity-feedback gain (hybrids)."""
+    if rig == "realistic":
+        return realistic_grids(omega, vfb_gain)
     notch = NOTCH[omega]
     g: dict[str, list[dict]] = {"velocity-feedback": [{"gain": v} for v in VFB_GAINS]}
     g["fxlms"] = [{"reference": r, "step_size": m} for r in ("imc", "sensor") for m in (3e-7, 1e-6, 1e-5, 1e-4)] + [
@@ -86,6 +111,74 @@ def grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
     return g
 
 
+def realistic_grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict]]:
+    """The realistic rig's settings at ``omega``: the filters adapt on the housing accelerometers.
+
+    The notch filters act on mesh orders 1-3, the scored whine lines (order 3 is below the 50 kHz
+    Nyquist frequency of the 100 kHz controller at every standard frequency, order 4 is not at 2.49).
+    Steps are normalised (NLMS or matrix, unit-free) over decades; the matrix-normalised notch's effort
+    weight ``rho`` is in the units of ``C^T C`` (acceleration per force unit, squared: about 30^2 times
+    smaller than on the shaft probes), and trades the housing lines against force and slew rate. Every
+    setting identifies its path with :data:`REALISTIC_IDENTIFICATION`.
+    """
+    base = {"error_sensors": list(REALISTIC_ERROR_SENSORS), "identification": dict(REALISTIC_IDENTIFICATION)}
+    lines = dict(harmonics=3, subharmonic_denominator=1, **base)
+    steps = (1e-3, 1e-2, 1e-1)
+    g: dict[str, list[dict]] = {"velocity-feedback": [{"gain": v} for v in (*REALISTIC_VFB_GAINS, "auto")]}
+    g["fxlms"] = [
+        dict(base, reference=r, step_size=m, normalised=True)
+        for r in ("imc", "sensor")
+        for m in (1e-3, 3e-3, 1e-2, 3e-2, 1e-1, 3e-1)
+    ]
+    g["notch-fxlms"] = [dict(lines, step_size=m, normalised=True) for m in (1e-3, 3e-3, 1e-2, 3e-2, 1e-1)]
+    g["notch-fxlms"] += [
+        dict(lines, step_size=m, notch_normalised="matrix", notch_effort=rho)
+        for m, rho in itertools.product(steps, REALISTIC_EFFORTS)
+    ]
+    g["fxlms+notch"] = [
+        dict(lines, reference=r, step_size=m, normalised=True) for r in ("imc", "sensor") for m in (3e-3, 1e-2, 3e-2)
+    ]
+    g["vsmfxlms"] = [
+        dict(lines, reference=r, beta=b, momentum=0.5, normalised=True) for r in ("imc", "sensor") for b in steps
+    ]
+    g["vsmfxlms"] += [
+        dict(lines, reference="imc", beta=1e-3, notch_beta=nb_, momentum=0.3, normalised=True) for nb_ in (3e-3, 3e-2)
+    ]
+    g["vsmfxlms"] += [
+        dict(
+            lines,
+            reference="imc",
+            beta=1e-3,
+            notch_beta=nb_,
+            momentum=0.3,
+            normalised=True,
+            notch_normalised="matrix",
+            notch_effort=rho,
+        )
+        for nb_, rho in itertools.product(steps, REALISTIC_EFFORTS)
+    ]
+    gains = ["auto", vfb_gain] if vfb_gain and vfb_gain != "auto" else ["auto"]
+    g["vsmfxlms+vfb"] = [
+        dict(lines, reference="imc", beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
+        for b, vg in itertools.product((1e-3, 1e-2), gains)
+    ]
+    g["vsmfxlms+vfb"] += [
+        dict(
+            lines,
+            reference="imc",
+            beta=1e-3,
+            notch_beta=nb_,
+            momentum=0.3,
+            normalised=True,
+            notch_normalised="matrix",
+            notch_effort=1e-4,
+            velocity_gain=vg,
+        )
+        for nb_, vg in itertools.product((1e-2, 1e-1), gains)
+    ]
+    return g
+
+
 def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
     """One setting on every seed of ``refs`` (seed -> uncontrolled stats): seed means, unstable if any."""
     import controllers
@@ -106,12 +199,13 @@ def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
     def mean(values) -> float:
         return float(sum(values) / len(values))
 
-    return {
+    objective = OBJECTIVE[spec.rig]
+    row = {
         "controller": name,
         "kwargs": kw,
-        "error_db": mean([p[0]["rms_reduction_db"] for p in per]),
+        "error_db": mean([p[0][objective] for p in per]),
         "te_db": mean([p[0]["dte_rms_change_db"] for p in per]),
-        "error_db_per_seed": [float(p[0]["rms_reduction_db"]) for p in per],
+        "error_db_per_seed": [float(p[0][objective]) for p in per],
         "control_rms_N": mean([p[1]["control_rms"] for p in per]),
         "saturation": mean([p[1]["saturation_fraction"] for p in per]),
         "convergence_periods": mean([p[1]["convergence_periods"] for p in per]),
@@ -121,17 +215,29 @@ def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
         "plant_diverged": any(p[3] for p in per),
         "identification": per[0][4],
     }
+    if spec.rig == "realistic":  # the realistic table's other columns (seed means)
+        for col in ("housing_acc_rms_change_db", "mount_force_rms_change_db", "shaft_y1_change_db"):
+            row[col] = mean([p[0][col] for p in per])
+        for col in ("demand_force_rms_N", "demand_slew_peak_N_per_s"):
+            row[col] = mean([p[1][col] for p in per])
+    return row
 
 
 def tune_frequency(
-    omega: float, te_tol: float, seeds: tuple[int, ...] = (0,), names: tuple[str, ...] | None = None
+    omega: float,
+    te_tol: float,
+    seeds: tuple[int, ...] = (0,),
+    names: tuple[str, ...] | None = None,
+    rig: str = "paper",
 ) -> list[dict]:
-    """Every grid setting of the controllers ``names`` (all if ``None``) at ``omega``, scored on ``seeds``."""
+    """Every grid setting of the controllers ``names`` (all if ``None``) at ``omega`` on rig ``rig``, scored
+    on ``seeds``."""
     import controllers
     from gear_bench.core import metrics
-    from gear_bench.core.episodes import STANDARD, make_env
+    from gear_bench.core.episodes import STANDARD, make_env, rig_spec
 
-    spec = STANDARD.spec.with_(frequency=omega)  # the benchmark's episode: seeded start and identification
+    # the benchmark's episode (seeded start and identification) on the rig, as gear-bench run builds it
+    spec = rig_spec(STANDARD.spec, rig).with_(frequency=omega)
     env = make_env(spec)
     refs = {}
     for seed in seeds:
@@ -139,16 +245,17 @@ def tune_frequency(
         refs[seed] = metrics.episode_stats(rec0, env, spec)
     rows = []
     t0 = time.perf_counter()
-    wanted = set(grids(omega, None)) if names is None else set(names)
+    wanted = set(grids(omega, None, rig)) if names is None else set(names)
     best_vfb = None
     if wanted & {"velocity-feedback", "vsmfxlms+vfb"}:
-        vfb_rows = [score("velocity-feedback", kw, env, spec, refs) for kw in grids(omega, None)["velocity-feedback"]]
+        vfb_grid = grids(omega, None, rig)["velocity-feedback"]
+        vfb_rows = [score("velocity-feedback", kw, env, spec, refs) for kw in vfb_grid]
         for r in vfb_rows:
             progress(omega, r)
         if "velocity-feedback" in wanted:
             rows += vfb_rows
-        best_vfb = pick(vfb_rows, te_tol)
-    for name, grid in grids(omega, best_vfb["kwargs"]["gain"] if best_vfb else None).items():
+        best_vfb = pick(vfb_rows, te_tol, least_increase=rig == "realistic")
+    for name, grid in grids(omega, best_vfb["kwargs"]["gain"] if best_vfb else None, rig).items():
         if name == "velocity-feedback" or name not in wanted:
             continue
         for kw in grid:
@@ -171,16 +278,24 @@ def progress(omega: float, row: dict) -> None:
     )
 
 
-def pick(rows: list[dict], te_tol: float, fallback: bool = False) -> dict | None:
+def pick(rows: list[dict], te_tol: float, fallback: bool = False, least_increase: bool = False) -> dict | None:
     """The largest error reduction among the admissible rows (stable on every seed, TE within
     ``te_tol``). With ``fallback``, among the rows that reduce the error: else the stable one with
     the least TE increase (marked ``"te_fallback"``), else the largest reduction within ``te_tol``
-    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``)."""
-    reducing = [r for r in rows if math.isfinite(r["error_db"]) and math.isfinite(r["te_db"]) and r["error_db"] < 0]
+    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``). With
+    ``least_increase`` (the realistic rig's velocity feedback, which needs a gain at every frequency),
+    when no row reduces the error: the stable one within ``te_tol`` that raises it least (marked
+    ``"least_increase"``)."""
+    finite = [r for r in rows if math.isfinite(r["error_db"]) and math.isfinite(r["te_db"])]
+    reducing = [r for r in finite if r["error_db"] < 0]
     stable = [r for r in reducing if not r["unstable"]]
     ok = [r for r in stable if r["te_db"] <= te_tol]
     if ok:
         return min(ok, key=lambda r: r["error_db"])
+    if least_increase and not reducing:
+        within = [r for r in finite if not r["unstable"] and r["te_db"] <= te_tol]
+        if within:
+            return dict(min(within, key=lambda r: r["error_db"]), least_increase=True)
     if not fallback:
         return None
     if stable:
@@ -202,29 +317,33 @@ def main() -> None:
     ap.add_argument("--te-tolerance", type=float, default=0.5, help="dB of allowed DTE-RMS increase")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="episode seeds (scores are seed means)")
     ap.add_argument("--controllers", nargs="+", default=None, help="controllers to tune (default: every grid)")
+    ap.add_argument("--rig", default="paper", help="rig to tune on: paper (objective y1) or realistic (housing)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
+    if args.rig not in RIGS:
+        usage_error(f"--rig {args.rig!r} is unknown: choose from {', '.join(RIGS)}")
     bad = sorted(set(args.frequencies) - set(NOTCH))
     if bad:
         usage_error(f"no notch grid for --frequencies {bad}; tuned frequencies: {sorted(NOTCH)}")
-    known = list(grids(args.frequencies[0], None))
+    known = list(grids(args.frequencies[0], None, args.rig))
     unknown = [n for n in args.controllers or () if n not in known]
     if unknown:
         usage_error(f"unknown --controllers {unknown}; the grids cover {known}")
     names = tuple(args.controllers) if args.controllers else None
+    jobs = (args.te_tolerance, tuple(args.seeds), names, args.rig)
     if args.jobs > 1 and len(args.frequencies) > 1:
         from joblib import Parallel, delayed
 
-        out = Parallel(n_jobs=min(args.jobs, 2))(
-            delayed(tune_frequency)(o, args.te_tolerance, tuple(args.seeds), names) for o in args.frequencies
-        )
+        out = Parallel(n_jobs=min(args.jobs, 2))(delayed(tune_frequency)(o, *jobs) for o in args.frequencies)
     else:
-        out = [tune_frequency(o, args.te_tolerance, tuple(args.seeds), names) for o in args.frequencies]
+        out = [tune_frequency(o, *jobs) for o in args.frequencies]
     rows = [r for rr in out for r in rr]
     table: dict[str, dict[float, dict]] = {}
     for omega in args.frequencies:
         for name in dict.fromkeys(r["controller"] for r in rows):
-            best = pick([r for r in rows if r["omega"] == omega and r["controller"] == name], args.te_tolerance, True)
+            at = [r for r in rows if r["omega"] == omega and r["controller"] == name]
+            least = args.rig == "realistic" and name == "velocity-feedback"
+            best = pick(at, args.te_tolerance, True, least_increase=least)
             if best is None:
                 print(f"{omega:5.2f} {name:18s} no setting reduces the error")
                 continue
@@ -232,14 +351,23 @@ def main() -> None:
             note = "  (no setting keeps the TE: least TE increase)" if best.get("te_fallback") else ""
             if best.get("unstable_fallback"):
                 note = f"  (none stable on every seed: unstable on {best['unstable_seeds']})"
+            if best.get("least_increase"):
+                note = "  (no setting reduces the error: least increase)"
+            extra = ""
+            if "mount_force_rms_change_db" in best:  # the realistic rig: its table's other columns
+                extra = (
+                    f"  housing {best['housing_acc_rms_change_db']:6.1f} dB"
+                    f"  mount {best['mount_force_rms_change_db']:6.1f} dB"
+                    f"  slew {best['demand_slew_peak_N_per_s']:.2g} N/s"
+                )
             print(
                 f"{omega:5.2f} {name:18s} err {best['error_db']:6.1f} dB  TE {best['te_db']:6.1f} dB  "
                 f"F {best['control_rms_N']:6.0f} N  sat {best['saturation']:.2f}  "
                 f"conv {best['convergence_periods']:5.0f}  seeds {[round(e, 1) for e in best['error_db_per_seed']]}"
-                f"{note}  {best['kwargs']}"
+                f"{extra}{note}  {best['kwargs']}"
             )
     print(
-        "PRESETS['standard'] =",
+        f"PRESETS[{'standard' if args.rig == 'paper' else 'realistic'!r}] =",
         json.dumps({n: {str(f): kw for f, kw in t.items()} for n, t in table.items()}, indent=1),
     )
     if args.json:

@@ -66,8 +66,8 @@ def _residue_classes(orders: np.ndarray) -> list[list[int]]:
     return list(groups.values())
 
 
-def _common_period(orders: np.ndarray, samples_per_mesh: int) -> int:
-    """Samples of the common period of all orders: orders ``m / M`` -> ``M N``."""
+def _common_period(orders: np.ndarray, samples_per_mesh: float) -> float:
+    """Samples of the common period of all orders: orders ``m / M`` -> ``M N`` (not whole at a fixed rate)."""
     return (order_denominator(orders) or 1) * samples_per_mesh
 
 
@@ -83,9 +83,9 @@ def _rounds(orders: np.ndarray, design: str) -> list[list[tuple[int, list[int]]]
 
 def harmonic_matrix(
     run: Callable,
-    system,
+    samples_per_mesh: float,
     n_actuators: int,
-    start_step: int,
+    start_phase: float,
     orders: np.ndarray,
     rms: float,
     force_unit: float,
@@ -97,7 +97,12 @@ def harmonic_matrix(
     """Sine-injection estimate of ``C[m, k, j, o, c, ab]`` (step 5); returns ``(C, cost)``.
 
     ``run(inject_N (n, J) | None, n) -> (n, K)`` gives the error signals of one run from the
-    same reset; ``start_step`` is the plant step at reset (the mesh phase of sample 0).
+    same reset; ``start_phase`` is the mesh phase of sample 0 (mesh periods) and ``samples_per_mesh``
+    the samples of one mesh period: the phase of sample ``i`` is ``start_phase + i / samples_per_mesh``.
+    Tachometer-synchronous sampling has a whole number of them, so the analysis window holds whole
+    common periods and the projection is exact; at a fixed sample rate (a fraction) the window is
+    the whole number of samples just above them, where the least-squares fit of each output order
+    leaves a leakage of the other orders of order ``1 / (window in mesh periods)``.
     ``single``: one run per (actuator, order, sin/cos) measures every output order.
     ``multisine``: the plant is linear periodically time-varying with the mesh period, so a
     force at order ``o`` answers only at orders ``o + integer``. Orders with different
@@ -107,10 +112,10 @@ def harmonic_matrix(
     Entries between classes are not measured (zero). Every sine of a run has the same
     amplitude; the run's RMS is ``rms`` N.
     """
-    N = system.samples_per_mesh
+    N = samples_per_mesh
     J, O = n_actuators, orders.shape[0]
     period = _common_period(orders, N)
-    n_an = int(math.ceil(n_an / period) * period)
+    n_an = int(math.ceil(math.ceil(n_an / period) * period - 1e-9))
     n_run = settle + n_an
     if e0_long is not None and e0_long.shape[0] >= n_run:
         e0, used = e0_long[:n_run], 0
@@ -118,7 +123,7 @@ def harmonic_matrix(
         e0, used = run(None, n_run), n_run
     K = e0.shape[1]
     i_in = np.arange(n_run)  # force of sample i acts during i -> i + 1, applied at controller phase Phi_i
-    Phi_in = 2.0 * math.pi * system.phase_of_step(int(start_step)) + 2.0 * math.pi * i_in / N
+    Phi_in = 2.0 * math.pi * start_phase + 2.0 * math.pi * i_in / N
     Phi_out = Phi_in + 2.0 * math.pi / N  # observation i (after step i) is controller sample i + 1
     sl = slice(settle, n_run)
     rounds = _rounds(orders, design)
@@ -137,7 +142,7 @@ def harmonic_matrix(
                 runs += 1
                 for o, outs in rnd:
                     for m in outs:
-                        # least squares on [sin, cos] (exact projection: the window holds whole periods)
+                        # least squares on [sin, cos] (exact projection when the window holds whole periods)
                         coef, *_ = np.linalg.lstsq(basis[m], d[sl], rcond=None)  # (2, K)
                         C[m, :, j, o, c, :] = coef.T / (amp / force_unit)
     used += runs * n_run

@@ -322,6 +322,15 @@ def _summarise_cost(
     return cost
 
 
+def _samples_per_mesh_of(cfg: EnvConfig) -> float:
+    """Control samples per mesh period: the synchronous ``samples_per_mesh``, or at a fixed ``sample_rate``
+    the rate over the mesh frequency (a fraction: the phase advances by its inverse every sample,
+    :mod:`gear_env.fixed_rate`)."""
+    if cfg.sample_rate is None:
+        return cfg.samples_per_mesh
+    return cfg.sample_rate / cfg.params.mesh_frequency(cfg.excitation_frequency)
+
+
 def _error_indices(sensors: Sequence[str], error_sensors: Sequence[str] | None) -> list[int]:
     """Observation indices of ``error_sensors`` (default: every sensor but ``"te"``), checked."""
     if error_sensors is None:
@@ -380,6 +389,8 @@ def identify_secondary_path(
         fir_settings.update(err=list(error_sensors))
     harmonic_settings = dict(ho=None if ho is None else ho.tolist(), hs=harmonic_samples, hset=harmonic_settle)
     harmonic_settings.update(hd=harmonic_design, hrms=harmonic_rms)
+    if cfg.sample_rate is not None:  # the phase rate of the sines (a fixed rate's keys only: synchronous ones stay)
+        harmonic_settings.update(spm=_samples_per_mesh_of(cfg))
     fir_key, key = _cache_keys(cfg, fir_settings, harmonic_settings)
     disk = _disk_file(key, resolve_cache_dir(cache_dir)) if use_cache else None
     if use_cache and (sp := _cached(key, disk)) is not None:
@@ -411,9 +422,19 @@ def identify_secondary_path(
     hm = hcost = None
     if ho is not None:
         settle = harmonic_settle if harmonic_settle is not None else int(np.clip(decay, 200, 1600))
-        start_step = starting_state(copy.system, copy.burn_in_periods)[1]
+        start_phase = copy.system.phase_of_step(int(starting_state(copy.system, copy.burn_in_periods)[1]))
         hm, hcost = harmonic_matrix(
-            run, copy.system, J, start_step, ho, harmonic_rms, force_unit, settle, harmonic_samples, harmonic_design, e0
+            run,
+            _samples_per_mesh_of(cfg),
+            J,
+            start_phase,
+            ho,
+            harmonic_rms,
+            force_unit,
+            settle,
+            harmonic_samples,
+            harmonic_design,
+            e0,
         )
     cost = _summarise_cost(fir_cost, fir_reused, hcost, copy.sample_time, t0)
     meta = dict(excitation_frequency=copy.excitation_frequency, sensors=[copy.sensors[i] for i in err])
