@@ -431,3 +431,29 @@ def test_compiled_rollout_equals_python_predict_loop_with_a_schedule(path, name,
     for f in ("states", "phases", "observations", "forces"):
         np.testing.assert_allclose(getattr(fast, f), getattr(slow, f), rtol=0, atol=1e-12, err_msg=f)
     assert e.schedule_values() == values and values["excitation_frequency"] == pytest.approx(0.535)
+
+
+def test_harmonic_matrix_at_a_fixed_sample_rate_follows_the_mesh_phase():
+    # at a fixed sample rate a mesh period is a fraction of samples (32.03 at 100 kHz and 0.52): the
+    # injected sines and the analysis must advance by the samples' phase, not by samples_per_mesh; the
+    # measured order-1 gain then agrees with the FIR's gain at the mesh frequency
+    env = GearVibrationEnv(excitation_frequency=0.52, burn_in_periods=200, sample_rate=100e3)
+    sp = identify_secondary_path(
+        env,
+        n_samples=4096,
+        max_taps=512,
+        max_length=128,
+        harmonic_orders=[1.0],
+        harmonic_samples=400,
+        harmonic_settle=800,
+        use_cache=False,
+    )
+    n_mesh = 100e3 / env.mesh_frequency
+    h = sp.impulse_response[:, 0, :]
+    g_fir = h @ np.exp(-1j * 2 * np.pi / n_mesh * np.arange(1, h.shape[1] + 1))  # (K,)
+    sin_in = sp.harmonic_matrix[0, :, 0, 0, 0]  # sin input -> (sin, cos) = (Re G, Im G)
+    g_meas = sin_in[:, 0] + 1j * sin_in[:, 1]
+    phase = np.angle(g_meas[0] / g_fir[0])
+    assert abs(phase) < 0.1
+    assert 0.8 < abs(g_meas[0]) / abs(g_fir[0]) < 1.25
+    env.close()
