@@ -46,6 +46,9 @@ VFB_GAINS = (1e4, 3e4, 1e5, 2e5, 3e5, 6e5, 1e6)
 RIGS = ("paper", "realistic")  # gear_env.rig.RIGS (not imported: usage errors come before any import of the env)
 # the score each rig is tuned on (a column of gear_bench.core.metrics.compare): its headline
 OBJECTIVE = {"paper": "rms_reduction_db", "realistic": "housing_acc_orders_change_db"}
+# a realistic-rig setting that raises the mount force by more than this is not admissible (the issue's target:
+# no controller raises the mount force; gear_bench.core.metrics.MOUNT_FORCE_RAISED_DB flags such a row)
+MOUNT_TOLERANCE_DB = 0.5
 REALISTIC_ERROR_SENSORS = ("ahy1", "ahy2")  # gear_env.rig.REALISTIC_ERROR_SENSORS: the housing accelerometers
 # collocated velocity feedback on the shaft probes pushes the housing: small gains beside the paper's
 REALISTIC_VFB_GAINS = (1e2, 1e3, 3e3, 1e4, 3e4, 1e5)
@@ -142,22 +145,23 @@ def realistic_grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict
         dict(lines, reference=r, beta=b, momentum=0.5, normalised=True) for r in ("imc", "sensor") for b in steps
     ]
     g["vsmfxlms"] += [
-        dict(lines, reference="imc", beta=1e-3, notch_beta=nb_, momentum=0.3, normalised=True) for nb_ in (3e-3, 3e-2)
+        dict(lines, reference=r, beta=1e-3, notch_beta=nb_, momentum=0.3, normalised=True)
+        for r, nb_ in itertools.product(("imc", "sensor"), (3e-3, 3e-2))
     ]
     g["vsmfxlms"] += [
         dict(
             lines,
-            reference="imc",
-            beta=1e-3,
+            reference=r,
+            beta=b,
             notch_beta=nb_,
             momentum=0.3,
             normalised=True,
             notch_normalised="matrix",
             notch_effort=rho,
         )
-        for nb_, rho in itertools.product(steps, REALISTIC_EFFORTS)
+        for r, b, nb_, rho in itertools.product(("imc", "sensor"), (1e-3, 1e-1), steps, REALISTIC_EFFORTS)
     ]
-    gains = ["auto", vfb_gain] if vfb_gain and vfb_gain != "auto" else ["auto"]
+    gains = list(dict.fromkeys(["auto", 3e3] + ([vfb_gain] if vfb_gain else [])))
     g["vsmfxlms+vfb"] = [
         dict(lines, reference="imc", beta=b, momentum=0.5, normalised=True, velocity_gain=vg)
         for b, vg in itertools.product((1e-3, 1e-2), gains)
@@ -171,10 +175,10 @@ def realistic_grids(omega: float, vfb_gain: float | None) -> dict[str, list[dict
             momentum=0.3,
             normalised=True,
             notch_normalised="matrix",
-            notch_effort=1e-4,
+            notch_effort=rho,
             velocity_gain=vg,
         )
-        for nb_, vg in itertools.product((1e-2, 1e-1), gains)
+        for nb_, rho, vg in itertools.product((1e-3, 1e-2), (1e-4, 1e-3), gains)
     ]
     return g
 
@@ -278,22 +282,28 @@ def progress(omega: float, row: dict) -> None:
     )
 
 
+def _keeps_mount(row: dict) -> bool:
+    """The row does not raise the mount force beyond :data:`MOUNT_TOLERANCE_DB` (rows without it: the paper rig)."""
+    return row.get("mount_force_rms_change_db", -math.inf) <= MOUNT_TOLERANCE_DB
+
+
 def pick(rows: list[dict], te_tol: float, fallback: bool = False, least_increase: bool = False) -> dict | None:
     """The largest error reduction among the admissible rows (stable on every seed, TE within
     ``te_tol``). With ``fallback``, among the rows that reduce the error: else the stable one with
     the least TE increase (marked ``"te_fallback"``), else the largest reduction within ``te_tol``
-    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``). With
+    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``). On the realistic
+    rig an admissible row also keeps the mount force (:func:`_keeps_mount`). With
     ``least_increase`` (the realistic rig's velocity feedback, which needs a gain at every frequency),
     when no row reduces the error: the stable one within ``te_tol`` that raises it least (marked
     ``"least_increase"``)."""
     finite = [r for r in rows if math.isfinite(r["error_db"]) and math.isfinite(r["te_db"])]
     reducing = [r for r in finite if r["error_db"] < 0]
     stable = [r for r in reducing if not r["unstable"]]
-    ok = [r for r in stable if r["te_db"] <= te_tol]
+    ok = [r for r in stable if r["te_db"] <= te_tol and _keeps_mount(r)]
     if ok:
         return min(ok, key=lambda r: r["error_db"])
     if least_increase and not reducing:
-        within = [r for r in finite if not r["unstable"] and r["te_db"] <= te_tol]
+        within = [r for r in finite if not r["unstable"] and r["te_db"] <= te_tol and _keeps_mount(r)]
         if within:
             return dict(min(within, key=lambda r: r["error_db"]), least_increase=True)
     if not fallback:
