@@ -289,13 +289,13 @@ def _keeps_mount(row: dict) -> bool:
 
 def pick(rows: list[dict], te_tol: float, fallback: bool = False, least_increase: bool = False) -> dict | None:
     """The largest error reduction among the admissible rows (stable on every seed, TE within
-    ``te_tol``). With ``fallback``, among the rows that reduce the error: else the stable one with
-    the least TE increase (marked ``"te_fallback"``), else the largest reduction within ``te_tol``
-    of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``). On the realistic
-    rig an admissible row also keeps the mount force (:func:`_keeps_mount`). With
-    ``least_increase`` (the realistic rig's velocity feedback, which needs a gain at every frequency),
-    when no row reduces the error: the stable one within ``te_tol`` that raises it least (marked
-    ``"least_increase"``)."""
+    ``te_tol``; on the realistic rig also keeping the mount force, :func:`_keeps_mount`). With
+    ``fallback``, among the rows that reduce the error: else the stable one with the least TE increase
+    (marked ``"te_fallback"``; one that keeps the mount force if any does), else the largest reduction
+    within ``te_tol`` of those unstable on some seed (chaos: late growth; marked ``"unstable_fallback"``).
+    With ``least_increase`` (the realistic rig's velocity feedback, which needs a gain at every
+    frequency), when no row reduces the error: the stable one within ``te_tol`` that raises it least
+    (marked ``"least_increase"``)."""
     finite = [r for r in rows if math.isfinite(r["error_db"]) and math.isfinite(r["te_db"])]
     reducing = [r for r in finite if r["error_db"] < 0]
     stable = [r for r in reducing if not r["unstable"]]
@@ -309,7 +309,8 @@ def pick(rows: list[dict], te_tol: float, fallback: bool = False, least_increase
     if not fallback:
         return None
     if stable:
-        return dict(min(stable, key=lambda r: r["te_db"]), te_fallback=True)
+        keeping = [r for r in stable if _keeps_mount(r)] or stable  # the mount force kept where it can be
+        return dict(min(keeping, key=lambda r: r["te_db"]), te_fallback=True)
     within = [r for r in reducing if r["te_db"] <= te_tol]
     return dict(min(within, key=lambda r: r["error_db"]), unstable_fallback=True) if within else None
 
@@ -358,7 +359,8 @@ def main() -> None:
                 print(f"{omega:5.2f} {name:18s} no setting reduces the error")
                 continue
             table.setdefault(name, {})[omega] = best["kwargs"]
-            note = "  (no setting keeps the TE: least TE increase)" if best.get("te_fallback") else ""
+            kept = "the TE" if args.rig == "paper" else "the TE and the mount force"
+            note = f"  (no setting keeps {kept}: least TE increase)" if best.get("te_fallback") else ""
             if best.get("unstable_fallback"):
                 note = f"  (none stable on every seed: unstable on {best['unstable_seeds']})"
             if best.get("least_increase"):
