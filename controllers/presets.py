@@ -168,15 +168,122 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
 }
 
 # "realistic": the settings of the realistic rig (gear_env.rig.realistic_rig: housing, accelerometers, 100 kHz,
-# piezo actuator); the filters adapt on the housing accelerometers. Until benchmarks/tune_controllers.py
-# --rig realistic has chosen them, the standard settings with the accelerometers as error sensors.
-_HOUSING_ERROR_SENSORS = ["ahy1", "ahy2"]  # gear_env.rig.REALISTIC_ERROR_SENSORS (not imported: no env import here)
+# piezo actuator), the choices of `benchmarks/tune_controllers.py --rig realistic --seeds 0 1 2`: the largest
+# drop of the housing acceleration at mesh orders 1-3 with the DTE RMS within +0.5 dB and the mount force not
+# raised by more than 0.5 dB. The filters adapt on the housing accelerometers (``_HOUSING``) and identify their
+# path with a 10 N RMS injection, which the 1.2e7 N/s slew limit passes undistorted (the default 500 N does not).
+# The comments give the seed means: housing orders 1-3 / housing total / mount force / DTE RMS change (dB).
+_HOUSING = {  # gear_env.rig.REALISTIC_ERROR_SENSORS (not imported: no env import here)
+    "error_sensors": ["ahy1", "ahy2"],
+    "identification": {"max_length": 128, "injection_rms": 10.0, "harmonic_rms": 10.0},
+}
+_LINES = {"harmonics": 3, "subharmonic_denominator": 1, **_HOUSING}  # the notch on mesh orders 1-3
 PRESETS["realistic"] = {
-    name: {
-        f: ({**kw, "error_sensors": list(_HOUSING_ERROR_SENSORS)} if name != "velocity-feedback" else dict(kw))
-        for f, kw in table.items()
-    }
-    for name, table in PRESETS["standard"].items()
+    "velocity-feedback": {
+        # on the housing velocity feedback barely helps: at 0.52 gains up to 3000 N s/m change nothing, 1e4 gives
+        # -0.9 dB at DTE +0.6 dB (no gain keeps the DTE and lowers the lines: the least DTE increase), 3e4 and the
+        # gain rule raise the housing by 3-4 dB; at 1.05 the gain rule damps the torus (DTE -11.4 dB, housing
+        # total -3.7 dB, mount -7.8 dB) but takes 1.0 dB off the lines only
+        0.52: {"gain": 10000.0},  # -0.9 / -0.9 / -1.4 / +0.6
+        1.05: {"gain": 30000.0},  # -1.1 / -1.2 / -3.0 / -6.4
+        2.49: {"gain": 3000.0},  # -1.4 / -0.8 / -1.6 / +0.6
+    },
+    "fxlms": {
+        0.52: {
+            **_HOUSING,
+            "reference": "sensor",
+            "step_size": 0.01,
+            "normalised": True,
+        },  # -13.6 / -12.5 / -11.3 / -0.9
+        1.05: {**_HOUSING, "reference": "imc", "step_size": 0.001, "normalised": True},  # -0.6 / -0.1 / +0.1 / +0.1
+        # every setting that lowers the lines raises the mount force here: the least DTE increase
+        2.49: {**_HOUSING, "reference": "imc", "step_size": 0.1, "normalised": True},  # -0.1 / -0.9 / +1.4 / +0.5
+    },
+    "notch-fxlms": {
+        0.52: {
+            **_LINES,
+            "step_size": 0.001,
+            "notch_normalised": "matrix",
+            "notch_effort": 0.0001,
+        },  # -16.7 / -16.4 / -17.3 / +0.3
+        1.05: {
+            **_LINES,
+            "step_size": 0.01,
+            "notch_normalised": "matrix",
+            "notch_effort": 0.001,
+        },  # -4.3 / -0.7 / -0.2 / -0.3
+        2.49: {**_LINES, "step_size": 0.03, "normalised": True},  # -15.3 / -0.3 / -0.4 / -0.0
+    },
+    "fxlms+notch": {
+        0.52: {**_LINES, "reference": "imc", "step_size": 0.003, "normalised": True},  # -15.8 / -15.3 / -15.9 / +0.1
+        1.05: {
+            **_LINES,
+            "reference": "imc",
+            "step_size": 0.03,
+            "normalised": True,
+        },  # -3.7 / -0.7 / -0.1 / -0.2, 4.5 kN RMS
+        2.49: {
+            **_LINES,
+            "reference": "sensor",
+            "step_size": 0.01,
+            "normalised": True,
+        },  # -5.4 / -6.2 / -0.1 / +0.8 (least DTE)
+    },
+    "vsmfxlms": {
+        0.52: {  # -16.2 / -16.1 / -17.0 / +0.4
+            **_LINES,
+            "reference": "sensor",
+            "beta": 0.1,
+            "notch_beta": 0.1,
+            "momentum": 0.3,
+            "normalised": True,
+            "notch_normalised": "matrix",
+            "notch_effort": 0.0001,
+        },
+        # -3.1 / -0.7 / -0.2 / -0.3, 4.6 kN RMS
+        1.05: {**_LINES, "reference": "imc", "beta": 0.001, "notch_beta": 0.03, "momentum": 0.3, "normalised": True},
+        2.49: {  # -6.6 / -2.2 / -3.0 / +0.5
+            **_LINES,
+            "reference": "sensor",
+            "beta": 0.001,
+            "notch_beta": 0.001,
+            "momentum": 0.3,
+            "normalised": True,
+            "notch_normalised": "matrix",
+            "notch_effort": 0.0,
+        },
+    },
+    "vsmfxlms+vfb": {
+        # -13.5 / -13.4 / -15.6 / -1.0
+        0.52: {
+            **_LINES,
+            "reference": "imc",
+            "beta": 0.01,
+            "momentum": 0.5,
+            "normalised": True,
+            "velocity_gain": 3000.0,
+        },
+        # -2.3 / -1.6 / -1.7 / -6.7
+        1.05: {
+            **_LINES,
+            "reference": "imc",
+            "beta": 0.01,
+            "momentum": 0.5,
+            "normalised": True,
+            "velocity_gain": "auto",
+        },
+        2.49: {  # -3.3 / -2.3 / -4.2 / +0.9 (no setting keeps the DTE: the least DTE increase)
+            **_LINES,
+            "reference": "imc",
+            "beta": 0.001,
+            "notch_beta": 0.001,
+            "momentum": 0.3,
+            "normalised": True,
+            "notch_normalised": "matrix",
+            "notch_effort": 0.001,
+            "velocity_gain": 3000.0,
+        },
+    },
 }
 
 
