@@ -189,45 +189,25 @@ PRESETS["realistic"] = {
         2.49: {"gain": 3000.0},  # -1.4 / -0.8 / -1.6 / +0.6
     },
     "fxlms": {
-        0.52: {
-            **_HOUSING,
-            "reference": "sensor",
-            "step_size": 0.01,
-            "normalised": True,
-        },  # -13.6 / -12.5 / -11.3 / -0.9
+        # -13.6 / -12.5 / -11.3 / -0.9
+        0.52: {**_HOUSING, "reference": "sensor", "step_size": 0.01, "normalised": True},
         1.05: {**_HOUSING, "reference": "imc", "step_size": 0.001, "normalised": True},  # -0.6 / -0.1 / +0.1 / +0.1
         # every setting that lowers the lines raises the mount force here: the least DTE increase
         2.49: {**_HOUSING, "reference": "imc", "step_size": 0.1, "normalised": True},  # -0.1 / -0.9 / +1.4 / +0.5
     },
     "notch-fxlms": {
-        0.52: {
-            **_LINES,
-            "step_size": 0.001,
-            "notch_normalised": "matrix",
-            "notch_effort": 0.0001,
-        },  # -16.7 / -16.4 / -17.3 / +0.3
-        1.05: {
-            **_LINES,
-            "step_size": 0.01,
-            "notch_normalised": "matrix",
-            "notch_effort": 0.001,
-        },  # -4.3 / -0.7 / -0.2 / -0.3
+        # -16.7 / -16.4 / -17.3 / +0.3
+        0.52: {**_LINES, "step_size": 0.001, "notch_normalised": "matrix", "notch_effort": 0.0001},
+        # -4.3 / -0.7 / -0.2 / -0.3
+        1.05: {**_LINES, "step_size": 0.01, "notch_normalised": "matrix", "notch_effort": 0.001},
         2.49: {**_LINES, "step_size": 0.03, "normalised": True},  # -15.3 / -0.3 / -0.4 / -0.0
     },
     "fxlms+notch": {
         0.52: {**_LINES, "reference": "imc", "step_size": 0.003, "normalised": True},  # -15.8 / -15.3 / -15.9 / +0.1
-        1.05: {
-            **_LINES,
-            "reference": "imc",
-            "step_size": 0.03,
-            "normalised": True,
-        },  # -3.7 / -0.7 / -0.1 / -0.2, 4.5 kN RMS
-        2.49: {
-            **_LINES,
-            "reference": "sensor",
-            "step_size": 0.01,
-            "normalised": True,
-        },  # -5.4 / -6.2 / -0.1 / +0.8 (least DTE)
+        # -3.7 / -0.7 / -0.1 / -0.2, 4.5 kN RMS
+        1.05: {**_LINES, "reference": "imc", "step_size": 0.03, "normalised": True},
+        # -5.4 / -6.2 / -0.1 / +0.8 (least DTE)
+        2.49: {**_LINES, "reference": "sensor", "step_size": 0.01, "normalised": True},
     },
     "vsmfxlms": {
         0.52: {  # -16.2 / -16.1 / -17.0 / +0.4
