@@ -422,19 +422,10 @@ def identify_secondary_path(
     hm = hcost = None
     if ho is not None:
         settle = harmonic_settle if harmonic_settle is not None else int(np.clip(decay, 200, 1600))
-        start_phase = copy.system.phase_of_step(int(starting_state(copy.system, copy.burn_in_periods)[1]))
+        phase0 = copy.system.phase_of_step(int(starting_state(copy.system, copy.burn_in_periods)[1]))
+        spm = _samples_per_mesh_of(cfg)  # the phase of sample i is phase0 + i / spm
         hm, hcost = harmonic_matrix(
-            run,
-            _samples_per_mesh_of(cfg),
-            J,
-            start_phase,
-            ho,
-            harmonic_rms,
-            force_unit,
-            settle,
-            harmonic_samples,
-            harmonic_design,
-            e0,
+            run, spm, J, phase0, ho, harmonic_rms, force_unit, settle, harmonic_samples, harmonic_design, e0
         )
     cost = _summarise_cost(fir_cost, fir_reused, hcost, copy.sample_time, t0)
     meta = dict(excitation_frequency=copy.excitation_frequency, sensors=[copy.sensors[i] for i in err])
