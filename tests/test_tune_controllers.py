@@ -195,3 +195,23 @@ def test_the_objective_is_the_rigs_headline_on_one_setting_of_a_short_episode():
         assert row["error_db"] == pytest.approx(cmp[column]) and math.isfinite(row["error_db"])
         assert ("mount_force_rms_change_db" in row) == (rig == "realistic")
         env.close()
+
+
+def test_every_realistic_preset_builds_on_the_realistic_rig():
+    import controllers
+    from controllers.presets import PRESETS
+    from gear_bench.core.episodes import STANDARD, make_env, rig_spec
+
+    module = _load()
+    for f in (0.52, 1.05, 2.49):
+        env = make_env(rig_spec(STANDARD.spec, "realistic").with_(frequency=f))
+        for name, table in PRESETS["realistic"].items():
+            kw = table[f]
+            if name != "velocity-feedback":  # the filters adapt on the housing, identified without slew distortion
+                assert kw["error_sensors"] == list(module.REALISTIC_ERROR_SENSORS), (name, f)
+                assert kw["identification"] == module.REALISTIC_IDENTIFICATION, (name, f)
+            c = controllers.make(name, env=env)  # the rig's default preset
+            assert c.n_actions == 2, (name, f)
+            if name != "velocity-feedback":
+                assert tuple(c.error_sensors) == module.REALISTIC_ERROR_SENSORS, (name, f)
+        env.close()
