@@ -129,31 +129,7 @@ def write_report(
     paper = rows_of_rig(rows, "paper")
     spec = EpisodeSpec.from_dict(_rig_spec_dict(manifest, "paper"))
     if "paper" in rigs:
-        md.append("## Paper rig (seed means)\n")
-        md.append(RIG_SENTENCES["paper"] + "\n")
-        md.append(
-            f"Episodes: {spec.describe()}. Error signal: the first sensor (`{spec.env.sensors[0]}`, "
-            "dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n"
-        )
-        md.append(best_sentence(paper, manifest["reference"], headline) + "\n")
-        md += _seeds_note(len(manifest["seeds"]))
-        if headline is not None:
-            md.append(
-                "The first two columns: the controller's best point at transmission-error change <= 0 dB "
-                f"over its effort knob (`gear-bench fronts`, {fronts or out}); the others: its tuned point.\n"
-            )
-        md.append(summary_table(paper, headline=headline) + "\n")
-        md.append(
-            "The same episodes on the housing side: the mount force is the bearing and actuator force into the "
-            "rigid ground; the actuator demand is set against the realistic rig's piezo stack and amplifier (a "
-            "ratio above 1 in bold: a real actuator cannot deliver it).\n"
-        )
-        md.append(rig_table(paper) + "\n")
-        md.append(damping_line(spec.env.params))
-        if any(abs(float(f) - 1.05) < 1e-9 for f in manifest["frequencies"]):
-            md.append(QUASI_PERIODIC_NOTE + "\n")
-        best = best_sentence(paper, manifest["reference"], headline).replace("**", "").replace("`", "")
-        printed.append("Paper rig. " + best + "\n\n" + summary_table(paper, markdown=False, headline=headline))
+        md += _paper_section(paper, manifest, spec, headline, str(fronts or out), printed)
     notes = _notes(rows, manifest)
     if notes:
         md.append("## Notes\n")
@@ -196,6 +172,37 @@ def write_report(
     )
     atomic_write_text(out / "report.md", "\n".join(md))
     return "\n\n".join(printed)
+
+
+def _paper_section(paper, manifest, spec, headline, fronts_dir: str, printed: list[str]) -> list[str]:
+    """The paper rig's part of the report: its summary table (the paper's score ``y1``) and its housing side."""
+    md: list[str] = []
+    md.append("## Paper rig (seed means)\n")
+    md.append(RIG_SENTENCES["paper"] + "\n")
+    md.append(
+        f"Episodes: {spec.describe()}. Error signal: the first sensor (`{spec.env.sensors[0]}`, "
+        "dimensionless, b_c = 1 um: the paper's q2); step sizes are in this scale.\n"
+    )
+    md.append(best_sentence(paper, manifest["reference"], headline) + "\n")
+    md += _seeds_note(len(manifest["seeds"]))
+    if headline is not None:
+        md.append(
+            "The first two columns: the controller's best point at transmission-error change <= 0 dB "
+            f"over its effort knob (`gear-bench fronts`, {fronts_dir}); the others: its tuned point.\n"
+        )
+    md.append(summary_table(paper, headline=headline) + "\n")
+    md.append(
+        "The same episodes on the housing side: the mount force is the bearing and actuator force into the "
+        "rigid ground; the actuator demand is set against the realistic rig's piezo stack and amplifier (a "
+        "ratio above 1 in bold: a real actuator cannot deliver it).\n"
+    )
+    md.append(rig_table(paper) + "\n")
+    md.append(damping_line(spec.env.params))
+    if any(abs(float(f) - 1.05) < 1e-9 for f in manifest["frequencies"]):
+        md.append(QUASI_PERIODIC_NOTE + "\n")
+    best = best_sentence(paper, manifest["reference"], headline).replace("**", "").replace("`", "")
+    printed.append("Paper rig. " + best + "\n\n" + summary_table(paper, markdown=False, headline=headline))
+    return md
 
 
 def _rig_spec_dict(manifest: dict[str, Any], rig: str) -> dict[str, Any]:
