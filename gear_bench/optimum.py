@@ -40,7 +40,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from gear_env.config import EnvConfig
-from gear_env.dynamics import FORCE_NAMES, N_STATE, STATUS_OK
+from gear_env.dynamics import FORCE_NAMES, STATUS_OK
 from gear_env.env import GearVibrationEnv, starting_state
 from gear_env.metrics import final_window, first_sensor_rms_change_db, rms, rms_change_db
 from gear_env.system import GearSystem, transmission_error
@@ -100,11 +100,27 @@ class PeriodicPlant:
         self.phases = (np.arange(1, self.N + 1) % self.N) / self.N  # phase after each sample
         x, step = starting_state(self.system, config.burn_in_periods)
         self.start, self.step0 = x, step - step % self.system.steps_per_mesh
-        self.scale = np.ones(N_STATE)
+        self.n_state = self.system.n_state
+        self.scale = np.ones(self.n_state)
 
     @property
     def n_unknowns(self) -> int:
         return 2 * self.H * self.J
+
+    @property
+    def te_row(self) -> int:
+        """Row of :meth:`outputs` that holds the TE (the rows before it are the error signals)."""
+        return len(self.sensor_idx)
+
+    def objective_rows(self, objective: str) -> list[int]:
+        """Rows of :meth:`outputs` whose AC mean square ``objective`` sums: ``"first"`` sensor or ``"all"``."""
+        if objective not in ("first", "all"):
+            raise ValueError(f"objective = {objective!r} is invalid: use 'first' or 'all'")
+        return [0] if objective == "first" else list(range(self.te_row))
+
+    def constraint_matrix(self) -> np.ndarray:
+        """``A`` of the linear constraints ``|A c| <= 1`` on the coefficients: the actions of the samples."""
+        return np.kron(np.eye(self.J), self.basis)
 
     def actions(self, coef: np.ndarray) -> np.ndarray:
         """``(N, J)`` actions (force / force_limit) of one period from the coefficients ``(J * 2H,)``."""
@@ -132,13 +148,13 @@ class PeriodicPlant:
     def jacobians(self, x: np.ndarray, forces: np.ndarray):
         """Central differences of a one-period rollout: ``(DP, P_u, Y_x, Y_u)``.
 
-        ``DP`` (16, 16) and ``P_u`` (16, N*J) are of the final state, ``Y_x`` (M, 16) and
+        ``DP`` (n, n) and ``P_u`` (n, N*J) are of the final state (``n`` = 16, 22 with the housing), ``Y_x`` (M, 16) and
         ``Y_u`` (M, N*J) of the flattened outputs (``M = (K + 1) N``); force columns are
         ordered actuator-major, per newton.
         """
         cols = []
-        for i in range(N_STATE):
-            d = np.zeros(N_STATE)
+        for i in range(self.n_state):
+            d = np.zeros(self.n_state)
             d[i] = 1e-6 * self.scale[i]
             rp, rm = self.period(x + d, forces), self.period(x - d, forces)
             cols.append(((rp[-1] - rm[-1]) / (2 * d[i]), (self.outputs(rp) - self.outputs(rm)).ravel() / (2 * d[i])))
@@ -170,7 +186,7 @@ class PeriodicPlant:
                 raise RuntimeError(f"shooting did not converge: residual {res:.3g} after {max_iter} iterations")
             if DP is None or res > 1e-3:  # one Jacobian near the orbit is enough (chord Newton)
                 DP = self.jacobians(x, forces)[0]
-            x = x + np.linalg.solve(np.eye(N_STATE) - DP, r)
+            x = x + np.linalg.solve(np.eye(self.n_state) - DP, r)
         return Orbit(x, rec, res, it, self.outputs(rec))
 
     def set_scale(self, orbit: Orbit) -> None:
@@ -182,7 +198,7 @@ class PeriodicPlant:
         """``d outputs / d coefficients`` (M, J*2H) at ``orbit``; also stores its Floquet multipliers."""
         DP, Pu, Yx, Yu = self.jacobians(orbit.x0, forces)
         orbit.multipliers = np.linalg.eigvals(DP)
-        dy_du = Yx @ np.linalg.solve(np.eye(N_STATE) - DP, Pu) + Yu
+        dy_du = Yx @ np.linalg.solve(np.eye(self.n_state) - DP, Pu) + Yu
         du_dc = np.kron(np.eye(self.J), self.config.force_limit * self.basis)  # actuator-major samples
         return dy_du @ du_dc
 
@@ -236,7 +252,7 @@ class _Linearised:
     """
 
     def __init__(self, plant: PeriodicPlant, ev: _Evaluation, rows: list[int], e0: float, te_max: float) -> None:
-        N, K = plant.N, len(plant.sensor_idx)
+        N, K = plant.N, plant.te_row
         C = np.eye(N) - 1.0 / N  # removes the mean (AC)
         y, G = ev.orbit.outputs, ev.G
         self.e = np.concatenate([C @ y[k] for k in rows]) / math.sqrt(N * e0)
@@ -289,7 +305,7 @@ def _subproblem(lin: _Linearised, A: np.ndarray, c: np.ndarray, radius: float, r
 
 
 def _point(plant: PeriodicPlant, ref: Orbit, bound: float, c: np.ndarray, orb: Orbit, it: int, msg: str):
-    K = len(plant.sensor_idx)
+    K = plant.te_row
     e_all = sum(_ac_ms(orb.outputs[k]) for k in range(K)) / sum(_ac_ms(ref.outputs[k]) for k in range(K))
     return OptimumPoint(
         te_bound_db=bound,
@@ -324,15 +340,14 @@ def solve_optimum(
     when the merit (objective + penalty on TE excess) decreases as predicted and the orbit
     is stable (Floquet spectral radius < 1; ``stable_only=False`` drops that test, for the
     unstable period-1 branch at 1.05 and 2.49). ``objective``: ``"first"`` (the first sensor,
-    the benchmark's metric) or ``"all"`` (all sensors pooled).
+    the benchmark's metric) or ``"all"`` (all sensors pooled); a plant may name others
+    (:meth:`PeriodicPlant.objective_rows`), and add linear constraints to the force limit
+    (:meth:`PeriodicPlant.constraint_matrix`).
     """
-    if objective not in ("first", "all"):
-        raise ValueError(f"objective = {objective!r} is invalid: use 'first' or 'all'")
-    K = len(plant.sensor_idx)
-    rows = [0] if objective == "first" else list(range(K))
+    rows = plant.objective_rows(objective)
     e0 = sum(_ac_ms(ref.outputs[k]) for k in rows)
-    te_max = _ac_ms(ref.outputs[K]) * 10.0 ** (te_bound_db / 10.0)
-    A = np.kron(np.eye(plant.J), plant.basis)
+    te_max = _ac_ms(ref.outputs[plant.te_row]) * 10.0 ** (te_bound_db / 10.0)
+    A = plant.constraint_matrix()
     c = np.zeros(plant.n_unknowns) if start is None else start.coef.copy()
     ev = _Evaluation(plant, c, (ref if start is None else start.orbit).x0)
     radius, rho, it, msg = 0.05, 100.0, 0, "iteration limit"
