@@ -13,8 +13,11 @@ quarter against the same episode without force. Cases (``objective / actuator``)
   ``ahx1 .. ahy2`` pooled: the yardstick of the realistic table;
 - ``housing_y / piezo``: the same on the error sensors ``ahy1, ahy2`` only;
 - ``y1 / piezo``: the shaft probe ``y1`` (the paper's objective), measured on the housing;
-- ``housing / ideal``, ``y1 / ideal``: the same without the slew limit and the lag (the
-  amplifier ideal; the rate and the latency stay).
+- ``housing / ideal``, ``housing_y / ideal``, ``y1 / ideal``: the same without the slew
+  limit and the lag (the amplifier ideal; the rate and the latency stay);
+- ``housing_y / ideal`` without the TE bound: what the bound costs.
+
+The TE bound is 0 dB (the TE RMS not raised) but in the last case.
 
 Writes ``optimum_realistic_<f>.csv`` to ``--csv-out`` (the package data, read by
 :func:`gear_bench.optimum_housing.realistic_optimum_row`) and the JSON (coefficients,
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -43,7 +47,15 @@ from gear_bench.optimum_housing import (
 )
 from gear_env.rig import realistic_rig
 
-CASES = (("housing", "piezo"), ("housing_y", "piezo"), ("y1", "piezo"), ("housing", "ideal"), ("y1", "ideal"))
+CASES = (  # objective, actuator, TE bound (dB; inf: none)
+    ("housing", "piezo", 0.0),
+    ("housing_y", "piezo", 0.0),
+    ("y1", "piezo", 0.0),
+    ("housing", "ideal", 0.0),
+    ("housing_y", "ideal", 0.0),
+    ("y1", "ideal", 0.0),
+    ("housing_y", "ideal", math.inf),
+)
 IDEAL = {"actuator_bandwidth": 0.0, "actuator_slew_rate": 0.0}
 DEFAULT_CSV = realistic_optimum_path().parent
 COLUMNS = (
@@ -52,11 +64,13 @@ COLUMNS = (
     "housing_order2_change_db",
     "housing_order3_change_db",
     "housing_acc_rms_change_db",
+    "housing_orders_continuous_change_db",
     "housing_y_orders_change_db",
     "housing_y_order1_change_db",
     "housing_y_order2_change_db",
     "housing_y_order3_change_db",
     "housing_y_acc_rms_change_db",
+    "housing_y_orders_continuous_change_db",
     "mount_force_rms_change_db",
     "mount_force_orders_change_db",
     "y1_change_db",
@@ -96,13 +110,13 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     return a
 
 
-def _case(objective: str, actuator: str, a: argparse.Namespace, refs: dict) -> tuple[dict, dict]:
+def _case(objective: str, actuator: str, te_bound: float, a: argparse.Namespace, refs: dict) -> tuple[dict, dict]:
     """Solve and check one case: the CSV row and the JSON details."""
     cfg = realistic_rig(a.frequency, **(IDEAL if actuator == "ideal" else {}))
     t0 = time.perf_counter()
     plant = HousingPlant(cfg, a.force_harmonics, a.samples_per_mesh)
     ref = uncontrolled_orbit(plant)
-    pt = solve_optimum(plant, ref, 0.0, objective=objective)
+    pt = solve_optimum(plant, ref, te_bound, objective=objective)
     solve_s = time.perf_counter() - t0
     t1 = time.perf_counter()
     metrics, refs[actuator] = realistic_check(
@@ -116,7 +130,7 @@ def _case(objective: str, actuator: str, a: argparse.Namespace, refs: dict) -> t
         "actuator": actuator,
         "frequency": a.frequency,
         "harmonics": plant.H,
-        "te_bound_db": 0.0,
+        "te_bound_db": te_bound,
         "slew_limit_N_per_s": plant.slew_rate,
         **{k: metrics[k] for k in COLUMNS},
         "shooting_housing_orders_change_db": orbit_changes(plant, pt.orbit, ref)["housing_orders_change_db"],
@@ -144,6 +158,7 @@ def _table(rows: list[dict]) -> str:
         ("housing_order2_change_db", "o2"),
         ("housing_order3_change_db", "o3"),
         ("housing_acc_rms_change_db", "housing total"),
+        ("housing_orders_continuous_change_db", "housing 1-3 continuous"),
         ("housing_y_orders_change_db", "ahy 1-3"),
         ("mount_force_rms_change_db", "mount"),
         ("y1_change_db", "y1"),
@@ -152,13 +167,17 @@ def _table(rows: list[dict]) -> str:
         ("slew_peak_N_per_s", "peak slew N/s"),
         ("solve_s", "solve s"),
     )
-    lines = ["| objective | actuator | " + " | ".join(h for _, h in cols) + " |", "|---|---|" + "---|" * len(cols)]
+    lines = [
+        "| objective | actuator | TE bound | " + " | ".join(h for _, h in cols) + " |",
+        "|---|---|---|" + "---|" * len(cols),
+    ]
     for r in rows:
         cells = [
             f"{r[k]:.3g}" if "slew" in k else f"{r[k]:.0f}" if k == "force_peak_N" else f"{r[k]:+.1f}" for k, _ in cols
         ]
         cells[-1] = f"{r['solve_s']:.0f}"
-        lines.append(f"| {r['objective']} | {r['actuator']} | " + " | ".join(cells) + " |")
+        bound = "none" if math.isinf(r["te_bound_db"]) else f"{r['te_bound_db']:+g} dB"
+        lines.append(f"| {r['objective']} | {r['actuator']} | {bound} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -167,8 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     refs: dict = {}
     rows, details = [], []
-    for objective, actuator in CASES:
-        row, detail = _case(objective, actuator, a, refs)
+    for objective, actuator, te_bound in CASES:
+        row, detail = _case(objective, actuator, te_bound, a, refs)
         rows.append(row)
         details.append(detail)
         print(
@@ -189,8 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     head = (
         f"# The realistic rig's optimum at Omega = {a.frequency:g}\n\n"
         "dB changes against the same env episode without force (last quarter of "
-        f"{a.periods} mesh periods; TE bound 0 dB; harmonics 1-{a.force_harmonics} of both actuators). "
-        "`python benchmarks/optimum_housing.py` wrote it.\n\n"
+        f"{a.periods} mesh periods; harmonics 1-{a.force_harmonics} of both actuators). Housing 1-3: the "
+        "mesh-order lines of `info['housing_acceleration']` (the sampled accelerometers ahx1 .. ahy2); "
+        "continuous: the same lines of the continuous acceleration, from the housing displacement (what "
+        "the shooting minimises; the sampled signal adds the aliases of the force's sample steps); "
+        "ahy 1-3: ahy1, ahy2 only. `python benchmarks/optimum_housing.py` wrote it.\n\n"
     )
     (out / f"{stem}.md").write_text(head + table + "\n")
     print("\n" + table)

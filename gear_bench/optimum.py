@@ -122,6 +122,12 @@ class PeriodicPlant:
         """``A`` of the linear constraints ``|A c| <= 1`` on the coefficients: the actions of the samples."""
         return np.kron(np.eye(self.J), self.basis)
 
+    def force_penalty(self) -> np.ndarray:
+        """``R``: the objective adds ``|R c|^2`` (in units of the uncontrolled error; here none, ``(0, n)``)."""
+        return np.zeros((0, self.n_unknowns))
+
+    subproblem_ftol = 1e-6  # SLSQP's precision goal on the linearised objective (1 uncontrolled)
+
     def actions(self, coef: np.ndarray) -> np.ndarray:
         """``(N, J)`` actions (force / force_limit) of one period from the coefficients ``(J * 2H,)``."""
         return self.basis @ np.asarray(coef, dtype=np.float64).reshape(self.J, 2 * self.H).T
@@ -248,15 +254,17 @@ class _Linearised:
     """The Gauss-Newton model at one evaluation: objective and TE margin as quadratics of a step ``d``.
 
     The error (chosen sensors) and TE samples are linear in ``d``; their AC mean squares are
-    normalised by the uncontrolled error and by the TE budget.
+    normalised by the uncontrolled error and by the TE budget. The plant's force penalty
+    (:meth:`PeriodicPlant.force_penalty`, ``R c``) adds its rows to the error's.
     """
 
     def __init__(self, plant: PeriodicPlant, ev: _Evaluation, rows: list[int], e0: float, te_max: float) -> None:
         N, K = plant.N, plant.te_row
         C = np.eye(N) - 1.0 / N  # removes the mean (AC)
         y, G = ev.orbit.outputs, ev.G
-        self.e = np.concatenate([C @ y[k] for k in rows]) / math.sqrt(N * e0)
-        self.Ge = np.vstack([C @ G[k * N : (k + 1) * N] for k in rows]) / math.sqrt(N * e0)
+        R, norm = plant.force_penalty(), math.sqrt(N * e0)
+        self.e = np.concatenate([C @ y[k] / norm for k in rows] + [R @ ev.c])
+        self.Ge = np.vstack([C @ G[k * N : (k + 1) * N] / norm for k in rows] + [R])
         self.t = C @ y[K] / math.sqrt(N * te_max)
         self.Gt = C @ G[K * N : (K + 1) * N] / math.sqrt(N * te_max)
 
@@ -272,7 +280,9 @@ class _Linearised:
         return self.objective(d) + rho * max(0.0, self.te_ratio(d) - 1.0)
 
 
-def _subproblem(lin: _Linearised, A: np.ndarray, c: np.ndarray, radius: float, rho: float) -> np.ndarray:
+def _subproblem(
+    lin: _Linearised, A: np.ndarray, c: np.ndarray, radius: float, rho: float, ftol: float = 1e-6
+) -> np.ndarray:
     """The step ``d`` minimising the linearised merit within ``|d|_inf <= radius`` and the force limit.
 
     The TE excess is a slack ``s >= 0`` (always feasible): ``min f(d) + rho s``, ``te(d) - 1 <= s``.
@@ -300,7 +310,8 @@ def _subproblem(lin: _Linearised, A: np.ndarray, c: np.ndarray, radius: float, r
     bounds = [(-radius, radius)] * n + [(0.0, None)]
     z0 = np.zeros(n + 1)
     z0[n] = max(0.0, lin.te_ratio(z0[:n]) - 1.0)
-    res = minimize(fun, z0, jac=jac, constraints=cons, bounds=bounds, method="SLSQP", options={"maxiter": 200})
+    options = {"maxiter": 200, "ftol": ftol}
+    res = minimize(fun, z0, jac=jac, constraints=cons, bounds=bounds, method="SLSQP", options=options)
     return res.x[:n]
 
 
@@ -354,7 +365,7 @@ def solve_optimum(
     while it < max_iter:
         it += 1
         lin = _Linearised(plant, ev, rows, e0, te_max)
-        d = _subproblem(lin, A, ev.c, radius, rho)
+        d = _subproblem(lin, A, ev.c, radius, rho, plant.subproblem_ftol)
         m0, pred = lin.merit(0 * d, rho), lin.merit(d, rho)
         if m0 - pred < tol * max(m0, 1e-3):
             msg = "converged"

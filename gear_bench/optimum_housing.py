@@ -75,6 +75,9 @@ OBJECTIVES = ("housing", "housing_y", "y1")
 _HOUSING_ROWS = {"housing": [0, 1, 2, 3], "housing_y": [1, 3]}  # [x1, y1, x2, y2] at the bearings
 _Y1_ROW, _TE_ROW = 4, 5
 _DENSE = 8  # constraint phases per sample of the grid
+# weight of the mean square action in the objective (1 = the uncontrolled error): 1 kN RMS on
+# both actuators (action 0.2) costs 4e-8, -74 dB of the uncontrolled level
+FORCE_PENALTY = 1e-6
 _DATA = Path(__file__).resolve().parent / "data" / "optimum"
 
 
@@ -131,6 +134,16 @@ class HousingPlant(PeriodicPlant):
         self.slew_rate = float(config.actuator_slew_rate if slew_rate is None else slew_rate)
         w = 2.0 * np.pi * self.mesh_frequency * np.asarray(ORDERS)
         self.acceleration_filter = sum(-(wh**2) * order_projection(self.N, h) for h, wh in zip(ORDERS, w, strict=True))
+
+    subproblem_ftol = 1e-12  # the objectives reach 1e-5 of the uncontrolled whine: resolve them
+
+    def force_penalty(self) -> np.ndarray:
+        """``R`` with ``|R c|^2 = FORCE_PENALTY x`` the mean square action (mean over actuators, Parseval).
+
+        It only picks, among forces of equal whine, the smallest: harmonics that the objective
+        does not see (orders above 3) are otherwise free to drift up to the limits.
+        """
+        return math.sqrt(FORCE_PENALTY / (2.0 * self.J)) * np.eye(self.n_unknowns)
 
     def objective_rows(self, objective: str) -> list[int]:
         """Rows of :meth:`outputs` of ``objective``: ``"housing"``, ``"housing_y"`` or ``"y1"``."""
@@ -209,8 +222,8 @@ def _feedforward_episode(config: EnvConfig, command: np.ndarray, harmonics: int,
     """Run ``n`` samples commanding the harmonic waveform ``command`` of the measured mesh phase.
 
     ``ramp``: samples over which its amplitude rises from 0. Returns the arrays of each sample:
-    phase (after the sample), housing acceleration (4), mount force (4), probe ``y1`` (m), TE (m),
-    applied forces (J) and commands (J).
+    phase (after the sample), housing acceleration (4), housing displacement (4), mount force (4),
+    probe ``y1`` (m), TE (m), applied forces (J) and commands (J).
     """
     env = GearVibrationEnv(config)
     _, info = env.reset(seed=seed)
@@ -218,7 +231,7 @@ def _feedforward_episode(config: EnvConfig, command: np.ndarray, harmonics: int,
     coef = np.asarray(command, dtype=np.float64).reshape(J, 2 * harmonics)
     h = np.arange(1, harmonics + 1)
     iy1 = config.sensors.index("y1")
-    keys = ("phase", "acc", "mount", "y1", "te", "forces", "command")
+    keys = ("phase", "acc", "disp", "mount", "y1", "te", "forces", "command")
     rec = {k: [] for k in keys}
     phase = info["mesh_phase"]
     for i in range(n):
@@ -230,7 +243,16 @@ def _feedforward_episode(config: EnvConfig, command: np.ndarray, harmonics: int,
         phase = info["mesh_phase"]
         for k, v in zip(
             keys,
-            (phase, info["housing_acceleration"], info["mount_force"], info["sensors"][iy1], 0, info["forces"], a),
+            (
+                phase,
+                info["housing_acceleration"],
+                housing_displacement(env.state[None], env.system.p)[0],
+                info["mount_force"],
+                info["sensors"][iy1],
+                0,
+                info["forces"],
+                a,
+            ),
             strict=True,
         ):
             rec[k].append(v)
@@ -238,9 +260,10 @@ def _feedforward_episode(config: EnvConfig, command: np.ndarray, harmonics: int,
     return {k: np.asarray(v) for k, v in rec.items()}, env.sample_time
 
 
-def _orders_db(x, phases, x0, phases0) -> list[float]:
-    """dB change of orders 1-3 pooled, then of each order (channels pooled)."""
-    a, a0 = (np.mean(mesh_order_amplitudes(v, ph, ORDERS) ** 2, axis=1) for v, ph in ((x, phases), (x0, phases0)))
+def _orders_db(x, phases, x0, phases0, weights=None) -> list[float]:
+    """dB change of orders 1-3 pooled, then of each order (channels pooled); ``weights``: of each order's power."""
+    w = np.ones(len(ORDERS)) if weights is None else np.asarray(weights)
+    a, a0 = (w * np.mean(mesh_order_amplitudes(v, ph, ORDERS) ** 2, axis=1) for v, ph in ((x, phases), (x0, phases0)))
     return [10 * math.log10(a.sum() / a0.sum())] + [10 * math.log10(u / v) for u, v in zip(a, a0, strict=True)]
 
 
@@ -254,6 +277,9 @@ def _check_metrics(rec: dict, ref: dict, window: int, sample_time: float) -> dic
         for h, v in zip(ORDERS, orders[1:], strict=True):
             out[f"{name}_order{h}_change_db"] = v
         out[f"{name}_acc_rms_change_db"] = rms_change_db(c["acc"][:, cols], r["acc"][:, cols])
+        # the lines of the continuous acceleration, -(2 pi h f_mesh)^2 times the displacement's (no sampling)
+        orders = _orders_db(c["disp"][:, cols], c["phase"], r["disp"][:, cols], r["phase"], np.asarray(ORDERS) ** 4.0)
+        out[f"{name}_orders_continuous_change_db"] = orders[0]
     out["mount_force_rms_change_db"] = rms_change_db(c["mount"], r["mount"])
     out["mount_force_orders_change_db"] = _orders_db(c["mount"], c["phase"], r["mount"], r["phase"])[0]
     out["y1_change_db"] = rms_change_db(c["y1"], r["y1"])
@@ -308,9 +334,15 @@ def write_rows(path: Path | str, rows: list[dict]) -> None:
 
 
 def realistic_optimum_row(
-    frequency: float = 0.52, objective: str = "housing", actuator: str = "piezo", folder: Path | str | None = None
+    frequency: float = 0.52,
+    objective: str = "housing",
+    actuator: str = "piezo",
+    te_bound_db: float = 0.0,
+    folder: Path | str | None = None,
 ) -> dict:
     """The committed optimum of ``objective`` with ``actuator`` (``"piezo"``: the rig's limits; ``"ideal"``).
+
+    ``te_bound_db``: the TE bound of the row (0: the TE RMS not raised; ``math.inf``: none).
 
     Numbers are floats (the ``objective`` and ``actuator`` entries strings). Raises
     ``FileNotFoundError`` naming the file when it is missing (``benchmarks/optimum_housing.py``
@@ -325,7 +357,10 @@ def realistic_optimum_row(
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     for row in rows:
-        if row["objective"] == objective and row["actuator"] == actuator:
+        if (row["objective"], row["actuator"], float(row["te_bound_db"])) == (objective, actuator, te_bound_db):
             return {k: v if k in ("objective", "actuator") else float(v) for k, v in row.items()}
-    held = sorted({(r["objective"], r["actuator"]) for r in rows})
-    raise ValueError(f"objective = {objective!r}, actuator = {actuator!r} is not in {path}: it holds {held}")
+    held = sorted((r["objective"], r["actuator"], float(r["te_bound_db"])) for r in rows)
+    raise ValueError(
+        f"objective = {objective!r}, actuator = {actuator!r}, te_bound_db = {te_bound_db!r} is not in {path}: "
+        f"it holds {held}"
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +116,9 @@ def test_feedforward_command_makes_the_lagged_delayed_actuator_apply_the_force(c
 def test_env_check_reproduces_the_shooting(config, plant, ref, optimum):
     metrics, reference = realistic_check(config, optimum.coef, H, periods=120, ramp_periods=20)
     changes = orbit_changes(plant, optimum.orbit, ref)
+    # the continuous acceleration's lines are what the shooting computes; the sampled accelerometers
+    # add the aliases of the force's sample steps (small under the slew limit)
+    assert metrics["housing_orders_continuous_change_db"] == pytest.approx(changes["housing_orders_change_db"], abs=0.3)
     assert metrics["housing_orders_change_db"] == pytest.approx(changes["housing_orders_change_db"], abs=1.0)
     assert metrics["te_change_db"] == pytest.approx(changes["te_change_db"], abs=0.3)
     assert metrics["slew_peak_N_per_s"] <= config.actuator_slew_rate * (1 + 1e-9)
@@ -157,6 +161,8 @@ def test_reader_returns_the_committed_rows():
     assert row["te_change_db"] <= 0.05
     y1 = realistic_optimum_row(0.52, objective="y1")
     assert y1["housing_orders_change_db"] > row["housing_orders_change_db"]  # aimed at the shaft, not the housing
+    unbounded = realistic_optimum_row(0.52, objective="housing_y", actuator="ideal", te_bound_db=math.inf)
+    assert unbounded["te_change_db"] > 0.0  # without the bound the whine costs TE
     with pytest.raises(ValueError, match="objective"):
         realistic_optimum_row(0.52, objective="y2")
 
