@@ -241,22 +241,18 @@ def _feedforward_episode(config: EnvConfig, command: np.ndarray, harmonics: int,
         if term:
             raise RuntimeError(f"the response diverged at sample {i}")
         phase = info["mesh_phase"]
-        for k, v in zip(
-            keys,
-            (
-                phase,
-                info["housing_acceleration"],
-                housing_displacement(env.state[None], env.system.p)[0],
-                info["mount_force"],
-                info["sensors"][iy1],
-                0,
-                info["forces"],
-                a,
-            ),
-            strict=True,
-        ):
+        values = (
+            phase,
+            info["housing_acceleration"],
+            housing_displacement(env.state[None], env.system.p)[0],
+            info["mount_force"],
+            info["sensors"][iy1],
+            info["transmission_error"],
+            info["forces"],
+            a,
+        )
+        for k, v in zip(keys, values, strict=True):
             rec[k].append(v)
-        rec["te"][-1] = info["transmission_error"]
     return {k: np.asarray(v) for k, v in rec.items()}, env.sample_time
 
 
@@ -343,6 +339,14 @@ def realistic_optimum_row(
     """The committed optimum of ``objective`` with ``actuator`` (``"piezo"``: the rig's limits; ``"ideal"``).
 
     ``te_bound_db``: the TE bound of the row (0: the TE RMS not raised; ``math.inf``: none).
+    The env's numbers, dB against the same episode without force: ``housing_orders_change_db``
+    (the power of the mesh-order 1-3 lines of ``info["housing_acceleration"]``, four channels
+    pooled; ``housing_order<h>_change_db`` each order), ``housing_acc_rms_change_db`` (its
+    total AC RMS), ``housing_y_*`` (``ahy1, ahy2`` only), ``*_continuous_change_db`` (the lines of
+    the continuous acceleration, from the housing displacement), ``mount_force_rms_change_db``,
+    ``y1_change_db``, ``te_change_db``; the demand ``force_rms_N``, ``force_peak_N``,
+    ``slew_peak_N_per_s``, ``amplifier_power_W``, ``command_peak`` (action units); ``solve_s``
+    (wall time of the plant, the uncontrolled orbit and the solve).
 
     Numbers are floats (the ``objective`` and ``actuator`` entries strings). Raises
     ``FileNotFoundError`` naming the file when it is missing (``benchmarks/optimum_housing.py``
