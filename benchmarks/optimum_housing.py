@@ -83,8 +83,16 @@ COLUMNS = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line on stderr and exit status 2, before anything runs or is written."""
+
+    def error(self, message: str):
+        print(f"optimum_housing.py: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--frequency", type=float, default=0.52, help="excitation frequency Omega (period-1 motion)")
     ap.add_argument("--force-harmonics", type=int, default=8, help="force harmonics: mesh orders 1..H per actuator")
     ap.add_argument("--samples-per-mesh", type=int, default=32, help="samples per mesh period of the shooting grid")
@@ -103,6 +111,9 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
             f"--periods {a.periods} / --ramp-periods {a.ramp_periods} is invalid: "
             "give 20 to 100000 periods and a ramp within the first three quarters"
         )
+    for flag, folder in (("--out", a.out), ("--csv-out", a.csv_out)):
+        if Path(folder).exists() and not Path(folder).is_dir():
+            ap.error(f"{flag} {folder!r} is invalid: it is a file, give a folder")
     try:
         realistic_rig(a.frequency)
     except ValueError as e:

@@ -171,10 +171,18 @@ def test_script_usage_errors_exit_2_before_writing(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("optimum_housing_script", ROOT / "benchmarks" / "optimum_housing.py")
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
-    for argv in (["--force-harmonics", "0"], ["--frequency", "-1"], ["--samples-per-mesh", "10"]):
+    (tmp_path / "file").write_text("")
+    cases = (
+        ["--force-harmonics", "0"],
+        ["--frequency", "-1"],
+        ["--samples-per-mesh", "10"],
+        ["--periods", "x"],
+        ["--csv-out", str(tmp_path / "file")],
+    )
+    for argv in cases:
         with pytest.raises(SystemExit) as e:
-            script.main([*argv, "--out", str(tmp_path / "o"), "--csv-out", str(tmp_path / "c")])
+            script.main(["--out", str(tmp_path / "o"), "--csv-out", str(tmp_path / "c"), *argv])
         assert e.value.code == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert "error:" in err[-1] and argv[0] in err[-1]
-    assert not any(tmp_path.iterdir())
+        assert len(err) == 1 and "error:" in err[0] and argv[0] in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
