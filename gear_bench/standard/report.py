@@ -22,6 +22,7 @@ from gear_bench.standard.figures import make_figures
 from gear_bench.standard.rigs import (
     RIG_SENTENCES,
     operating_points_table,
+    optimum_lines,
     rig_best_sentence,
     rig_table,
     rigs_in,
@@ -223,6 +224,9 @@ def _realistic_section(rows: list[dict[str, Any]], manifest: dict[str, Any], pri
         "and amplifier (ratios above 1 in bold: beyond what the actuator can deliver).\n"
     )
     md.append(rig_table(rows) + "\n")
+    yardstick = optimum_lines(rows, manifest["reference"])
+    if yardstick:
+        md.append("**The yardstick** (an offline optimum, not a causal controller): " + " ".join(yardstick) + "\n")
     plain = best.replace("**", "").replace("`", "")
     printed.append("Realistic rig. " + plain + "\n\n" + rig_table(rows, markdown=False))
     return md

@@ -23,6 +23,7 @@ __all__ = [
     "operating_points_table",
     "rig_table",
     "rig_best_sentence",
+    "optimum_lines",
 ]
 
 # one sentence per rig: what it assumes (README and report)
@@ -163,3 +164,40 @@ def rig_best_sentence(rows: list[dict[str, Any]], reference: str, group: str = "
         "**Best controller on the housing at transmission-error change <= 0 dB** (housing acceleration at "
         "mesh orders 1-3, seed means of the tuned points): " + "; ".join(parts) + "."
     )
+
+
+def optimum_lines(rows: list[dict[str, Any]], reference: str, group: str = "standard") -> list[str]:
+    """The realistic table's yardstick: the offline optimum periodic force on the housing at each frequency it
+    is committed for (:func:`gear_bench.optimum_housing.realistic_optimum_row`: the piezo's force and slew
+    limits, TE not raised), and how far the best adaptive controller is from it."""
+    from gear_bench.optimum_housing import realistic_optimum_row
+
+    sel = [r for r in rows if r["group"] == group]
+    agg = aggregate(sel)
+    controller = {r["label"]: r["controller"] for r in sel}
+    out = []
+    for f in sorted({float(r["frequency"]) for r in sel}):
+        try:
+            o = realistic_optimum_row(f, "housing", "piezo", 0.0)
+        except (FileNotFoundError, ValueError):
+            continue
+        best = None
+        for (lab, g), a in agg.items():
+            if g != f or controller.get(lab) in (reference, "velocity-feedback", "rl") or not a["n_ok"]:
+                continue
+            v, te = number(a.get("housing_acc_orders_change_db")), number(a.get("dte_rms_change_db"))
+            if math.isfinite(v) and te < TE_TOLERANCE_DB and (best is None or v < best[0]):
+                best = (v, lab)
+        gap = ""
+        if best is not None:
+            gap = (
+                f"; the best adaptive filter, `{best[1]}`, is {best[0] - o['housing_orders_change_db']:+.1f} dB from it"
+            )
+        out.append(
+            f"Omega = {f:g}: the best periodic force (mesh orders 1-8, both actuators, the piezo's force and slew "
+            f"limits, TE not raised; `gear_bench/optimum_housing.py`, checked in the env, seed 0) takes "
+            f"{o['housing_orders_change_db']:+.1f} dB at orders 1-3 ({o['housing_acc_rms_change_db']:+.1f} dB in "
+            f"total, mount force {o['mount_force_rms_change_db']:+.1f} dB, TE {o['te_change_db']:+.2f} dB, "
+            f"{o['force_peak_N']:.0f} N peak){gap}."
+        )
+    return out
