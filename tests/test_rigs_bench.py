@@ -156,3 +156,18 @@ def test_bad_rig_exits_2_with_one_line(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_the_yardstick_names_the_best_filter_and_its_distance_from_the_optimum():
+    from gear_bench.optimum_housing import realistic_optimum_row
+    from gear_bench.standard.rigs import optimum_lines
+
+    opt = realistic_optimum_row(0.52)["housing_orders_change_db"]
+    rows = [
+        _row("none", 0.52, housing_acc_orders_change_db=0.0, dte_rms_change_db=0.0),
+        _row("fxlms", 0.52, housing_acc_orders_change_db=opt + 1.0, dte_rms_change_db=-0.5),
+        _row("vsmfxlms", 0.52, housing_acc_orders_change_db=opt - 3.0, dte_rms_change_db=+2.0),  # TE raised: out
+        _row("fxlms", 1.05, housing_acc_orders_change_db=-3.0, dte_rms_change_db=0.0),  # no optimum at 1.05
+    ]
+    lines = optimum_lines(rows, "none")
+    assert len(lines) == 1 and "`fxlms`, is +1.0 dB from it" in lines[0] and f"{opt:+.1f} dB at orders 1-3" in lines[0]
