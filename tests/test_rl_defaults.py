@@ -41,13 +41,13 @@ def test_benchmark_episodes_keep_their_reward_length_and_keys():
     assert EpisodeSpec.from_dict(STANDARD.spec.to_dict()) == STANDARD.spec
     for _, spec in SCENARIOS["load-step"].cases():
         assert spec.env.reward == "sensor"
-    # the key of a standard task, as computed before the env's reward default changed (model version 3,
-    # which is part of every key)
+    # the key of a standard task: the env's reward default is not part of it (the model version and the
+    # results format are part of every key)
     task = Task("none", STANDARD.spec.with_(frequency=0.52), 0)
     assert task.key == KEY_NONE_052_SEED0
 
 
-KEY_NONE_052_SEED0 = "b23a27a6314314b78e6e92dc"
+KEY_NONE_052_SEED0 = "a102ec6f0ae644e2c3eac328"  # results format 3 (the housing and demand stats)
 
 
 def test_spec_to_json_round_trip_with_a_config():
