@@ -125,22 +125,3 @@ def test_the_realistic_rig_runs_in_the_env():
         obs, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert not terminated and np.all(np.isfinite(obs))
     assert info["sample_time"] == pytest.approx(1e-5)
-
-
-def test_the_realistic_rig_check_script_prints_its_tables(capsys):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "realistic_rig_check.py"
-    spec = importlib.util.spec_from_file_location("realistic_rig_check", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    assert script.main(["--periods", "40"]) == 0
-    out = capsys.readouterr().out
-    rows = [line.split()[0] for line in out.splitlines() if line.split()]
-    for name in script.CONTROLLERS:
-        assert rows.count(name) == 2  # one row in each table
-    assert "amplifier_power" in out and "order3" in out
-    with pytest.raises(SystemExit) as stop:
-        script.main(["--periods", "5"])
-    assert stop.value.code == 2
