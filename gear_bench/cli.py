@@ -10,11 +10,12 @@
     gear-bench fronts                    # each controller's effort knob swept: error vs TE fronts
     gear-bench claims-scan               # the claims C1-C10 at displacement scales b_c = 1 ... 100 um
     gear-bench scenarios                 # the non-stationary scenarios: run-up, load step, ...
+    gear-bench sizing                    # the smallest actuator reaching -10 dB housing acceleration
     gear-bench report gear-bench-results
 
 Each command and mode writes its own default folder, so none replaces another's results:
 ``gear-bench-results`` (run), ``gear-bench-sweep``, ``gear-bench-fronts``,
-``gear-bench-claims-scan``, ``gear-bench-scenarios``, and with ``--quick`` the same names
+``gear-bench-claims-scan``, ``gear-bench-scenarios``, ``gear-bench-sizing``, and with ``--quick`` the same names
 with ``-quick``. A run's report draws the fronts' headline and the claims-scan column from
 its own folder or, failing that, from the fronts / claims-scan default folder beside it.
 A ``--quick`` run into a folder that holds a full run (or the other way round) is refused.
@@ -44,6 +45,7 @@ from gear_bench.core.runner import BACKENDS
 from gear_bench.execute import EXIT_OK, EXIT_TASK_FAILED, check_out, print_claims, report_failures
 from gear_bench.execute import execute as _execute
 from gear_bench.scenarios.cli import add_scenarios, cmd_scenarios
+from gear_bench.sizing.cli import add_sizing, cmd_sizing
 from gear_bench.standard.plan import plan_run
 from gear_bench.sweeps.plan import PAPER_GRID, parse_grid_item, plan_sweep
 
@@ -54,6 +56,7 @@ DEFAULT_SWEEP_OUT = "gear-bench-sweep"
 DEFAULT_FRONTS_OUT = "gear-bench-fronts"
 DEFAULT_SCAN_OUT = "gear-bench-claims-scan"
 DEFAULT_SCENARIOS_OUT = "gear-bench-scenarios"
+DEFAULT_SIZING_OUT = "gear-bench-sizing"
 QUICK_SUFFIX = "-quick"  # a --quick run's default folder: the command's own with this suffix
 
 
@@ -139,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(Omega = 0.52 / 1.05 / 2.49) and write results.csv, results.json and report.md.",
     )
     sub = parser.add_subparsers(
-        dest="command", required=True, metavar="{run,sweep,fronts,claims-scan,scenarios,report}"
+        dest="command", required=True, metavar="{run,sweep,fronts,claims-scan,scenarios,sizing,report}"
     )
     p = _subcommand(
         sub,
@@ -198,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fronts(sub)
     _add_claims_scan(sub)
     add_scenarios(sub, EXIT_HELP, DEFAULT_SCENARIOS_OUT, QUICK_SUFFIX)
+    add_sizing(sub, EXIT_HELP, DEFAULT_SIZING_OUT, QUICK_SUFFIX)
     p = _subcommand(
         sub,
         "report",
@@ -419,6 +423,8 @@ def _cmd_report(a: argparse.Namespace) -> int:
     from gear_bench.fronts.report import write_fronts_report
     from gear_bench.scenarios.report import MANIFEST as SCENARIOS
     from gear_bench.scenarios.report import write_scenario_report
+    from gear_bench.sizing.report import MANIFEST as SIZING
+    from gear_bench.sizing.report import write_sizing_report
     from gear_bench.standard.report import load_manifest, write_report
     from gear_bench.sweeps.report import write_sweep_report
 
@@ -429,6 +435,7 @@ def _cmd_report(a: argparse.Namespace) -> int:
     run_quick = (load_manifest(out, "run.json") or {}).get("preset") == "quick"
     run_writer = partial(write_report, **_companions(out, run_quick, a.fronts, a.claims_scan))
     writers = ((FRONTS, write_fronts_report), (SCAN, write_scan_report), ("run.json", run_writer))
+    writers += ((SIZING, write_sizing_report),)
     for name, writer in (*writers, ("sweep.json", write_sweep_report), (SCENARIOS, write_scenario_report)):
         if not (out / name).is_file():
             continue
@@ -445,7 +452,9 @@ def _cmd_report(a: argparse.Namespace) -> int:
         status = max(status, report_failures(out, manifest, "report"))
         done = True
     if not done:
-        raise ValueError(f"{str(out)!r} holds no manifest of gear-bench run, sweep, fronts, claims-scan or scenarios")
+        raise ValueError(
+            f"{str(out)!r} holds no manifest of gear-bench run, sweep, fronts, claims-scan, scenarios or sizing"
+        )
     return status
 
 
@@ -457,6 +466,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         commands = {"run": _cmd_run, "sweep": _cmd_sweep, "fronts": _cmd_fronts, "claims-scan": _cmd_claims_scan}
         commands |= {"scenarios": partial(cmd_scenarios, execute=_execute), "report": _cmd_report}
+        commands["sizing"] = partial(cmd_sizing, execute=_execute)
         return commands[args.command](args)
     except (ValueError, ImportError) as exc:
         message = " ".join(str(exc).split())
