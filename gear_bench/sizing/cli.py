@@ -9,7 +9,7 @@
 
 Parallel and resumable as ``gear-bench run`` (finished episodes cached in ``OUT/cache``), in a
 folder of its own (default ``gear-bench-sizing``, with ``--quick`` ``gear-bench-sizing-quick``).
-Writes ``sizing.json`` (the manifest), ``sizing.md``, ``sizing.csv`` / ``.json``,
+Writes ``sizing_run.json`` (the manifest), ``sizing.md``, ``sizing.csv`` / ``.json``,
 ``sizing_points.csv`` and ``sizing_episodes.csv`` / ``.json``; prints the answers.
 """
 

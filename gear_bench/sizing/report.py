@@ -30,7 +30,7 @@ from gear_env.actuators import STACK_CAPACITANCE, STACK_FORCE_PER_VOLT
 
 __all__ = ["MANIFEST", "TE_RAISED_DB", "grid_points", "smallest_reaching", "answers", "write_sizing_report"]
 
-MANIFEST = "sizing.json"
+MANIFEST = "sizing_run.json"  # the plan; sizing.json is the answers table
 TE_RAISED_DB = MOUNT_FORCE_RAISED_DB  # a TE change above this is flagged, as a raised mount force is
 POINT_KEYS = (
     TARGET_METRIC,
