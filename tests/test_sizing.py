@@ -169,3 +169,11 @@ def test_a_quick_run_with_the_test_controllers_writes_sizing_md_and_csv(tmp_path
         assert len(list(csv.DictReader(fh))) == 4  # 2 controllers x the 2-point grid
     assert main(["report", str(out), "--no-progress"]) == 0  # the report is rebuilt from the cache
     assert (out / "sizing.md").read_text() == md
+
+
+def test_help_names_the_grid_flags(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["sizing", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert all(flag in text for flag in ("--slew-rates", "--force-limits", "--target-db", "--quick", "--jobs"))
