@@ -159,6 +159,7 @@ def test_a_quick_run_with_the_test_controllers_writes_sizing_md_and_csv(tmp_path
     assert "test-feedback" in printed and "test-zero" in printed
     md = (out / "sizing.md").read_text()
     assert "## The smallest actuator reaching the target" in md and "## The grid at Omega = 0.52" in md
+    assert (out / "figures" / "sizing_0p52.png").is_file() and "figures/sizing_0p52.png" in md
     with open(out / "sizing.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["controller"] for r in rows] == ["test-feedback", "test-zero"]

@@ -10,7 +10,8 @@
 Parallel and resumable as ``gear-bench run`` (finished episodes cached in ``OUT/cache``), in a
 folder of its own (default ``gear-bench-sizing``, with ``--quick`` ``gear-bench-sizing-quick``).
 Writes ``sizing_run.json`` (the manifest), ``sizing.md``, ``sizing.csv`` / ``.json``,
-``sizing_points.csv`` and ``sizing_episodes.csv`` / ``.json``; prints the answers.
+``sizing_points.csv``, ``sizing_episodes.csv`` / ``.json`` and ``figures/sizing_<Omega>.png``; prints the
+answers.
 """
 
 from __future__ import annotations
@@ -69,8 +70,9 @@ def add_sizing(sub: Any, epilog: str, default_out: str, quick_suffix: str) -> No
         help="an episode or environment setting on top of the realistic rig's (not the actuator's: the grid "
         "sets it), e.g. n_mesh_periods=200 (repeatable)",
     )
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.set_defaults(default_out=default_out, quick_suffix=quick_suffix, backend="joblib", address=None, no_figures=True)
+    p.set_defaults(default_out=default_out, quick_suffix=quick_suffix, backend="joblib", address=None)
 
 
 def cmd_sizing(a: argparse.Namespace, execute) -> int:

@@ -157,6 +157,7 @@ def _answer_table(rows: Sequence[dict[str, Any]], target: float) -> list[str]:
         "housing orders 1-3 dB",
         "TE dB",
         "mount force dB",
+        "peak force used N",
         "peak slew used N/s",
         f"orders 1-3 reach {target:g} dB at",
     ]
@@ -183,6 +184,7 @@ def _answer_table(rows: Sequence[dict[str, Any]], target: float) -> list[str]:
             _fmt(r[ORDERS_METRIC], "{:+.1f}"),
             te,
             _fmt(r["mount_force_rms_change_db"], "{:+.1f}"),
+            _fmt(r["demand_force_peak_N"], "{:.3g}"),
             _fmt(r["demand_slew_peak_N_per_s"], "{:.2g}"),
             orders_at,
         ]
@@ -213,6 +215,34 @@ def _grid_table(points, controllers, f: float, slews, forces, target: float) -> 
     return md
 
 
+def _figure(plt, path: Path, points, controllers, f: float, slews, forces, target: float) -> None:
+    """Housing total change against slew rate at one frequency: a panel per controller, a line per force
+    limit, the target dashed; 'no limit' drawn one grid step right of the largest slew rate."""
+    limited = [s for s in slews if s > 0.0]
+    xs = {s: s for s in limited}
+    if 0.0 in slews:
+        xs[0.0] = (max(limited) * 3.0) if limited else RIG_SLEW_RATE
+    at = {(p["controller"], p["slew_rate"], p["force_limit"]): p for p in points if math.isclose(p["frequency"], f)}
+    fig, axes = plt.subplots(1, len(controllers), figsize=(3.2 * len(controllers), 3.0), sharey=True, squeeze=False)
+    for ax, c in zip(axes[0], controllers, strict=True):
+        for fl in forces:
+            pts = [at.get((c, float(s), float(fl))) for s in slews]
+            y = [number(p[TARGET_METRIC]) if p and _stable(p, TARGET_METRIC) else math.nan for p in pts]
+            ax.plot([xs[s] for s in slews], y, "o-", ms=3, label=f"{fl / 1e3:g} kN")
+        ax.axhline(target, color="0.4", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_title(c, fontsize=9)
+        ax.set_xlabel("slew limit N/s (right: none)", fontsize=8)
+    axes[0][0].set_ylabel("housing acceleration change dB")
+    axes[0][0].legend(fontsize=7, title="force limit", title_fontsize=7)
+    fig.suptitle(
+        f"Omega = {f:g}: the housing acceleration against the actuator (seed means, stable points)", fontsize=9
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def _intro(manifest: dict[str, Any], spec: EpisodeSpec, target: float) -> list[str]:
     forces = ", ".join(f"{fl / 1e3:g}" for fl in manifest["force_limits"])
     return [
@@ -241,8 +271,8 @@ def _intro(manifest: dict[str, Any], spec: EpisodeSpec, target: float) -> list[s
 
 def write_sizing_report(out: str | Path, progress: bool = True, figures: bool = True) -> str:
     """Write ``sizing.md``, ``sizing.csv`` / ``.json``, ``sizing_points.csv`` and the episode tables for the
-    sizing run in ``out``; return the answers as a text table. ``progress`` and ``figures`` are accepted
-    for the common writer interface (the report has no figures)."""
+    sizing run in ``out`` (and ``figures/sizing_<Omega>.png`` with ``figures``); return the answers as a text
+    table. ``progress`` is accepted for the common writer interface."""
     from gear_bench.standard.tables import load_rows, write_tables
 
     out = Path(out)
@@ -272,6 +302,13 @@ def write_sizing_report(out: str | Path, progress: bool = True, figures: bool = 
     for f in freqs:
         md.append(f"## The grid at Omega = {f:g}: housing total / orders 1-3 dB (bold: total reaches {target:g} dB)\n")
         md += [*_grid_table(points, manifest["controllers"], f, slews, forces, target), ""]
+        if figures:
+            from gear_bench.standard.figures import pyplot
+
+            (out / "figures").mkdir(exist_ok=True)
+            name = f"sizing_{f:g}".replace(".", "p") + ".png"
+            _figure(pyplot(), out / "figures" / name, points, manifest["controllers"], f, slews, forces, target)
+            md.append(f"![housing acceleration against the actuator at {f:g}](figures/{name})\n")
     atomic_write_text(out / "sizing.md", "\n".join(md))
     lines = [f"{'controller':<16} {'Omega':<5} {'reached':<8} {'slew N/s':<20} {'force kN':<8} housing dB / TE dB"]
     for r in found:
