@@ -71,6 +71,21 @@ def test_the_actuator_bandwidth_follows_the_amplifier_current_and_the_stack_capa
     assert (env.actuator_slew_rate, env.actuator_bandwidth, env.force_limit) == tuple(want[k] for k in GRID_SETTINGS)
 
 
+def test_the_pd200_rule_keeps_one_amplifier_bandwidth_and_only_the_slew_limit_grows():
+    for slew in (RIG_SLEW_RATE, 100 * RIG_SLEW_RATE, 0.0):
+        assert (
+            actuator(slew, STACK_BLOCKED_FORCE, "pd200")["actuator_bandwidth"] == PIEZO_ACTUATOR["actuator_bandwidth"]
+        )
+    assert actuator(0.0, 2 * STACK_BLOCKED_FORCE, "pd200")["actuator_bandwidth"] == pytest.approx(9000.0)
+    tasks, manifest = plan_sizing(controllers=["fxlms"], frequencies="1.05", seeds=1, bandwidth_rule="pd200")
+    assert manifest["bandwidth_rule"] == "pd200"
+    assert {t.spec.env.actuator_bandwidth for t in tasks if t.group == "sizing" and t.spec.env.force_limit == 5e3} == {
+        PIEZO_ACTUATOR["actuator_bandwidth"]
+    }
+    with pytest.raises(ValueError, match="--bandwidth-rule 'wide' is unknown"):
+        plan_sizing(controllers=["fxlms"], bandwidth_rule="wide")
+
+
 # -- argument errors --------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("args", "message"),
@@ -90,6 +105,7 @@ def test_the_actuator_bandwidth_follows_the_amplifier_current_and_the_stack_capa
         (["--frequencies", "0.01"], "frequency '0.01' is invalid"),
         (["--seeds=-2"], "--seeds"),
         (["--force-limits", "1e7"], "force_limit = 10000000.0 is invalid"),
+        (["--bandwidth-rule", "wide"], "--bandwidth-rule"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, args, message):

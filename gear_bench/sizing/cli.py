@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from gear_bench.core import options as opt
-from gear_bench.sizing.plan import DEFAULT_TARGET_DB, FORCE_LIMITS, SLEW_RATES
+from gear_bench.sizing.plan import BANDWIDTH_RULES, DEFAULT_TARGET_DB, FORCE_LIMITS, SLEW_RATES
 
 __all__ = ["add_sizing", "cmd_sizing"]
 
@@ -53,6 +53,13 @@ def add_sizing(sub: Any, epilog: str, default_out: str, quick_suffix: str) -> No
         "--target-db",
         default=str(DEFAULT_TARGET_DB),
         help=f"the housing acceleration change to reach, dB (default: {DEFAULT_TARGET_DB:g})",
+    )
+    p.add_argument(
+        "--bandwidth-rule",
+        choices=BANDWIDTH_RULES,
+        default="scaled",
+        help="scaled (default): the bandwidth rises with the amplifier current, as PD200 channels in parallel "
+        "give; pd200: one PD200's bandwidth on the stack whatever the current (only the slew limit grows)",
     )
     p.add_argument("--jobs", type=int, default=None, help="parallel workers (default: all cores; 1 = in process)")
     p.add_argument("--quick", action="store_true", help="60 mesh periods, seed 0, a 2-point grid: a smoke run")
@@ -92,6 +99,7 @@ def cmd_sizing(a: argparse.Namespace, execute) -> int:
         target_db=a.target_db,
         episode=opt.episode_from_cli(a.episode),
         plugins=list(a.plugin),
+        bandwidth_rule=a.bandwidth_rule,
     )
     out = Path(a.out) if a.out is not None else Path(a.default_out + (a.quick_suffix if a.quick else ""))
     return execute(a, {}, out, tasks, manifest, MANIFEST, write_sizing_report)

@@ -35,6 +35,12 @@ is the limit of unlimited current: no slew limit and no lag (an ideal actuator, 
 slower (at 1.2e7 N/s and 20 kN the bandwidth is 4.5 kHz): the grid shows whether force or
 speed is what a controller lacks.
 
+The other rule, ``bandwidth_rule="pd200"`` (``--bandwidth-rule pd200``), keeps one PD200's
+small-signal bandwidth on the stack (``63 kHz uF / C`` = 18 kHz x 5 kN / force limit) whatever
+the current, as an amplifier would whose current stage grows but whose output resistance does
+not: only the slew limit grows, and slew rate ``0`` keeps the lag. Beside the default it tells
+how much of a result comes from the slew limit and how much from the bandwidth.
+
 The reference
 -------------
 Each controlled episode is compared with the uncontrolled one of its frequency and seed on the
@@ -73,6 +79,7 @@ __all__ = [
     "TARGET_METRIC",
     "ORDERS_METRIC",
     "GRID_SETTINGS",
+    "BANDWIDTH_RULES",
     "actuator",
     "parse_limits",
     "check_target",
@@ -91,11 +98,17 @@ QUICK_FORCE_LIMITS: tuple[float, ...] = (STACK_BLOCKED_FORCE,)
 DEFAULT_TARGET_DB = -10.0  # the housing acceleration change the actuator must allow (the sizing question)
 TARGET_METRIC = "housing_acc_rms_change_db"  # the target is on the total housing acceleration
 ORDERS_METRIC = "housing_acc_orders_change_db"  # reported beside it: the mesh-order lines 1-3 (the whine)
+BANDWIDTH_RULES = ("scaled", "pd200")  # how the bandwidth follows the grid point (actuator)
 GRID_SETTINGS = ("actuator_slew_rate", "actuator_bandwidth", "force_limit")  # set by the grid, not --episode
 
 
-def actuator(slew_rate: float, force_limit: float) -> dict[str, float]:
+def actuator(slew_rate: float, force_limit: float, bandwidth_rule: str = "scaled") -> dict[str, float]:
     """The actuator of a grid point (module docstring): its episode settings and what it is made of.
+
+    ``bandwidth_rule`` (:data:`BANDWIDTH_RULES`): ``"scaled"``, the bandwidth rises with the current
+    (PD200 channels in parallel); ``"pd200"``, one PD200's small-signal bandwidth on the stack
+    (``63 kHz uF / C``) whatever the current, so that only the slew limit grows (and slew rate 0 keeps
+    the lag): the grid then tells the slew limit's share from the bandwidth's.
 
     ``settings``-like keys ``actuator_slew_rate``, ``actuator_bandwidth``, ``force_limit`` (for
     :meth:`EpisodeSpec.with_`), and ``capacitance_uF`` (the stack), ``peak_current_A`` and
@@ -111,11 +124,14 @@ def actuator(slew_rate: float, force_limit: float) -> dict[str, float]:
     slew, force = float(slew_rate), float(force_limit)
     capacitance = STACK_CAPACITANCE * force / STACK_BLOCKED_FORCE  # F: the area grows with the blocked force
     force_per_volt = STACK_FORCE_PER_VOLT * force / STACK_BLOCKED_FORCE  # N/V at the same 150 V
+    if bandwidth_rule not in BANDWIDTH_RULES:
+        raise ValueError(f"bandwidth rule {bandwidth_rule!r} is unknown: choose from {', '.join(BANDWIDTH_RULES)}")
+    single = RIG_BANDWIDTH * (STACK_BLOCKED_FORCE / force)  # one PD200 on this stack: 63 kHz uF / C
     if slew > 0.0:
         peak = slew * capacitance / force_per_volt
-        bandwidth = RIG_BANDWIDTH * (slew / RIG_SLEW_RATE) * (STACK_BLOCKED_FORCE / force)
+        bandwidth = single * (slew / RIG_SLEW_RATE) if bandwidth_rule == "scaled" else single
     else:
-        peak, bandwidth = math.inf, 0.0
+        peak, bandwidth = math.inf, (0.0 if bandwidth_rule == "scaled" else single)
     rms = peak / math.sqrt(2.0)
     return {
         "actuator_slew_rate": slew,
@@ -196,6 +212,7 @@ def plan_sizing(
     target_db: Any = DEFAULT_TARGET_DB,
     episode: dict[str, Any] | None = None,
     plugins: Sequence[str] = (),
+    bandwidth_rule: str = "scaled",
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench sizing``; raises ``ValueError`` on bad arguments.
 
@@ -203,8 +220,10 @@ def plan_sizing(
     :data:`SLEW_RATES` x :data:`FORCE_LIMITS`; quick :data:`QUICK_SLEW_RATES` x
     :data:`QUICK_FORCE_LIMITS`); ``target_db``: the housing acceleration change to reach. Each
     manifest entry of a controlled task names its grid point (``slew_rate``, ``force_limit``,
-    ``actuator_bandwidth``).
+    ``actuator_bandwidth``). ``bandwidth_rule``: see :func:`actuator`.
     """
+    if bandwidth_rule not in BANDWIDTH_RULES:
+        raise ValueError(f"--bandwidth-rule {bandwidth_rule!r} is unknown: choose from {', '.join(BANDWIDTH_RULES)}")
     bench = QUICK if quick else STANDARD
     if slew_rates is None:
         slew_rates = QUICK_SLEW_RATES if quick else SLEW_RATES
@@ -223,7 +242,7 @@ def plan_sizing(
     for s in slews:  # every actuator of the grid is a valid environment before anything runs
         for fl in forces:
             try:
-                base.with_(**{k: actuator(s, fl)[k] for k in GRID_SETTINGS})
+                base.with_(**{k: actuator(s, fl, bandwidth_rule)[k] for k in GRID_SETTINGS})
             except ValueError as exc:
                 raise ValueError(f"actuator grid point slew rate {s:g} N/s, force limit {fl:g} N: {exc}") from None
     tasks, entries = [], []
@@ -235,7 +254,7 @@ def plan_sizing(
             entries.append(manifest_entry(ref, ref, group="reference", rig=RIG))
             for s in slews:
                 for fl in forces:
-                    act = actuator(s, fl)
+                    act = actuator(s, fl, bandwidth_rule)
                     at = spec.with_(**{k: act[k] for k in GRID_SETTINGS})
                     for name in names:
                         t = tuned_task(name, at, seed, {}, plugins, group="sizing")
@@ -248,6 +267,7 @@ def plan_sizing(
         "force_limits": list(forces),
         "target_db": target,
         "target_metric": TARGET_METRIC,
+        "bandwidth_rule": bandwidth_rule,
         "rig": RIG,
     }
     return tasks, plan_manifest(

@@ -86,13 +86,14 @@ def grid_points(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         p = {"controller": controller, "frequency": f, "slew_rate": float(slew), "force_limit": float(force)}
         p |= {k: a.get(k, math.nan) for k in POINT_KEYS}
         p |= {"n": a["n"], "n_ok": a["n_ok"], "unstable_n": a["unstable_n"], "status": a["status"]}
-        p["actuator_bandwidth"] = actuator(p["slew_rate"], p["force_limit"])["actuator_bandwidth"]
+        p["actuator_bandwidth"] = a.get("actuator_bandwidth", math.nan)  # the manifest's, as the episodes ran
         out.append(p)
     return out
 
 
-def answers(points: Sequence[dict[str, Any]], controllers: Sequence[str], freqs, target_db: float):
-    """One answer row per controller and frequency (the module docstring's rule), in that order."""
+def answers(points: Sequence[dict[str, Any]], controllers: Sequence[str], freqs, target_db: float, rule="scaled"):
+    """One answer row per controller and frequency (the module docstring's rule), in that order; ``rule``:
+    the plan's bandwidth rule (:func:`gear_bench.sizing.plan.actuator`)."""
     out = []
     for f in freqs:
         for c in controllers:
@@ -104,7 +105,7 @@ def answers(points: Sequence[dict[str, Any]], controllers: Sequence[str], freqs,
                 row["status"] = "no stable point" if pts else "not run"
                 out.append(row)
                 continue
-            act = actuator(best["slew_rate"], best["force_limit"])
+            act = actuator(best["slew_rate"], best["force_limit"], rule)
             row |= {
                 "status": "reached" if reached else "best reached",
                 "slew_rate_N_per_s": best["slew_rate"],
@@ -243,7 +244,19 @@ def _figure(plt, path: Path, points, controllers, f: float, slews, forces, targe
     plt.close(fig)
 
 
+_RULE_TEXT = {
+    "scaled": "Bandwidth rule `scaled`: the channels in parallel divide the output resistance, so the bandwidth "
+    "rises with the current: bandwidth = 18 kHz x (slew / 1.2e7 N/s) x (5 kN / force limit) (63 kHz uF / C per "
+    "PD200, gear_env/actuators.py); 'no limit' is an ideal actuator (no slew limit, no lag) with the force "
+    "limit kept.",
+    "pd200": "Bandwidth rule `pd200`: one PD200's small-signal bandwidth on the stack, 63 kHz uF / C = 18 kHz x "
+    "(5 kN / force limit), whatever the current: only the slew limit grows ('no limit': no slew limit, the "
+    "lag kept).",
+}
+
+
 def _intro(manifest: dict[str, Any], spec: EpisodeSpec, target: float) -> list[str]:
+    rule = manifest.get("bandwidth_rule", "scaled")
     forces = ", ".join(f"{fl / 1e3:g}" for fl in manifest["force_limits"])
     return [
         "# gear-bench sizing: the actuator each controller needs on the realistic rig\n",
@@ -257,11 +270,7 @@ def _intro(manifest: dict[str, Any], spec: EpisodeSpec, target: float) -> list[s
         "can be bought (gear_bench/sizing/plan.py): a larger force is a stack of larger cross-section "
         "(capacitance 3.5 uF per 5 kN, 33.3 N/V per 5 kN, 150 V); a larger slew rate is more amplifier current, "
         f"I_peak = slew x C / (force per volt) = slew x {STACK_CAPACITANCE / STACK_FORCE_PER_VOLT:.3g} A s/N "
-        "whatever the force, i.e. I_rms / 0.9 A "
-        "PiezoDrive PD200 channels in parallel, whose output resistance falls with their number, so the "
-        "bandwidth rises with the current: bandwidth = 18 kHz x (slew / 1.2e7 N/s) x (5 kN / force limit) "
-        "(63 kHz uF / C per PD200, gear_env/actuators.py); 'no limit' is an ideal actuator (no slew limit, no "
-        "lag) with the force limit kept.\n",
+        "whatever the force, i.e. I_rms / 0.9 A PiezoDrive PD200 channels. " + _RULE_TEXT[rule] + "\n",
         f"Episodes: the realistic rig's standard episode, {spec.describe()} (actuator: the grid point's). "
         f"Controllers on their `realistic` presets. Seeds {manifest['seeds']}. The reference is the "
         "uncontrolled episode of the same frequency and seed (an actuator at zero force gives zero force at every "
@@ -285,7 +294,8 @@ def write_sizing_report(out: str | Path, progress: bool = True, figures: bool = 
     points = grid_points(rows)
     target = float(manifest["target_db"])
     freqs = [float(f) for f in manifest["frequencies"]]
-    found = answers(points, manifest["controllers"], freqs, target)
+    rule = manifest.get("bandwidth_rule", "scaled")
+    found = answers(points, manifest["controllers"], freqs, target, rule)
     write_tables(out, found, "sizing")
     write_tables(out, points, "sizing_points")
     spec = EpisodeSpec.from_dict(
