@@ -20,7 +20,7 @@ from gear_bench.sizing.plan import (
     parse_limits,
     plan_sizing,
 )
-from gear_bench.sizing.report import smallest_reaching
+from gear_bench.sizing.report import headline, smallest_reaching
 from gear_env.actuators import PIEZO_ACTUATOR, STACK_BLOCKED_FORCE
 
 PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
@@ -164,6 +164,32 @@ def test_when_nothing_reaches_the_target_the_best_point_is_given_and_an_empty_gr
     assert smallest_reaching([_p(1.2e7, 5e3, -30.0, unstable=1)], -10.0) == (None, False)
     orders = [{**_p(1.2e7, 5e3, 0.0), "housing_acc_orders_change_db": -12.0}]
     assert smallest_reaching(orders, -10.0, "housing_acc_orders_change_db")[1]
+
+
+def test_the_headline_names_the_controller_with_the_smallest_actuator_or_the_closest_one():
+    def answer(c, f, reached, slew, force, db):
+        act = actuator(slew, force)
+        return {
+            "controller": c,
+            "frequency": f,
+            "reached": reached,
+            "slew_rate_N_per_s": slew,
+            "force_limit_N": force,
+            "housing_acc_rms_change_db": db,
+            "housing_acc_orders_change_db": db,
+            "dte_rms_change_db": -1.0,
+            **{k: act[k] for k in ("peak_current_A", "rms_current_A", "pd200_channels")},
+        }
+
+    found = [
+        answer("a", 1.05, True, 0.0, 5e3, -20.0),
+        answer("b", 1.05, True, 1.2e8, 2e4, -11.0),
+        answer("a", 2.49, False, 1.2e7, 5e3, -3.0),
+        answer("b", 2.49, False, 0.0, 5e3, -7.0),
+    ]
+    first, second = headline(found, [1.05, 2.49], -10.0)
+    assert "`b` reaches -10 dB first, -11.0 dB" in first and "1.2e+08 N/s (10 x the rig's)" in first
+    assert "no controller reaches -10 dB; `b` comes closest, -7.0 dB" in second and "no slew limit" in second
 
 
 # -- a quick run ------------------------------------------------------------------------------------------------

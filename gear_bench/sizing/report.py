@@ -28,7 +28,7 @@ from gear_bench.core.metrics import MOUNT_FORCE_RAISED_DB, number
 from gear_bench.sizing.plan import ORDERS_METRIC, RIG_SLEW_RATE, TARGET_METRIC, actuator
 from gear_env.actuators import STACK_CAPACITANCE, STACK_FORCE_PER_VOLT
 
-__all__ = ["MANIFEST", "TE_RAISED_DB", "grid_points", "smallest_reaching", "answers", "write_sizing_report"]
+__all__ = ["MANIFEST", "TE_RAISED_DB", "grid_points", "smallest_reaching", "answers", "headline", "write_sizing_report"]
 
 MANIFEST = "sizing_run.json"  # the plan; sizing.json is the answers table
 TE_RAISED_DB = MOUNT_FORCE_RAISED_DB  # a TE change above this is flagged, as a raised mount force is
@@ -126,6 +126,37 @@ def answers(points: Sequence[dict[str, Any]], controllers: Sequence[str], freqs,
             }
             out.append(row)
     return out
+
+
+def headline(found: Sequence[dict[str, Any]], freqs, target: float) -> list[str]:
+    """One sentence per frequency: the controller needing the smallest actuator to reach the target (slew rate,
+    then force limit), or, when none reaches it, the controller coming closest and where."""
+    lines = []
+    for f in freqs:
+        rows = [r for r in found if math.isclose(r["frequency"], float(f)) and "slew_rate_N_per_s" in r]
+        reached = [r for r in rows if r["reached"]]
+        size = lambda r: (_slew_order(r["slew_rate_N_per_s"]), r["force_limit_N"])  # noqa: E731
+        if reached:
+            r = min(reached, key=size)
+            what = f"`{r['controller']}` reaches {target:g} dB first"
+        elif rows:
+            r = min(rows, key=lambda r: (number(r[TARGET_METRIC]), *size(r)))
+            what = f"no controller reaches {target:g} dB; `{r['controller']}` comes closest"
+        else:
+            lines.append(f"- Omega = {f:g}: no stable result.")
+            continue
+        lines.append(
+            f"- Omega = {f:g}: {what}, {_fmt(r[TARGET_METRIC], '{:+.1f}')} dB (orders 1-3 "
+            f"{_fmt(r[ORDERS_METRIC], '{:+.1f}')} dB, TE {_fmt(r['dte_rms_change_db'], '{:+.1f}')} dB) with "
+            f"{_limit_text(r['slew_rate_N_per_s'])} and {r['force_limit_N'] / 1e3:g} kN: {_current_text(r)}."
+        )
+    return lines
+
+
+def _limit_text(slew: float) -> str:
+    if slew == 0.0:
+        return "no slew limit"
+    return f"a slew limit of {slew:.2g} N/s ({slew / RIG_SLEW_RATE:.3g} x the rig's)"
 
 
 def _slew_text(slew: float) -> str:
@@ -306,6 +337,7 @@ def write_sizing_report(out: str | Path, progress: bool = True, figures: bool = 
         }
     )
     md = _intro(manifest, spec, target)
+    md += [*headline(found, freqs, target), ""]
     md += ["## The smallest actuator reaching the target\n", *_answer_table(found, target), ""]
     slews = sorted(manifest["slew_rates"], key=_slew_order)
     forces = sorted(manifest["force_limits"])
