@@ -86,6 +86,21 @@ def test_the_pd200_rule_keeps_one_amplifier_bandwidth_and_only_the_slew_limit_gr
         plan_sizing(controllers=["fxlms"], bandwidth_rule="wide")
 
 
+def test_the_uncontrolled_episode_is_the_same_at_every_grid_point():
+    from gear_bench.core.plan import reference_task
+    from gear_bench.core.runner import run_task
+
+    base = rig_spec(QUICK.spec, "realistic").with_(frequency=2.49, burn_in_periods=50, n_mesh_periods=20)
+    stats = []
+    for slew, force in ((RIG_SLEW_RATE, 5e3), (0.0, 2e4)):
+        act = actuator(slew, force)
+        spec = base.with_(**{k: act[k] for k in GRID_SETTINGS})
+        result, _ = run_task(reference_task(spec, 0, "none", ()).config())
+        assert result["status"] == "ok", result.get("message")
+        stats.append(result["stats"])
+    assert stats[0] == stats[1] and stats[0]["housing_acc_rms"] > 0.0
+
+
 # -- argument errors --------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("args", "message"),
