@@ -164,6 +164,8 @@ def test_no_slew_limit_is_the_largest_actuator_and_unstable_points_never_count()
     assert reached and best["slew_rate"] == 1.2e9
     best, reached = smallest_reaching([_p(0.0, 5e3, -20.0)], -10.0)
     assert reached and best["slew_rate"] == 0.0
+    failed_seed = {**_p(1.2e7, 5e3, -30.0, n_ok=2), "n": 3}  # a seed failed: the mean is not over every seed
+    assert smallest_reaching([failed_seed, _p(0.0, 5e3, -20.0)], -10.0)[0]["slew_rate"] == 0.0
 
 
 def test_when_nothing_reaches_the_target_the_best_point_is_given_and_an_empty_grid_gives_none():

@@ -49,7 +49,9 @@ def _slew_order(slew: float) -> float:
 
 
 def _stable(p: dict[str, Any], metric: str) -> bool:
-    return p.get("n_ok", 0) > 0 and p.get("unstable_n", 0) == 0 and math.isfinite(number(p.get(metric)))
+    """Every seed ran (``n_ok`` of ``n``), none unstable, a finite seed mean of ``metric``."""
+    every = p.get("n_ok", 0) > 0 and p.get("n_ok") == p.get("n", p.get("n_ok"))
+    return every and p.get("unstable_n", 0) == 0 and math.isfinite(number(p.get(metric)))
 
 
 def smallest_reaching(
