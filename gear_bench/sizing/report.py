@@ -305,7 +305,9 @@ def _intro(manifest: dict[str, Any], spec: EpisodeSpec, target: float) -> list[s
         f"I_peak = slew x C / (force per volt) = slew x {STACK_CAPACITANCE / STACK_FORCE_PER_VOLT:.3g} A s/N "
         "whatever the force, i.e. I_rms / 0.9 A PiezoDrive PD200 channels. " + _RULE_TEXT[rule] + "\n",
         f"Episodes: the realistic rig's standard episode, {spec.describe()} (actuator: the grid point's). "
-        f"Controllers on their `realistic` presets. Seeds {manifest['seeds']}. The reference is the "
+        "Controllers on their `realistic` presets, tuned on the rig's own actuator and kept at every grid point "
+        "(a larger actuator is not retuned for: a controller whose preset holds back its force does not use it). "
+        f"Seeds {manifest['seeds']}. The reference is the "
         "uncontrolled episode of the same frequency and seed (an actuator at zero force gives zero force at every "
         f"grid point). `TE raised`: transmission-error change above +{TE_RAISED_DB:g} dB.\n",
     ]
