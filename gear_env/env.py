@@ -362,6 +362,12 @@ class GearVibrationEnv(gym.Env):
         """A copy of the current observation."""
         return self.plant.obs.copy()
 
+    @property
+    def reward_levels(self) -> np.ndarray | None:
+        """A copy of the normalised reward's uncontrolled levels ``[m_1..m_K, s_1^2..s_K^2, m_Y, s_Y^2]``
+        (:func:`gear_env.reward.reference_levels`); None before the first reset or with ``reward="sensor"``."""
+        return None if self._reward_levels is None else self._reward_levels.copy()
+
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         x, step, pert = self._start(options)  # checks the options before anything changes

@@ -56,6 +56,7 @@ from .instruments import HOUSING_SENSORS
 from .sensors import accelerometer_noise, probe_noise
 
 __all__ = [
+    "RIGS",
     "CONTROLLER_SAMPLE_RATE",
     "CONTROLLER_LATENCY",
     "REALISTIC_SENSORS",
@@ -64,8 +65,11 @@ __all__ = [
     "RIG_LIMITS",
     "paper_rig",
     "realistic_rig",
+    "rig_of",
     "rig_sensor_noise",
 ]
+
+RIGS: tuple[str, ...] = ("paper", "realistic")  # the benchmark's two rigs, in the order the reports list them
 
 CONTROLLER_SAMPLE_RATE = 100e3  # Hz: the filters on a dSPACE MicroLabBox's FPGA (module docstring)
 CONTROLLER_LATENCY = 1  # samples from a measurement to the force it produces
@@ -119,3 +123,15 @@ def realistic_rig(excitation_frequency: float, **overrides: Any) -> EnvConfig:
     if "sensor_noise" not in overrides:
         config = config.replace(sensor_noise=rig_sensor_noise(config))
     return config
+
+
+def rig_of(config: EnvConfig) -> str:
+    """``"realistic"`` for settings with a housing whose accelerometers are among the sensors, else ``"paper"``.
+
+    The rule that picks a controller's defaults: on a housing with accelerometers the adaptive
+    filters adapt on them with the ``"realistic"`` presets; anything else is scored as the paper's
+    rig is, on the shaft probes.
+    """
+    if config.housing is not None and any(n in REALISTIC_ERROR_SENSORS for n in config.sensors):
+        return "realistic"
+    return "paper"

@@ -12,7 +12,8 @@ sample), the features built for every row by :class:`BatchFeatures` (the arithme
 every candidate (one seed per update, drawn from the model's seeded generator: common random
 numbers, so the return differences are the policy's). A candidate's return is the benchmark's
 score on the normalised reward (:mod:`gear_env.reward`: bearing vibration over its uncontrolled
-level, transmission error above it, force cost)::
+level, transmission error above it, force cost; with ``features.reward_sensors`` the vibration of
+those sensors only, :class:`gear_train.envs.SensorSubsetReward`)::
 
     return = -mean_f 10 log10(mean cost per step over the last score_steps samples at frequency f)
 
@@ -36,9 +37,10 @@ import torch as th
 from sb3_contrib import ARS
 
 from controllers.rl.features import SPEED_CENTRE, SPEED_HALF_RANGE, FeatureConfig, VelocityBase, band_weights
+from gear_env.config import EnvConfig
 from gear_env.vector import GearVibrationVectorEnv
 
-from .envs import shaped_reward
+from .envs import SensorSubsetReward, shaped_reward
 
 __all__ = ["GearARS", "BatchFeatures", "CandidateRunner"]
 
@@ -116,16 +118,21 @@ class BatchFeatures:
 
 RAMP_SEGMENTS = 10  # a ramp episode is scored in this many equal segments, the first (switch-on) left out
 RAMP_SETTINGS = {"schedule_time": "mesh_periods", "speed_change": "sweep"}  # env settings of ramp_schedule's tables
+FIXED_RATE_RAMP_SETTINGS = {"schedule_time": "seconds", "speed_change": "sweep"}  # the same at a fixed sample rate
 
 
-def ramp_schedule(a: float, b: float, episode_steps: int, samples_per_mesh: int) -> dict[str, Any]:
+def ramp_schedule(
+    a: float, b: float, episode_steps: int, samples_per_mesh: int, sample_rate: float | None = None
+) -> dict[str, Any]:
     """The speed schedule of a training ramp ``a -> b``: linear from the end of the first scoring segment
-    to the start of the last (mesh periods; tachometer-synchronous, so sample ``n`` is period ``n / spm``).
+    to the start of the last. Its times are mesh periods when the sampling is tachometer-synchronous
+    (``sample_rate`` None: sample ``n`` is period ``n / spm``, :data:`RAMP_SETTINGS`), seconds at a fixed
+    ``sample_rate`` (Hz; sample ``n`` is at ``n / sample_rate``, :data:`FIXED_RATE_RAMP_SETTINGS`).
 
     A ramp over an episode of a few hundred samples is a frequency sweep, far faster than a drive
-    could turn the gears (:data:`RAMP_SETTINGS`: ``speed_change="sweep"``, no inertia torque)."""
-    periods = episode_steps / samples_per_mesh
-    t0, t1 = periods / RAMP_SEGMENTS, periods * (1.0 - 1.0 / RAMP_SEGMENTS)
+    could turn the gears (``speed_change="sweep"``, no inertia torque)."""
+    span = episode_steps / samples_per_mesh if sample_rate is None else episode_steps / float(sample_rate)
+    t0, t1 = span / RAMP_SEGMENTS, span * (1.0 - 1.0 / RAMP_SEGMENTS)
     return {"excitation_frequency": [(0.0, float(a)), (t0, float(a)), (t1, float(b))]}
 
 
@@ -155,18 +162,23 @@ class CandidateRunner:
         ]
         self.features = [BatchFeatures(features, v) for v in self.envs]
         spm = self.envs[0].envs[0].system.samples_per_mesh if self.envs else 20
+        rate = EnvConfig.from_kwargs(**env_kwargs).sample_rate
         self.ramps = [
             GearVibrationVectorEnv(
                 n_rows + 1,
                 excitation_frequency=float(a),
-                schedule=ramp_schedule(a, b, episode_steps, spm),
-                **RAMP_SETTINGS,
+                schedule=ramp_schedule(a, b, episode_steps, spm, rate),
+                **(RAMP_SETTINGS if rate is None else FIXED_RATE_RAMP_SETTINGS),
                 max_episode_steps=None,
                 **env_kwargs,
             )
             for a, b in (speed_ramps or ())
         ]
         self.ramp_features = [BatchFeatures(features, v) for v in self.ramps]
+        names = features.reward_sensors  # the vibration term over these sensors only (gear_train.envs)
+        self.sensor_rewards = {
+            id(v): SensorSubsetReward(v.envs[0], names) for v in (*self.envs, *self.ramps) if names is not None
+        }
         self.n_rows, self.episode_steps, self.score_steps = n_rows, episode_steps, score_steps
         self.config = features
 
@@ -206,6 +218,9 @@ class CandidateRunner:
         w = np.asarray(weights, dtype=np.float32).reshape(n, fb.j, -1)
         live = venv.envs[0].config.schedule is not None
         obs, info = venv.reset(seed=[int(seed)] * n)
+        subset = self.sensor_rewards.get(id(venv))
+        if subset is not None:
+            subset.bind(venv.envs[0].reward_levels)
         if live:
             fb.set_speed(info["excitation_frequency"], info["sample_time"])
         x = fb.reset(obs)
@@ -217,6 +232,8 @@ class CandidateRunner:
             if uncontrolled_last:
                 act[-1] = 0.0
             obs, r, terminated, _, info = venv.step(act)
+            if subset is not None:
+                r = subset(obs, r, terminated)
             r = np.where(alive, shaped_reward(self.config, r, a), last)
             last, alive = r, alive & ~terminated
             rewards[:, k] = r

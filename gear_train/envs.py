@@ -7,7 +7,10 @@ Reward used for training (documented in the model's metadata)::
 with the env's reward: ``gear-train`` trains on ``reward="normalised"`` (:mod:`gear_env.reward`:
 bearing vibration over its uncontrolled level, a penalty on transmission error above its
 uncontrolled level, a force cost; the uncontrolled gear scores -1 per step) unless
-``env_kwargs`` says otherwise; the clip keeps a diverged step from wrecking the critic.
+``env_kwargs`` says otherwise; the clip keeps a diverged step from wrecking the critic. With
+``features.reward_sensors`` the vibration term averages those sensors only
+(:class:`SensorSubsetReward`): on the realistic rig the housing accelerometers, so the reward
+scores the housing acceleration and not the shaft probes the feedback reads.
 
 :class:`GearFeatureWrapper` builds the policy's features with
 :class:`controllers.rl.features.FeatureBuilder`, the code the deployed ``rl`` controller runs, so
@@ -30,9 +33,18 @@ import numpy as np
 from gymnasium import spaces
 
 from controllers.rl.features import FeatureBuilder, FeatureConfig, VelocityBase, env_action, tachometer
+from controllers.rl.speed import feedback_index
 from gear_env.config import check_number
+from gear_env.plant import OBS_BOUND
 
-__all__ = ["GearFeatureWrapper", "MultiFrequencyEnv", "StandardEpisodes", "make_env", "shaped_reward"]
+__all__ = [
+    "GearFeatureWrapper",
+    "MultiFrequencyEnv",
+    "StandardEpisodes",
+    "SensorSubsetReward",
+    "make_env",
+    "shaped_reward",
+]
 
 
 def shaped_reward(config: FeatureConfig, env_reward, policy_action: np.ndarray):
@@ -40,6 +52,51 @@ def shaped_reward(config: FeatureConfig, env_reward, policy_action: np.ndarray):
     a = np.asarray(policy_action, dtype=np.float64)
     effort = np.mean(a * a, axis=-1)
     return np.maximum(config.reward_scale * (env_reward - config.effort_weight * effort), -config.reward_clip)
+
+
+class SensorSubsetReward:
+    """The env's normalised reward with its vibration term averaged over ``names`` only::
+
+        r = r_env + w_vib (mean_k v_k - mean_{k in names} v_k),    v_k = (e_k - m_k)^2 / s_k^2
+
+    with ``e_k`` the observed sensors, ``m_k``, ``s_k^2`` the env's uncontrolled levels
+    (``GearVibrationEnv.reward_levels``) and ``w_vib`` its first normalised weight: the env's
+    transmission-error and force terms are kept as they are, and the vibration term becomes that of
+    an env whose sensors are ``names`` (a diverged step: ``v_k = OBS_BOUND^2 / s_k^2``, as the env
+    scores it). ``env``: a ``GearVibration-v0`` (any wrapping) whose reward is ``"normalised"``.
+    Call :meth:`bind` after each reset with the env's levels (they are computed at the first one).
+    """
+
+    def __init__(self, env, names) -> None:
+        base = env.unwrapped
+        sensors = list(base.sensors)
+        if base.config.reward != "normalised":
+            raise ValueError(
+                f"reward_sensors {list(names)} needs the env's reward 'normalised', not {base.config.reward!r}"
+            )
+        missing = [n for n in names if n not in sensors]
+        if missing:
+            raise ValueError(f"reward_sensors {list(names)}: {missing} are not among the env's sensors {sensors}")
+        self.names = tuple(names)
+        self.index = np.array([sensors.index(n) for n in names], dtype=np.int64)
+        self.k = len(sensors)
+        self.weight = float(base.config.normalised_reward_weights[0])
+        self.mean: np.ndarray | None = None
+        self.square: np.ndarray | None = None
+
+    def bind(self, levels: np.ndarray | None) -> None:
+        """Take the env's uncontrolled levels (:func:`gear_env.reward.reference_levels`)."""
+        if levels is None:
+            raise ValueError("the env has no normalised-reward levels yet: reset it first")
+        k = self.k
+        self.mean, self.square = np.asarray(levels[:k], float), np.asarray(levels[k : 2 * k], float)
+
+    def __call__(self, obs, env_reward, diverged):
+        """The reward of one step (``obs`` (n_obs,)) or of a batch (``obs`` (N, n_obs), ``diverged`` (N,))."""
+        e = np.asarray(obs, dtype=np.float64)[..., : self.k]
+        v = (e - self.mean) ** 2 / self.square
+        v = np.where(np.asarray(diverged, dtype=bool)[..., None], OBS_BOUND * OBS_BOUND / self.square, v)
+        return env_reward + self.weight * (v.mean(axis=-1) - v[..., self.index].mean(axis=-1))
 
 
 class GearFeatureWrapper(gym.Wrapper):
@@ -64,11 +121,18 @@ class GearFeatureWrapper(gym.Wrapper):
         self.observation_space = self.features.observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, (len(base.actuators),), dtype=np.float32)
         self.velocity_base: VelocityBase | None = None
+        self.sensor_reward: SensorSubsetReward | None = None
+        if self.config.reward_sensors is not None:
+            self.sensor_reward = SensorSubsetReward(env, self.config.reward_sensors)
+        if self.config.residual:  # the feedback sensors checked now (the base is built at each reset)
+            feedback_index(self.config, base.sensors, base.actuators)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         raw, info = self.env.reset(seed=seed, options=options)
         if self.config.residual:  # after the reset: the env of this episode (its speed, sample time)
             self.velocity_base = VelocityBase(self.env, self.config)
+        if self.sensor_reward is not None:  # the levels of this episode's env
+            self.sensor_reward.bind(self.env.unwrapped.reward_levels)
         info = dict(info)
         info["raw_obs"] = raw
         return self.features.reset(raw, tachometer(self.env)), info
@@ -78,7 +142,8 @@ class GearFeatureWrapper(gym.Wrapper):
         vb = self.velocity_base
         b = None if vb is None else vb(self.features.sensors)
         raw, env_reward, terminated, truncated, info = self.env.step(env_action(self.config, a, b))
-        reward = shaped_reward(self.config, env_reward, a)
+        r = env_reward if self.sensor_reward is None else self.sensor_reward(raw, env_reward, terminated)
+        reward = shaped_reward(self.config, r, a)
         info = dict(info)
         info["env_reward"] = env_reward
         info["raw_obs"] = raw

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .checkpoints import list_checkpoints
-from .settings import ConfigError, apply_overrides, default_config, load_config, split_config
+from .settings import ConfigError, apply_overrides, apply_rig, default_config, load_config, split_config
 
 __all__ = ["Run", "prepare_run", "OFF_POLICY"]
 
@@ -108,5 +108,41 @@ def prepare_run(args) -> Run:
         commands, resumed_from = [command], []
     if args.timesteps is not None:  # also extends a finished or killed run
         cfg["n_timesteps"] = args.timesteps
+    rig = getattr(args, "rig", None)
+    if rig is not None:
+        if has_checkpoint and cfg.get("rig", "paper") != rig:
+            raise ConfigError(f"--resume: {out} was trained on the {cfg.get('rig', 'paper')} rig; give the same --rig")
+        cfg["rig"] = rig
     trainer, algo_kwargs = split_config(cfg, args.algo, source)
+    apply_rig(trainer, [*args.frequencies, *(getattr(args, "eval_frequencies", None) or [])], source)
+    check_sensors(trainer, source)
+    if getattr(args, "vec_env", None) == "batched" and trainer["features"].get("reward_sensors") is not None:
+        raise ConfigError(f"{source}: features.reward_sensors: --vec-env batched scores every sensor; use subproc")
     return Run(out, args, cfg, trainer, algo_kwargs, commands, resumed_from, resuming=has_checkpoint)
+
+
+def check_sensors(trainer: dict[str, Any], source: str) -> None:
+    """The feature options' sensor names against the env's sensors: ``features.reward_sensors`` among them,
+    and, for a residual policy, one feedback sensor per actuator (``features.feedback_sensors``)."""
+    from controllers.rl.features import FeatureConfig
+    from controllers.rl.speed import feedback_index
+    from gear_env.config import EnvConfig
+
+    env = EnvConfig.from_kwargs(**trainer["env_kwargs"])
+    features = FeatureConfig.from_dict(trainer["features"])
+    names = features.reward_sensors
+    if names is not None:
+        missing = [n for n in names if n not in env.sensors]
+        if missing:
+            raise ConfigError(
+                f"{source}: features.reward_sensors: {missing} are not among the env's sensors {list(env.sensors)}"
+            )
+        if env.reward != "normalised":
+            raise ConfigError(
+                f"{source}: features.reward_sensors needs env_kwargs reward 'normalised', not {env.reward!r}"
+            )
+    if features.residual:
+        try:
+            feedback_index(features, env.sensors, env.actuators)
+        except ValueError as exc:
+            raise ConfigError(f"{source}: features: {exc}") from None

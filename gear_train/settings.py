@@ -8,6 +8,11 @@ hyperparameters for rl_zoo3 and ``gear-train``). Files are read with ``yaml.safe
 ``!!python/...`` tag is refused, never executed). Every value is checked against :data:`CHECKS`
 before an environment or a model is built; a bad one raises :class:`ConfigError`, one line naming
 the file, the key and what is expected.
+
+``rig`` (``--rig``) names the rig the policy trains on (:mod:`gear_env.rig`): ``paper``, the
+environment's defaults, or ``realistic``, the settings of :func:`gear_env.rig.realistic_rig` under the
+configuration's ``env_kwargs``, with the training reward's vibration term over the housing
+accelerometers (:func:`apply_rig`).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ __all__ = [
     "from_zoo",
     "apply_overrides",
     "split_config",
+    "apply_rig",
     "packaged",
     "TRAINER_KEYS",
     "CONFIG_DIR",
@@ -54,6 +60,7 @@ TRAINER_DEFAULTS: dict[str, Any] = {
     "standard_fraction": 0.5,
     "initial_log_std": None,
     "init_model": None,
+    "rig": "paper",
 }
 TRAINER_KEYS = frozenset(TRAINER_DEFAULTS)
 COMMAND_LINE_KEYS = ("seed", "device", "tensorboard_log", "verbose")
@@ -305,6 +312,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "standard_fraction": _number(0.0, 1.0),
     "initial_log_std": _optional(_number(-20.0, 2.0)),
     "init_model": _optional(_path),
+    "rig": _choice("paper", "realistic"),
     "learning_rate": _number(0.0, 10.0, lo_open=True),
     "buffer_size": _integer(1, 10**9),
     "learning_starts": _integer(0),
@@ -544,3 +552,46 @@ def split_config(cfg: dict[str, Any], algo: str, source: str) -> tuple[dict[str,
             f"{source}: score_steps: expected at most max_episode_steps = {trainer['max_episode_steps']}, got {steps}"
         )
     return trainer, algo_kwargs
+
+
+def apply_rig(trainer: dict[str, Any], frequencies, source: str) -> None:
+    """Put the rig's environment settings and reward sensors into ``trainer`` (in place).
+
+    ``paper``: nothing changes (the env's defaults are the paper's rig). ``realistic``: ``env_kwargs``
+    becomes the settings of :func:`gear_env.rig.realistic_rig` with the configuration's ``env_kwargs``
+    on top (the fields that differ from the env's defaults, and those given), which must be the same at
+    every one of ``frequencies`` (the rig's fixed sample rate makes its sensor noise independent of the
+    speed); ``features.reward_sensors`` defaults to the housing accelerometers
+    (:data:`gear_env.rig.REALISTIC_ERROR_SENSORS`), so the reward scores the housing acceleration, not
+    the shaft probes the velocity-feedback base reads (``features.feedback_sensors``, by default the
+    sensors named as the actuators: the probes ``y1, y2``). A setting the rig refuses raises
+    :class:`ConfigError`.
+    """
+    if trainer["rig"] == "paper":
+        return
+    from gear_env.rig import REALISTIC_ERROR_SENSORS, realistic_rig
+
+    given = dict(trainer["env_kwargs"])
+    settings = []
+    for f in frequencies:
+        try:
+            d = realistic_rig(float(f), **given).to_dict()
+        except ValueError as exc:
+            raise ConfigError(f"{source}: env_kwargs: settings the realistic rig accepts ({exc})") from None
+        default = EnvConfig(excitation_frequency=float(f)).to_dict()
+        settings.append({k: v for k, v in d.items() if k != "excitation_frequency" and (k in given or v != default[k])})
+    differ = [float(f) for f, d in zip(frequencies, settings, strict=True) if d != settings[0]]
+    if differ:
+        raise ConfigError(
+            f"{source}: env_kwargs: the realistic rig's settings at Omega {differ} differ from those at "
+            f"{float(frequencies[0]):g}; give settings that hold at every training frequency"
+        )
+    trainer["env_kwargs"] = settings[0]
+    features = dict(trainer["features"])
+    if features.get("reward_sensors") is None:
+        features["reward_sensors"] = list(REALISTIC_ERROR_SENSORS)
+    try:
+        FeatureConfig.from_dict(features)
+    except ValueError as exc:
+        raise ConfigError(f"{source}: features: {exc}") from None
+    trainer["features"] = features

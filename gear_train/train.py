@@ -269,6 +269,7 @@ def _write_final(run: Run, model, clock: Clock, kept: dict | None = None) -> tup
     meta: dict[str, Any] = {
         "format": 1,
         "algorithm": a.algo,
+        "rig": t["rig"],
         "commands": run.commands,
         "config": run.cfg,
         "features": FeatureConfig.from_dict(t["features"]).to_dict(),
@@ -297,7 +298,7 @@ def _write_final(run: Run, model, clock: Clock, kept: dict | None = None) -> tup
         },
         "reward": (
             f"r = reward_scale * (env reward {base.config.reward!r} (gear_env.reward) - effort_weight * mean_j(a_j^2)),"
-            " clipped at -reward_clip"
+            " clipped at -reward_clip" + _reward_sensors_note(t["features"])
         ),
     }
     if kept is not None:
@@ -307,6 +308,14 @@ def _write_final(run: Run, model, clock: Clock, kept: dict | None = None) -> tup
         meta["chain_train_wall_s"] = meta["init_model"]["chain_train_wall_s"]
     (final / "metadata.json").write_text(json.dumps(meta, indent=2, default=json_default))
     return final, meta
+
+
+def _reward_sensors_note(features: dict[str, Any]) -> str:
+    """The metadata's words for ``features.reward_sensors`` (empty without it)."""
+    names = FeatureConfig.from_dict(features).reward_sensors
+    if names is None:
+        return ""
+    return f"; its vibration term over the sensors {list(names)} only (gear_train.envs.SensorSubsetReward)"
 
 
 def _final_evaluation(run: Run, final: Path, meta: dict[str, Any]) -> None:
@@ -395,6 +404,12 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=[EnvConfig().excitation_frequency],
         help="excitation frequencies Omega; several = across-frequency training (one per episode)",
+    )
+    p.add_argument(
+        "--rig",
+        choices=["paper", "realistic"],
+        help="the rig to train on (overrides the configuration's rig, default paper): realistic = "
+        "gear_env.rig.realistic_rig, the reward on the housing accelerometers",
     )
     p.add_argument("--timesteps", type=int, help="total environment steps (overrides n_timesteps)")
     p.add_argument("--time-budget", type=float, metavar="MIN", help="stop after this many minutes of training")

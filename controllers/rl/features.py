@@ -87,10 +87,14 @@ class FeatureConfig:
     velocity_gain: Any = 0.0  # N s/m, or [[Omega, gain], ...] (interpolated): > 0 = a residual on velocity feedback
     speed_bands: Any = ()  # Omega centres c_b: the references times each band's weight (module docstring)
     speed_band_width: float = 0.05  # the bands' standard deviation in Omega
+    feedback_sensors: Any = None  # the base's sensor per actuator (None: the sensors named as the actuators)
+    reward_sensors: Any = None  # the sensors the training reward's vibration term averages (None: every sensor)
 
     def __post_init__(self) -> None:
         for name in ("harmonics", "error_history", "action_history"):
             check_integer(name, getattr(self, name), 0, 1000)
+        for name in ("feedback_sensors", "reward_sensors"):
+            object.__setattr__(self, name, _sensor_names(name, getattr(self, name)))
         if not isinstance(self.speed, bool):
             raise ValueError(f"speed = {self.speed!r} is invalid: use true or false")
         object.__setattr__(self, "velocity_gain", _gain_table(self.velocity_gain))
@@ -134,6 +138,9 @@ class FeatureConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["speed_bands"] = list(self.speed_bands)
+        for name in ("feedback_sensors", "reward_sensors"):
+            if d[name] is not None:
+                d[name] = list(d[name])
         if not isinstance(self.velocity_gain, float):
             d["velocity_gain"] = [list(p) for p in self.velocity_gain]
         return d
@@ -144,6 +151,17 @@ class FeatureConfig:
             raise ValueError(f"the feature options must be a mapping, got {type(d).__name__} {d!r}")
         reject_unknown(d, {f.name for f in fields(cls)}, "feature option(s)")
         return cls(**d)
+
+
+def _sensor_names(name: str, v) -> tuple[str, ...] | None:
+    """A list of distinct sensor names checked (None stays None: the option's default)."""
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)) or not v or not all(isinstance(n, str) and n for n in v):
+        raise ValueError(f"{name} = {v!r} is invalid: give a non-empty list of sensor names, or null")
+    if len(set(v)) != len(v):
+        raise ValueError(f"{name} = {v!r} is invalid: a sensor is named twice")
+    return tuple(v)
 
 
 def _gain_table(v) -> float | tuple[tuple[float, float], ...]:
