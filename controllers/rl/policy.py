@@ -1,6 +1,7 @@
 """A trained stable-baselines3 model as a :class:`controllers.base.Controller`.
 
-``controllers.make("rl", env=env)`` loads the shipped model, :data:`DEFAULT_MODEL`
+``controllers.make("rl", env=env)`` loads the shipped model of the env's rig (:func:`default_model`
+of :func:`gear_env.rig.rig_of`). On the paper's rig it is :data:`DEFAULT_MODEL`
 (``controllers/rl/models/ars_warm_bands``): a linear policy trained by ARS (sb3-contrib,
 :mod:`gear_train.ars`) on the normalised reward, first at the three standard frequencies
 (``ars_speed``), then warm-started from it (:mod:`gear_train.warm_start`) at 0.4, 0.52, 1.05,
@@ -11,6 +12,9 @@ interpolated in the speed (:class:`controllers.rl.features.VelocityBase`). Under
 (a run-up, :mod:`gear_bench.scenarios`) the controller reads the tachometer every sample
 (:func:`controllers.scheduled.current_speed`): the speed feature, the base's gain and its sample
 time (the last sample's, ``T_mesh(Omega) / samples_per_mesh``) follow the speed.
+On the realistic rig it is :data:`REALISTIC_MODEL` (``controllers/rl/models/ars_realistic``): the same
+two-step recipe trained on :func:`gear_env.rig.realistic_rig` (``gear-train --rig realistic``), scored
+on the housing accelerometers, its velocity-feedback base on the shaft probes ``y1, y2``.
 ``model_path=`` selects another model directory written by ``gear-train`` (``model.zip``,
 ``metadata.json`` and, when the model was trained with ``VecNormalize``, ``vecnormalize.npz``).
 Each ``metadata.json`` holds the command, configuration, seed, steps, wall time and the measured
@@ -60,13 +64,26 @@ __all__ = [
     "load_sb3_model",
     "make_rl_controller",
     "model_fingerprint",
+    "default_model",
+    "REALISTIC_MODEL",
     "model_directory",
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "ars_warm_bands"
 ACROSS_MODEL = DEFAULT_MODEL
+REALISTIC_MODEL = MODELS_DIR / "ars_realistic"  # trained on gear_env.rig.realistic_rig (docs/rl.md)
 ALGORITHMS = ("sac", "td3", "ppo", "ars")
+
+
+def default_model(rig: str) -> Path:
+    """The shipped model of rig ``rig`` (:data:`gear_env.rig.RIGS`): paper ``ars_warm_bands``, realistic
+    ``ars_realistic``."""
+    if rig == "paper":
+        return DEFAULT_MODEL
+    if rig == "realistic":
+        return REALISTIC_MODEL
+    raise ValueError(f"rig {rig!r} is unknown: choose from paper, realistic")
 
 
 def model_fingerprint(model_path=None) -> str:
@@ -98,8 +115,16 @@ class ModelFileError(ValueError):
 
 
 def make_rl_controller(env=None, model_path=None, **kwargs: Any) -> RLController:
-    """Factory of ``"rl"`` (see :data:`controllers.registry.LAZY_FACTORIES`): imports torch now."""
+    """Factory of ``"rl"`` (see :data:`controllers.registry.LAZY_FACTORIES`): imports torch now.
+
+    Without ``model_path`` the model is the shipped one of ``env``'s rig (:func:`default_model` of
+    :func:`gear_env.rig.rig_of`: ``ars_realistic`` on the realistic rig), or the paper rig's without ``env``.
+    """
     _sb3()
+    if model_path is None and env is not None:
+        from gear_env.rig import rig_of
+
+        model_path = default_model(rig_of(env.unwrapped.config))
     return RLController(env=env, model_path=model_path, **kwargs)
 
 
@@ -304,25 +329,12 @@ class RLController(Controller):
         trained_env = self.metadata.get("env", {})
         self.trained_force_limit = trained_env.get("force_limit")
         self.force_ratio = 1.0
+        self.path = path
         if env is not None:
-            base = env.unwrapped
-            if tuple(base.sensors) != self.sensors or tuple(base.actuators) != self.actuators:
-                raise ValueError(
-                    f"the model was trained with sensors {list(self.sensors)} and actuators "
-                    f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}"
-                )
-            if getattr(base, "harmonics", 0) < 1:
-                raise ValueError("the env must have harmonics >= 1: the policy reads the mesh phase")
-            spm = trained_env.get("samples_per_mesh")
-            if spm is not None and int(base.system.samples_per_mesh) != int(spm):
-                raise ValueError(
-                    f"the model was trained with samples_per_mesh = {spm}; the env has "
-                    f"{base.system.samples_per_mesh} (its error history would mean other delays)"
-                )
+            self._check_env(env)
             if self.trained_force_limit is not None:
                 # the policy learned forces in newtons: keep them when the env's actuator limit differs
-                self.force_ratio = float(self.trained_force_limit) / float(base.force_limit)
-        self.path = path
+                self.force_ratio = float(self.trained_force_limit) / float(env.unwrapped.force_limit)
         self.model = load_sb3_model(self.algorithm, path / "model.zip", device=device)
         self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators))
         expected = self.model.observation_space.shape
@@ -344,6 +356,25 @@ class RLController(Controller):
         if env is not None:  # else bound by prepare(env)
             self._bind(env)
 
+    def _check_env(self, env) -> None:
+        """Refuse an env whose sensors, actuators, references or sampling differ from the model's
+        (a ``ValueError`` naming both)."""
+        base = env.unwrapped
+        trained_env = self.metadata.get("env", {})
+        if tuple(base.sensors) != self.sensors or tuple(base.actuators) != self.actuators:
+            raise ValueError(
+                f"the model {self.path} was trained with sensors {list(self.sensors)} and actuators "
+                f"{list(self.actuators)}; the env has {list(base.sensors)} and {list(base.actuators)}"
+            )
+        if getattr(base, "harmonics", 0) < 1:
+            raise ValueError("the env must have harmonics >= 1: the policy reads the mesh phase")
+        spm = trained_env.get("samples_per_mesh")
+        if spm is not None and int(base.system.samples_per_mesh) != int(spm):
+            raise ValueError(
+                f"the model was trained with samples_per_mesh = {spm}; the env has "
+                f"{base.system.samples_per_mesh} (its error history would mean other delays)"
+            )
+
     def _bind(self, env) -> None:
         """The velocity-feedback base (residual policies) and the tachometer of ``env``.
 
@@ -358,7 +389,8 @@ class RLController(Controller):
         self.speed_env = env.unwrapped if speed_changes(env) else None
 
     def _prepare(self, env, seed: int | None) -> dict[str, Any]:
-        """Bind to the episode's ``env`` (speed, sample time)."""
+        """Bind to the episode's ``env`` (speed, sample time), checked against the model (:meth:`_check_env`)."""
+        self._check_env(env)
         self._bind(env)
         return {}
 

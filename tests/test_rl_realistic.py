@@ -1,0 +1,151 @@
+"""The rl controller on the realistic rig: its own model, refused on a mismatched env, the feedback on the
+shaft probes, the reward on the housing accelerometers, and ``gear-train --rig`` on bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import controllers
+from controllers.rl.features import FeatureConfig, VelocityBase
+from controllers.rl.policy import DEFAULT_MODEL, REALISTIC_MODEL, RLController, default_model
+from gear_env.config import EnvConfig
+from gear_env.env import GearVibrationEnv
+from gear_env.rig import REALISTIC_ERROR_SENSORS, realistic_rig, rig_of
+from gear_train.settings import ConfigError, apply_rig
+
+pytest.importorskip("stable_baselines3")
+
+from gear_train.ars import FIXED_RATE_RAMP_SETTINGS, ramp_schedule  # noqa: E402
+from gear_train.envs import GearFeatureWrapper, SensorSubsetReward  # noqa: E402
+from gear_train.train import main  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def realistic_env():
+    env = GearVibrationEnv(realistic_rig(0.52))
+    yield env
+    env.close()
+
+
+def test_rig_of_and_default_model():
+    assert rig_of(realistic_rig(1.05)) == "realistic"
+    assert rig_of(EnvConfig()) == "paper"
+    assert rig_of(EnvConfig(housing="flexible")) == "paper"  # a housing, but no accelerometers among the sensors
+    assert default_model("paper") == DEFAULT_MODEL
+    assert default_model("realistic") == REALISTIC_MODEL
+    with pytest.raises(ValueError, match="rig 'lab' is unknown"):
+        default_model("lab")
+
+
+def test_make_loads_the_realistic_model_on_the_realistic_rig(realistic_env):
+    ctrl = controllers.make("rl", env=realistic_env)
+    assert ctrl.path == REALISTIC_MODEL
+    assert ctrl.sensors == tuple(realistic_env.sensors) and ctrl.actuators == ("y1", "y2")
+    assert ctrl.metadata["rig"] == "realistic"
+    action, _ = ctrl.predict(realistic_env.reset(seed=0)[0])
+    assert action.shape == (2,) and np.all(np.isfinite(action))
+    paper = GearVibrationEnv(EnvConfig(excitation_frequency=0.52))
+    assert controllers.make("rl", env=paper).path == DEFAULT_MODEL  # the paper rig keeps its model
+
+
+def test_a_model_is_refused_on_an_env_with_other_sensors(realistic_env):
+    paper = GearVibrationEnv(EnvConfig(excitation_frequency=0.52))
+    with pytest.raises(ValueError, match=r"sensors \['ahy1', 'ahy2', 'y1', 'y2'\].*the env has \['y1', 'y2'\]"):
+        controllers.make("rl", env=paper, model_path=REALISTIC_MODEL)
+    with pytest.raises(ValueError, match=r"sensors \['y1', 'y2'\].*the env has \['ahy1', 'ahy2', 'y1', 'y2'\]"):
+        controllers.make("rl", env=realistic_env, model_path=DEFAULT_MODEL)
+    unbound = RLController(model_path=DEFAULT_MODEL)  # bound at prepare: checked there too
+    with pytest.raises(ValueError, match="the env has"):
+        unbound.prepare(realistic_env, 0)
+
+
+def test_the_feedback_reads_the_shaft_probes_not_the_accelerometers(realistic_env):
+    config = FeatureConfig(velocity_gain=3e4)
+    base = VelocityBase(realistic_env, config)
+    assert [realistic_env.sensors[i] for i in base.index] == ["y1", "y2"]
+    sensors = np.array([[9.0, -9.0, 1.0, 2.0], [0.0, 0.0, 0.0, 0.0]])  # accelerometers move, probes by 1 and 2
+    b = base(sensors)
+    assert b == pytest.approx(-base.coefficient * np.array([1.0, 2.0]))
+    ctrl = controllers.make("rl", env=realistic_env)
+    assert [realistic_env.sensors[i] for i in ctrl.velocity_base.index] == ["y1", "y2"]
+    swapped = VelocityBase(realistic_env, FeatureConfig(velocity_gain=3e4, feedback_sensors=["y2", "y1"]))
+    assert swapped.index.tolist() == [3, 2]
+
+
+def test_missing_feedback_sensors_are_named(realistic_env):
+    with pytest.raises(ValueError, match=r"feedback_sensors \['x1', 'x2'\] among the env's sensors .*missing"):
+        VelocityBase(realistic_env, FeatureConfig(velocity_gain=3e4, feedback_sensors=["x1", "x2"]))
+    with pytest.raises(ValueError, match="one sensor per actuator"):
+        VelocityBase(realistic_env, FeatureConfig(velocity_gain=3e4, feedback_sensors=["y1"]))
+    accelerometers_only = GearVibrationEnv(realistic_rig(0.52, sensors=REALISTIC_ERROR_SENSORS))
+    with pytest.raises(ValueError, match=r"the collocated sensors \['y1', 'y2'\] among the env's sensors"):
+        GearFeatureWrapper(accelerometers_only, FeatureConfig(velocity_gain=3e4))
+    with pytest.raises(ValueError, match="a sensor is named twice"):
+        FeatureConfig(feedback_sensors=["y1", "y1"])
+
+
+def test_the_reward_on_the_accelerometers_is_that_of_an_env_with_only_them():
+    full = GearVibrationEnv(realistic_rig(0.52, sensor_noise=0.0))
+    only = GearVibrationEnv(realistic_rig(0.52, sensor_noise=0.0, sensors=REALISTIC_ERROR_SENSORS))
+    reward = SensorSubsetReward(full, REALISTIC_ERROR_SENSORS)
+    full.reset(seed=3)
+    only.reset(seed=3)
+    reward.bind(full.reward_levels)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        a = rng.uniform(-0.3, 0.3, 2).astype(np.float32)
+        obs, r_full, done, *_ = full.step(a)
+        _, r_only, *_ = only.step(a)
+        assert reward(obs, r_full, done) == pytest.approx(r_only, rel=1e-12)
+        assert r_full != pytest.approx(r_only, rel=1e-6)  # the env's own reward counts the probes too
+    with pytest.raises(ValueError, match=r"\['x1'\] are not among the env's sensors"):
+        SensorSubsetReward(full, ["x1"])
+
+
+def test_apply_rig_realistic_sets_the_rig_and_the_reward_sensors():
+    trainer = {"rig": "realistic", "env_kwargs": {"reward": "normalised"}, "features": {"harmonics": 4}}
+    apply_rig(trainer, [0.52, 1.05, 2.49], "ars.yaml")
+    kw = trainer["env_kwargs"]
+    cfg = EnvConfig.from_kwargs(excitation_frequency=1.05, **kw)
+    assert cfg == realistic_rig(1.05)
+    assert trainer["features"]["reward_sensors"] == list(REALISTIC_ERROR_SENSORS)
+    paper = {"rig": "paper", "env_kwargs": {"reward": "normalised"}, "features": {}}
+    apply_rig(paper, [0.52], "ars.yaml")
+    assert paper == {"rig": "paper", "env_kwargs": {"reward": "normalised"}, "features": {}}
+    with pytest.raises(ConfigError, match="env_kwargs: settings the realistic rig accepts"):
+        apply_rig({"rig": "realistic", "env_kwargs": {"sensors": ["ahx9"]}, "features": {}}, [0.52], "x.yaml")
+
+
+def test_ramps_at_a_fixed_sample_rate_are_in_seconds():
+    s = ramp_schedule(0.4, 2.6, 1500, 20, sample_rate=100e3)["excitation_frequency"]
+    assert s[1][0] == pytest.approx(1.5e-3) and s[2] == (pytest.approx(13.5e-3), 2.6)
+    assert FIXED_RATE_RAMP_SETTINGS["schedule_time"] == "seconds"
+    assert ramp_schedule(0.4, 2.6, 1500, 20)["excitation_frequency"][2][0] == pytest.approx(67.5)
+
+
+BAD_RIG_OPTIONS = [
+    (["--rig", "lab"], "invalid choice: 'lab'"),
+    (["--rig", "realistic", "--hyperparams", "features.reward_sensors=[x1]"], "['x1'] are not among the env's"),
+    (["--rig", "realistic", "--hyperparams", "features.feedback_sensors=[y1]"], "one sensor per actuator"),
+    (["--rig", "realistic", "--hyperparams", "features.feedback_sensors=[x1, x2]"], "missing ['x1', 'x2']"),
+    (["--rig", "realistic", "--hyperparams", "env_kwargs={sensor_noise: [0.1, 0.1]}"], "the realistic rig accepts"),
+    (["--rig", "realistic", "--algo", "ppo", "--vec-env", "batched"], "--vec-env batched scores every sensor"),
+    (["--hyperparams", "rig=lab"], "rig: expected one of ['paper', 'realistic']"),
+]
+
+
+@pytest.mark.parametrize(("extra", "expected"), BAD_RIG_OPTIONS, ids=[" ".join(e) for e, _ in BAD_RIG_OPTIONS])
+def test_gear_train_rig_bad_input_exits_2_before_anything_is_written(extra, expected, tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["--output", str(out), "--no-progress", *extra]
+    if "--algo" not in argv:
+        argv = ["--algo", "ars", *argv]
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse's own usage error
+        status = exc.code
+    assert status == 2
+    err = capsys.readouterr().err.strip()
+    assert expected in err.splitlines()[-1], err
+    assert not out.exists()
