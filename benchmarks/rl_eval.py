@@ -17,8 +17,9 @@ executes pickled code: trusted files only.
 ``--rig realistic`` runs the episodes on :func:`gear_env.rig.realistic_rig` (housing, accelerometers
 ``ahy1, ahy2`` then shaft probes ``y1, y2``, 100 kHz, one sample of latency, the piezo actuator):
 400 mesh periods from the standard start unless ``--samples``, scored over the last quarter by the
-housing acceleration (both accelerometers pooled, as measured, noise included) in total and at mesh
-orders 1-3 (:func:`gear_env.demand.mesh_order_rms_change_db`), the probe ``y1`` and the transmission
+housing acceleration (both accelerometers pooled, as measured, noise included) in total, at mesh
+orders 1-3 together (``orders13``: the RMS of the three lines, the whine) and at each
+(:func:`gear_env.demand.mesh_order_rms_change_db`), the probe ``y1`` and the transmission
 error, against the same seed uncontrolled; the table gives the mean over seeds. The ``rl`` model is
 the realistic rig's own (:func:`controllers.rl.policy.default_model`) unless ``--model``::
 
@@ -121,9 +122,9 @@ def realistic_episode(controller: str, model, frequency: float, seed: int, sampl
 
     import controllers
     from controllers.rl.evaluate import te_rms_change_db
-    from gear_env.demand import mesh_order_rms_change_db
+    from gear_env.demand import mesh_order_rms, mesh_order_rms_change_db
     from gear_env.env import GearVibrationEnv
-    from gear_env.metrics import rms_change_db, rms_per_channel
+    from gear_env.metrics import db, rms_change_db, rms_per_channel
     from gear_env.rig import REALISTIC_ERROR_SENSORS, realistic_rig
 
     cfg = realistic_rig(frequency)
@@ -146,6 +147,8 @@ def realistic_episode(controller: str, model, frequency: float, seed: int, sampl
         rec.observations[c][:, acc], rec.phases[c], ref.observations[r][:, acc], ref.phases[r]
     )
     out.update({f"housing_{k}_db": v for k, v in house.items()})
+    lines = [mesh_order_rms(x.observations[w_][:, acc], x.phases[w_]) for x, w_ in ((rec, c), (ref, r))]
+    out["housing_orders13_db"] = db(float(np.sqrt(np.sum(lines[0] ** 2))), float(np.sqrt(np.sum(lines[1] ** 2))))
     out["y1_db"] = rms_change_db(rec.observations[c, y1], ref.observations[r, y1])
     out["te_db"] = te_rms_change_db(rec, ref, w, env.system.p)
     out["force_rms_N"] = rms_per_channel(rec.forces[c], ac=False).tolist()
@@ -154,6 +157,7 @@ def realistic_episode(controller: str, model, frequency: float, seed: int, sampl
 
 
 REALISTIC_COLUMNS = (
+    "housing_orders13_db",
     "housing_total_db",
     "housing_order1_db",
     "housing_order2_db",
@@ -217,7 +221,7 @@ def write_realistic_benchmark(args, summary: dict) -> None:
         "command": "python benchmarks/rl_eval.py " + " ".join(sys.argv[1:]),
         "definition": f"mean over seeds {args.seeds} on gear_env.rig.realistic_rig, 400 mesh periods from the "
         "standard start, the last quarter: RMS change (dB) of the housing acceleration (ahy1, ahy2 pooled, as "
-        "measured) in total and at mesh orders 1-3 (gear_env.demand.mesh_order_rms_change_db), of the probe y1 "
+        "measured) in total, at mesh orders 1-3 together and each (gear_env.demand), of the probe y1 "
         "and of the dynamic transmission error (AC) against the same seed uncontrolled; RMS forces",
         "results": summary,
     }

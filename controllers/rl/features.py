@@ -35,7 +35,13 @@ about 0.2 ``force_limit`` cancels the first mesh harmonic). ``b`` is zero unless
 ``velocity_gain > 0``: then the policy is a residual on top of collocated velocity feedback,
 ``b_j = -velocity_gain (y_j(n) - y_j(n-1)) / T / force_limit`` (:class:`VelocityBase`, the
 force of :class:`controllers.adaptive.VelocityFeedback` with that gain), so a policy whose
-output is zero is velocity feedback exactly.
+output is zero is velocity feedback exactly. ``y_j`` is actuator ``j``'s feedback sensor:
+``feedback_sensors`` (one per actuator), by default the sensor named as the actuator (the shaft
+probe at it; on the realistic rig ``y1, y2``, behind the housing accelerometers ``ahy1, ahy2``).
+
+``reward_sensors`` (training only, :class:`gear_train.envs.SensorSubsetReward`): the sensors whose
+vibration the training reward averages, by default every sensor (the env's own reward); on the
+realistic rig the housing accelerometers.
 
 The training reward and the training envs (one frequency drawn per episode, the evaluation
 episodes) are in :mod:`gear_train.envs`.
