@@ -49,6 +49,16 @@ def test_make_loads_the_realistic_model_on_the_realistic_rig(realistic_env):
     assert controllers.make("rl", env=paper).path == DEFAULT_MODEL  # the paper rig keeps its model
 
 
+def test_the_feedforward_model_loads_on_the_realistic_rig_only(realistic_env):
+    path = REALISTIC_MODEL.parent / "ars_realistic_feedforward"
+    ctrl = controllers.make("rl", env=realistic_env, model_path=path)
+    assert ctrl.velocity_base is None and not ctrl.feature_config.residual  # no velocity-feedback base
+    action, _ = ctrl.predict(realistic_env.reset(seed=0)[0])
+    assert action.shape == (2,) and np.all(np.isfinite(action))
+    with pytest.raises(ValueError, match="the env has"):
+        controllers.make("rl", env=GearVibrationEnv(EnvConfig(excitation_frequency=0.52)), model_path=path)
+
+
 def test_a_model_is_refused_on_an_env_with_other_sensors(realistic_env):
     paper = GearVibrationEnv(EnvConfig(excitation_frequency=0.52))
     with pytest.raises(ValueError, match=r"sensors \['ahy1', 'ahy2', 'y1', 'y2'\].*the env has \['y1', 'y2'\]"):
