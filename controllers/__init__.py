@@ -6,12 +6,31 @@ from . import fxlms
 from .adaptive import KernelController, NoControl, VelocityFeedback, mesh_orders
 from .base import Controller
 from .evaluation import EpisodeRecord, run_episode
-from .fxlms import AdaptiveFilterController, FxLMS, FxLMSNotch, NotchFxLMS, VSMFxLMS, VSMFxLMSVelocityFeedback  # noqa: F401
+from .fxlms import (  # noqa: F401
+    AdaptiveFilterController,
+    FxLMS,
+    FxLMSNotch,
+    FxLMSTracking,
+    NotchFxLMS,
+    VSMFxLMS,
+    VSMFxLMSTracking,
+    VSMFxLMSVelocityFeedback,
+)
 from .registry import available, make, register
 from .scheduled import SpeedScheduled
 from .secondary_path import SecondaryPath, identify_secondary_path
 
-for _cls in (NoControl, VelocityFeedback, FxLMS, NotchFxLMS, FxLMSNotch, VSMFxLMS, VSMFxLMSVelocityFeedback):
+for _cls in (
+    NoControl,
+    VelocityFeedback,
+    FxLMS,
+    NotchFxLMS,
+    FxLMSNotch,
+    VSMFxLMS,
+    VSMFxLMSVelocityFeedback,
+    VSMFxLMSTracking,
+    FxLMSTracking,
+):
     register(_cls.name, _cls)
 del _cls
 register("vsmfxlms-scheduled", partial(SpeedScheduled, controller="vsmfxlms"))  # gain scheduling by speed

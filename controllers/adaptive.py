@@ -4,10 +4,10 @@ r"""The kernel controller: the one class whose per-sample work is the compiled f
 secondary-path model, the kernel's configuration and state records (:mod:`controllers.kernel`),
 ``reset``/``predict`` and the compiled closed loop ``rollout_compiled(env_unwrapped, n_samples,
 first_obs) -> EpisodeRecord`` that :func:`controllers.run_episode` uses (identical records to the
-predict loop). The adaptive filters of the paper are configurations of it, in
-:mod:`controllers.fxlms`; :class:`VelocityFeedback` (``velocity-feedback``) and
-:class:`NoControl` (``none``) are the same kernel with adaptation off.
-(``controllers.make("vsmfxlms", env=env)`` builds one; ``controllers.run_episode`` runs it.)
+predict loop); with ``schedule_path`` the path model follows the speed (:mod:`controllers.path_tracking`).
+The adaptive filters of the paper are configurations of it, in :mod:`controllers.fxlms`;
+:class:`VelocityFeedback` (``velocity-feedback``) and :class:`NoControl` (``none``) are the same
+kernel with adaptation off.
 """
 
 from __future__ import annotations
@@ -23,15 +23,11 @@ from .base import Controller
 from .evaluation import EpisodeRecord, compiled_env
 from .kernel import ReplayEntry, closed_loop, new_state
 from .kernel.build import kernel_config, notch_config
-from .secondary_path import SecondaryPath, default_force_unit, identify_secondary_path, resolve_cache_dir
+from .path_tracking import identify_path, schedule_record, tachometer_speed
+from .secondary_path import SecondaryPath, default_force_unit, resolve_cache_dir
 from .settings import ControllerSettings, check_integer, mesh_orders
 
-__all__ = [
-    "KernelController",
-    "VelocityFeedback",
-    "NoControl",
-    "mesh_orders",
-]
+__all__ = ["KernelController", "VelocityFeedback", "NoControl", "mesh_orders"]
 
 _DISPLACEMENT_SENSORS = ("x1", "y1", "x2", "y2")
 
@@ -203,7 +199,7 @@ class KernelController(Controller):
         kw.setdefault("seed", ident.seed)
         kw.setdefault("error_sensors", self.settings.error_sensors)  # None: every sensor but "te"
         kw.setdefault("cache_dir", resolve_cache_dir(ident.cache))
-        sp = identify_secondary_path(env, operating_controller=self._operating_controller(), **kw)
+        sp = identify_path(self, env, kw)  # with schedule_path: over speed (controllers.path_tracking)
         self._set_path(sp)
         self._needs_path = False
         return dict(sp.cost, reused=bool(sp.meta.get("reused", False)))
@@ -232,6 +228,7 @@ class KernelController(Controller):
         if ms is not None and ms.length is not None:
             Lm = ms.length  # the online model's length: the offline FIR cut or zero-padded
             sh = np.concatenate([sh, np.zeros((K, J, max(0, Lm - sh.shape[2])))], axis=2)[:, :, :Lm]
+        schedule, sh = schedule_record(self, sh)  # the path over speed (None without schedule_path)
         self.secondary_path = sp
         self._sh0 = np.ascontiguousarray(sh)  # the initial model (online modelling adapts the state's copy)
         self._harm = np.ascontiguousarray(harm)
@@ -247,6 +244,7 @@ class KernelController(Controller):
             fb_sensor=self._fb[0],
             fb_gain=self._fb[1],
             fb_pgain=self._fb[2],
+            path_schedule=schedule,
         )
         self._nnz = int(np.count_nonzero(nc.harmonic))
         self._alloc()
@@ -304,6 +302,8 @@ class KernelController(Controller):
         if observation.shape[0] != row.shape[1]:
             raise ValueError(f"observation has {observation.shape[0]} entries, the environment gives {row.shape[1]}")
         row[0] = observation  # float32, as the closed loop reads it: both paths are bit-identical
+        if self._cfg.path_schedule.on:  # the closed loop reads the tachometer in the kernel
+            self._state.speed[0] = tachometer_speed(self.env_unwrapped)
         vnoise = self._noise_rows(1)
         if self.online_modelling:  # the entry's own buffer: a fresh row per sample would need a new table
             self._vnoise_row[:] = vnoise

@@ -14,6 +14,9 @@ convention and stability bounds are in :mod:`controllers.kernel`; what each acce
 ``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
                    paper's algorithm; its secondary path is identified with the feedback on;
                    inner gain by the rule ``velocity_gain="auto"``, :mod:`controllers.gain_rule`)
+``vsmfxlms-        VSMFxLMS whose path model follows the speed (``schedule_path``,
+tracking``         :mod:`controllers.path_tracking`) with steps normalised so that one setting
+                   serves the speed range; ``fxlms-tracking`` the same for broadband FxLMS
 =================  ==========================================================================
 
 The class defaults (``_defaults``) are the bare settings (``preset=None``): each class names its
@@ -40,6 +43,8 @@ __all__ = [
     "FxLMSNotch",
     "VSMFxLMS",
     "VSMFxLMSVelocityFeedback",
+    "VSMFxLMSTracking",
+    "FxLMSTracking",
 ]
 
 
@@ -123,3 +128,46 @@ class VSMFxLMSVelocityFeedback(AdaptiveFilterController):
 
     name = "vsmfxlms+vfb"
     _defaults = dict(VSMFxLMS._defaults, velocity_gain="auto")
+
+
+class VSMFxLMSTracking(AdaptiveFilterController):
+    r"""VSMFxLMS that follows the speed: the path over speed (``schedule_path``) and normalised steps.
+
+    One setting for every speed, no preset per frequency. The broadband set is NLMS: its versiera step
+    over ``eps + sum r^2`` (the power of its filtered references, which moves with the path gain);
+    the notch set is matrix-normalised: the Newton step ``P = (C^T C / 2 + (rho + eps) I)^-1`` with
+    ``C`` the harmonic matrix at the tachometer speed (:mod:`controllers.kernel.path_schedule`), so
+    every direction of its weights converges at ``2 mu`` whatever the path's gain at that speed.
+    The other values are the ``"standard"`` preset's at 0.52 (mesh orders 1-4 on the internal-model
+    reference, effort weight 0.014, FIR cap 128 taps).
+    """
+
+    name = "vsmfxlms-tracking"
+    _defaults = {
+        **VSMFxLMS._defaults,
+        "harmonics": 4,
+        "subharmonic_denominator": 1,
+        "reference": "imc",
+        "beta": 0.003,
+        "notch_beta": 0.001,
+        "momentum": 0.3,
+        "normalised": True,
+        "notch_normalised": "matrix",
+        "notch_effort": 0.014,
+        "identification": {"max_length": 128},
+        "schedule_path": True,
+    }
+
+
+class FxLMSTracking(AdaptiveFilterController):
+    """Broadband FxLMS (NLMS, internal-model reference) whose path model follows the speed (``schedule_path``)."""
+
+    name = "fxlms-tracking"
+    _defaults = {
+        **FxLMS._defaults,
+        "reference": "imc",
+        "step_size": 0.01,
+        "normalised": True,
+        "identification": {"max_length": 128},
+        "schedule_path": True,
+    }

@@ -70,6 +70,13 @@ def check_number(name: str, v: Any, lo: float, hi: float, *, lo_open: bool = Fal
     return float(v)
 
 
+def _numbers(v: Any) -> bool:
+    """Whether ``v`` is a sequence of real numbers (not a string, not bools)."""
+    if isinstance(v, (str, bytes)) or not isinstance(v, (Sequence, np.ndarray)):
+        return False
+    return all(isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) for x in v)
+
+
 def _flag(name: str, v: Any) -> bool:
     if not isinstance(v, (bool, np.bool_)):
         raise ValueError(f"{name} = {v!r} is invalid: it must be True or False")
@@ -275,15 +282,33 @@ class ModellingSettings:
 
 @dataclass(frozen=True)
 class IdentificationSettings:
-    """The secondary path: given (``path``: a ``SecondaryPath`` or file) or identified with ``options``."""
+    """The secondary path: given (``path``: a ``SecondaryPath`` or file) or identified with ``options``.
+
+    ``schedule_path``: the path is identified at a grid of constant speeds (``path_speeds``, or the
+    start speed and its multiples of ``path_speed_step`` away covering the env's speed schedule) and
+    followed every sample from the tachometer speed (:mod:`controllers.kernel.path_schedule`).
+    """
 
     path: Any = dataclasses.field(default=None, metadata={"flat": "secondary_path"})
     options: dict[str, Any] | None = dataclasses.field(default=None, metadata={"flat": "identification"})
     seed: int = 12345
     cache: str | PathLike | None = None
+    schedule_path: bool = dataclasses.field(default=False, metadata={"flat": "schedule_path"})
+    speed_step: float = dataclasses.field(default=0.05, metadata={"flat": "path_speed_step"})
+    speeds: tuple[float, ...] | None = dataclasses.field(default=None, metadata={"flat": "path_speeds"})
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seed", check_integer("identification_seed", self.seed, 0, 2**63 - 1))
+        object.__setattr__(self, "schedule_path", _flag("schedule_path", self.schedule_path))
+        step = check_number("path_speed_step", self.speed_step, 0.0, 10.0, lo_open=True)
+        object.__setattr__(self, "speed_step", step)
+        if self.speeds is not None:
+            v = np.asarray(self.speeds, dtype=np.float64).reshape(-1) if _numbers(self.speeds) else None
+            if v is None or v.size == 0 or not np.all(np.isfinite(v)) or np.any(v <= 0) or np.any(np.diff(v) <= 0):
+                raise ValueError(f"path_speeds = {self.speeds!r} is invalid: give increasing positive speeds Omega")
+            object.__setattr__(self, "speeds", tuple(float(x) for x in v))
+        if self.path is not None and self.schedule_path:
+            raise ValueError("schedule_path identifies the path over speed: it cannot follow a given secondary_path")
         if self.cache is not None and not isinstance(self.cache, (str, PathLike)):
             raise ValueError(f"identification_cache must be a directory name or None, got {self.cache!r}")
         if self.options is not None and not isinstance(self.options, dict):
@@ -370,6 +395,11 @@ class ControllerSettings:
             object.__setattr__(self, "error_sensors", tuple(str(n) for n in names))
         if self.modelling is not None and self.broadband is None and self.notch is None:
             raise ValueError("online_modelling needs an adaptive filter (broadband and/or notch)")
+        if self.modelling is not None and self.identification.schedule_path:
+            raise ValueError(
+                "schedule_path and online_modelling both set the path model: choose one (the path over speed "
+                "is identified offline, online modelling adapts one model)"
+            )
         if (self.broadband is not None or self.notch is not None) and self.step is None:
             object.__setattr__(self, "step", StepRuleSettings())
         if self.force_unit is not None:

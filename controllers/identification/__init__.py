@@ -29,6 +29,9 @@ The cost (samples run on the copy, injected RMS force, plant time) is stored wit
 Results are cached in-process by configuration (and on disk with ``cache_dir`` or
 ``$GEAR_AVC_CACHE``). Files: ``.npz`` (arrays plus a JSON header).
 
+Over speed (:mod:`~controllers.identification.over_speed`): the same identification at a grid of
+constant speeds, one cached object, for filters that follow the speed.
+
 Modules: :mod:`~controllers.identification.path` (the result and its file),
 :mod:`~controllers.identification.estimate` (steps 3-5 on recorded signals),
 :mod:`~controllers.identification.identify` (the runs on the copy, the caches). The
@@ -37,11 +40,16 @@ their ``predict``/``rollout_compiled`` methods and imports no controller class.
 """
 
 from .identify import clear_cache, identification_config, identify_secondary_path, resolve_cache_dir
+from .over_speed import PathOverSpeed, identify_path_over_speed, speed_grid, speed_range
 from .path import SecondaryPath, default_force_unit
 
 __all__ = [
     "SecondaryPath",
     "identify_secondary_path",
+    "PathOverSpeed",
+    "identify_path_over_speed",
+    "speed_grid",
+    "speed_range",
     "identification_config",
     "clear_cache",
     "resolve_cache_dir",

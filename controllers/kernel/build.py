@@ -101,8 +101,16 @@ def kernel_config(
     fb_sensor,
     fb_gain,
     fb_pgain,
+    path_schedule=None,
 ) -> KernelConfig:
-    """The whole kernel record (types coerced, so every controller shares one compiled kernel)."""
+    """The whole kernel record (types coerced, so every controller shares one compiled kernel).
+
+    ``path_schedule``: the record of the path over speed (:mod:`controllers.kernel.path_schedule`; None: off).
+    """
+    if path_schedule is None:
+        from .path_schedule import no_path_schedule
+
+        path_schedule = no_path_schedule()
     bs, step, ms = (
         settings.broadband or BroadbandSettings(),
         settings.step or StepRuleSettings(),
@@ -148,4 +156,5 @@ def kernel_config(
         notch=notch,
         feedback=feedback,
         modelling=modelling,
+        path_schedule=path_schedule,
     )

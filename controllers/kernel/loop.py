@@ -20,8 +20,10 @@ from gear_env.borrowed import AddressTable, borrowed, table_args, table_entry
 from gear_env.dynamics import N_STATE
 from gear_env.jit import KERNEL
 from gear_env.plant import PlantState, mesh_phase, plant_sample
+from gear_env.schedule import SPEED
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
+from .path_schedule import follow_speed
 from .records import REF_IMC
 from .references import (
     PART,
@@ -107,11 +109,13 @@ def sample_references(cfg, st, ob):
     bc, nc = cfg.broadband, cfg.notch
     finite, esum = _read_errors(cfg, st, ob)
     Phi = unwrap_mesh_phase(st, ob, cfg.phase_at)
+    if cfg.path_schedule.on:  # the path model at the tachometer speed (before its first use of the sample)
+        follow_speed(cfg, st)
     if cfg.modelling.on and finite:  # f(n) = e(n) - Sh * v(n) replaces e(n) in every update
         esum = modelling_error(cfg, st)
     if nc.on:
         notch_references(nc, st, Phi)
-        notch_filtered_references(nc, st)
+        notch_filtered_references(nc, st, cfg.path_schedule.on)
     if bc.on:
         broadband_filtered_references(cfg, st)
     head = st.n[0] % st.energy.shape[0]
@@ -181,8 +185,9 @@ def run_samples(
     units) is added, the pre-drawn sensor noise row ``noise[i]`` ((n, K) or (0, K)) is the
     plant's noise of sample ``i``, and :func:`gear_env.plant.plant_sample` (the step
     ``GearVibrationEnv.step`` runs) advances the plant; states (if ``rec_states`` has rows),
-    phases, observations and forces are recorded. One function for both, so the controller is
-    compiled once. Returns the number of samples done (fewer when the plant diverged).
+    phases, observations and forces are recorded; with the path over speed the controller reads the
+    tachometer speed from the plant (replay: ``st.speed`` as the caller set it). One function for
+    both, so the controller is compiled once. Returns the number of samples done (fewer when the plant diverged).
     """
     # views without reference counting (gear_env.borrowed): the records live for the call
     plant, cfg, st = borrowed(plant), borrowed(cfg), borrowed(st)
@@ -194,6 +199,8 @@ def run_samples(
     replaying = obs_seq.shape[0] > 0
     for it in range(n_samples):
         ob = obs_seq[it] if replaying else plant.obs
+        if cfg.path_schedule.on and not replaying:  # the tachometer: the speed of the sample just observed
+            st.speed[0] = plant.sched_now[SPEED]
         controller_sample(cfg, st, ob, vnoise, it)
         if replaying:
             for j in range(J):

@@ -22,6 +22,7 @@ __all__ = [
     "NotchConfig",
     "FeedbackConfig",
     "ModellingConfig",
+    "PathScheduleConfig",
     "KernelConfig",
     "TapLine",
     "KernelState",
@@ -104,6 +105,19 @@ class ModellingConfig(NamedTuple):
     normalised: bool
 
 
+class PathScheduleConfig(NamedTuple):
+    """The secondary path over speed (:mod:`controllers.kernel.path_schedule`): one entry per grid speed."""
+
+    on: bool
+    speeds: np.ndarray  # (G,) increasing grid speeds Omega
+    fir: np.ndarray  # (G, K, J, L_S) FIR taps per grid speed (zero-padded to the longest)
+    table: np.ndarray  # (G, orders, 2, K J orders 2): the notch table of each grid speed (NotchConfig.harmonic)
+    magnitude: np.ndarray  # (G, 2, orders K J orders): |P|, |Q| of each harmonic block (m, k, j, o)
+    phase: np.ndarray  # (G, 2, orders K J orders): their phases, unwrapped along the grid
+    order_power: np.ndarray  # (G, orders): NotchConfig.order_power per grid speed
+    newton: np.ndarray  # (G, 2 J orders, 2 J orders): NotchConfig.newton per grid speed (matrix normalisation)
+
+
 class KernelConfig(NamedTuple):
     """Everything the kernel reads and never writes."""
 
@@ -121,6 +135,7 @@ class KernelConfig(NamedTuple):
     notch: NotchConfig
     feedback: FeedbackConfig
     modelling: ModellingConfig
+    path_schedule: PathScheduleConfig
 
 
 class TapLine(NamedTuple):
@@ -166,6 +181,11 @@ class KernelState(NamedTuple):
     adapt: np.ndarray  # bool (1,) adaptation on
     diverged: np.ndarray  # bool (1,) the filters diverged (they output nothing)
     model_diverged: np.ndarray  # bool (1,) the online model diverged (modelling stopped)
+    speed: np.ndarray  # (1,) the tachometer speed Omega of the sample (path over speed)
+    path_speed: np.ndarray  # (1,) the speed the path model was last set for (NaN: not yet)
+    harmonic: np.ndarray  # the notch table at the speed (path over speed; else a (1, 2, 1) placeholder)
+    order_power: np.ndarray  # (orders,) per-order power at the speed (path over speed)
+    newton: np.ndarray  # Newton matrix at the speed (path over speed; else (1, 1))
 
 
 def _line(shape: tuple[int, ...]) -> TapLine:
@@ -178,6 +198,7 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
     R, Lw, Lx = cfg.broadband.n_ref, cfg.broadband.length, cfg.broadband.ref_length
     No = cfg.notch.n_orders
     mult = cfg.notch.multiples
+    ps = cfg.path_schedule
     return KernelState(
         sh=np.ascontiguousarray(sh, dtype=np.float64).copy(),
         wb=np.zeros((J, R, Lw)),
@@ -209,4 +230,9 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
         adapt=np.ones(1, dtype=np.bool_),
         diverged=np.zeros(1, dtype=np.bool_),
         model_diverged=np.zeros(1, dtype=np.bool_),
+        speed=np.full(1, ps.speeds[0] if ps.on else 0.0),
+        path_speed=np.full(1, np.nan),
+        harmonic=ps.table[0].copy() if ps.on else np.zeros((1, 2, 1)),
+        order_power=ps.order_power[0].copy() if ps.on else np.zeros(max(1, No)),
+        newton=ps.newton[0].copy() if ps.on else np.zeros((1, 1)),
     )

@@ -73,16 +73,17 @@ def notch_references(nc, st, Phi):
 
 
 @nb.njit(**PART)
-def notch_filtered_references(nc, st):
+def notch_filtered_references(nc, st, scheduled):
     """Eq. 13's filtered references through the harmonic transfer matrix ``C``::
 
         rs_kjo = sum_m C[m,k,j,o,s,0] sin(m Phi) + C[m,k,j,o,s,1] cos(m Phi)    (rc_kjo: input cos)
 
     ``nc.harmonic[m, ab]`` holds ``C[m, ..., ab]`` for every ``rn`` entry (0 below the tolerance):
     each term is added to all entries in one contiguous pass (vectorised), in the order ``(m, ab)``.
+    With the path over speed (``scheduled``) the table is the state's, set for the tachometer speed.
     """
     rn = st.rn
-    tbl = nc.harmonic
+    tbl = st.harmonic if scheduled else nc.harmonic
     for q in range(rn.shape[0]):
         rn[q] = 0.0
     for m in range(tbl.shape[0]):

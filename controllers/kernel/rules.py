@@ -128,14 +128,18 @@ def notch_gradient(cfg, st):
 
 
 @nb.njit(**PART)
-def newton_direction(nc, st):
-    """Matrix normalisation: ``d = P g``, ``P = (C^T C / 2 + (rho + eps) I)^-1`` (else ``d = g``)."""
+def newton_direction(nc, st, scheduled):
+    """Matrix normalisation: ``d = P g``, ``P = (C^T C / 2 + (rho + eps) I)^-1`` (else ``d = g``).
+
+    With the path over speed (``scheduled``) ``P`` is the state's, set for the tachometer speed.
+    """
     nW = st.gv.shape[0]
     if nc.normalisation == NORM_MATRIX:
+        newton = st.newton if scheduled else nc.newton
         for q in range(nW):
             acc = 0.0
             for q2 in range(nW):
-                acc += nc.newton[q, q2] * st.gv[q2]
+                acc += newton[q, q2] * st.gv[q2]
             st.dv[q] = acc
     else:
         for q in range(nW):
@@ -153,13 +157,15 @@ def notch_update(cfg, st, energy):
     mu_set = step_size(nc.rule, energy)
     st.mu[1] = mu_set
     keep = 1.0 - nc.leakage
+    scheduled = cfg.path_schedule.on
     notch_gradient(cfg, st)
-    newton_direction(nc, st)
+    newton_direction(nc, st, scheduled)
+    order_power = st.order_power if scheduled else nc.order_power
     for j in range(J):
         for o in range(No):
             mu = mu_set
             if nc.normalisation == NORM_ORDER:
-                mu = mu_set / (cfg.eps + nc.order_power[o])
+                mu = mu_set / (cfg.eps + order_power[o])
             for c in range(2):
                 w = st.wn[j, o, c]
                 dq = st.dv[(j * No + o) * 2 + c]
