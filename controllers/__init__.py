@@ -15,6 +15,7 @@ from .fxlms import (  # noqa: F401
     VSMFxLMS,
     VSMFxLMSTracking,
     VSMFxLMSVelocityFeedback,
+    VSMFxLMSVelocityFeedbackTracking,
 )
 from .registry import available, make, register
 from .scheduled import SpeedScheduled
@@ -29,6 +30,7 @@ for _cls in (
     VSMFxLMS,
     VSMFxLMSVelocityFeedback,
     VSMFxLMSTracking,
+    VSMFxLMSVelocityFeedbackTracking,
     FxLMSTracking,
 ):
     register(_cls.name, _cls)

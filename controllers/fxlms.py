@@ -16,7 +16,8 @@ convention and stability bounds are in :mod:`controllers.kernel`; what each acce
                    inner gain by the rule ``velocity_gain="auto"``, :mod:`controllers.gain_rule`)
 ``vsmfxlms-        VSMFxLMS whose path model follows the speed (``schedule_path``,
 tracking``         :mod:`controllers.path_tracking`) with steps normalised so that one setting
-                   serves the speed range; ``fxlms-tracking`` the same for broadband FxLMS
+                   serves the speed range; ``vsmfxlms+vfb-tracking`` the same around velocity
+                   feedback; ``fxlms-tracking`` the same for broadband FxLMS
 =================  ==========================================================================
 
 The class defaults (``_defaults``) are the bare settings (``preset=None``): each class names its
@@ -44,6 +45,7 @@ __all__ = [
     "VSMFxLMS",
     "VSMFxLMSVelocityFeedback",
     "VSMFxLMSTracking",
+    "VSMFxLMSVelocityFeedbackTracking",
     "FxLMSTracking",
 ]
 
@@ -138,8 +140,9 @@ class VSMFxLMSTracking(AdaptiveFilterController):
     the notch set is matrix-normalised: the Newton step ``P = (C^T C / 2 + (rho + eps) I)^-1`` with
     ``C`` the harmonic matrix at the tachometer speed (:mod:`controllers.kernel.path_schedule`), so
     every direction of its weights converges at ``2 mu`` whatever the path's gain at that speed.
-    The other values are the ``"standard"`` preset's at 0.52 (mesh orders 1-4 on the internal-model
-    reference, effort weight 0.014, FIR cap 128 taps).
+    Mesh orders 1-4 on the internal-model reference, effort weight 0.014 and the FIR cap of 128 taps
+    are the ``"standard"`` preset's at 0.52; the bounds ``beta = 1e-5`` (broadband) and
+    ``notch_beta = 1e-4`` are the best of a small grid on the paper rig's run-up (seed 0).
     """
 
     name = "vsmfxlms-tracking"
@@ -148,8 +151,8 @@ class VSMFxLMSTracking(AdaptiveFilterController):
         "harmonics": 4,
         "subharmonic_denominator": 1,
         "reference": "imc",
-        "beta": 0.003,
-        "notch_beta": 0.001,
+        "beta": 1e-5,
+        "notch_beta": 1e-4,
         "momentum": 0.3,
         "normalised": True,
         "notch_normalised": "matrix",
@@ -157,6 +160,19 @@ class VSMFxLMSTracking(AdaptiveFilterController):
         "identification": {"max_length": 128},
         "schedule_path": True,
     }
+
+
+class VSMFxLMSVelocityFeedbackTracking(AdaptiveFilterController):
+    """``vsmfxlms-tracking`` around an inner collocated velocity feedback of 6e4 N s/m (a hybrid).
+
+    The path over speed is identified with the feedback on at every grid speed. The feedback holds
+    the gear off the high branch of the jump near ``Omega = 0.53-0.6``, which no filter prevents
+    (a filter's force there knocks the gear onto it); 6e4 N s/m is the best of 3e4, 6e4, 1e5 and the
+    gain rule on the paper rig's run-up (seed 0).
+    """
+
+    name = "vsmfxlms+vfb-tracking"
+    _defaults = {**VSMFxLMSTracking._defaults, "velocity_gain": 6e4}
 
 
 class FxLMSTracking(AdaptiveFilterController):
