@@ -1,14 +1,18 @@
 """Wall time of the whole scenario set: every scenario x the standard controllers (RL included) x 3 seeds.
 
-Target: <= 5 minutes wall on 2 cores. Each repeat starts from an empty cache in a
+``--rig all`` (default): both rigs, target <= 10 minutes wall on 2 cores; ``--rig paper`` or ``--rig
+realistic``: one of them. Each repeat starts from an empty cache in a
 fresh temporary folder, so every episode, burn-in and identification is computed; numba
 kernels come from their on-disk cache as in any run after the first. The report and its
-figures are timed separately. ``--keep DIR`` writes the (last) run's output into ``DIR``
-(e.g. ``benchmarks/results/scenarios``, without the cache).
+figures are timed separately. The line printed also gives the CPU the episodes and the
+preparations (identification) took, summed over the tasks, per rig, and the load average of the
+machine at the start and the end (other processes on the cores stretch the wall time).
+``--keep DIR`` writes the (last) run's output into ``DIR`` (e.g. ``benchmarks/results/scenarios``,
+without the cache).
 
 Usage::
 
-    python benchmarks/scenarios_timing.py [--jobs 2] [--repeats 1] [--keep benchmarks/results/scenarios]
+    python benchmarks/scenarios_timing.py [--rig all] [--jobs 2] [--repeats 1] [--keep benchmarks/results/scenarios]
 
 Scenarios the environment cannot run yet (a setting missing) plan no task; they are listed.
 """
@@ -17,18 +21,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+TARGET_S = {"all": 600.0, "paper": 300.0, "realistic": 300.0}  # s wall on 2 cores
 
-def one_run(jobs: int, keep: str | None) -> str:
+
+def one_run(jobs: int, keep: str | None, rig: str = "all") -> str:
     from gear_bench.core.runner import run_tasks
-    from gear_bench.scenarios.plan import MANIFEST, plan_scenarios
+    from gear_bench.scenarios.plan import MANIFEST, plan_scenarios, rig_infos
     from gear_bench.scenarios.report import write_scenario_report
 
-    tasks, manifest = plan_scenarios()
+    tasks, manifest = plan_scenarios(rig=rig)
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="gear-scenarios-timing-") as tmp:
         t0 = time.perf_counter()
         results = run_tasks(tasks, tmp, jobs=jobs, progress=False)
@@ -44,17 +52,26 @@ def one_run(jobs: int, keep: str | None) -> str:
             for name in ("scenarios.md", "scenarios.csv", "scenarios.json", MANIFEST):
                 shutil.copy2(Path(tmp) / name, dest / name)
             shutil.copytree(Path(tmp) / "figures", dest / "figures", dirs_exist_ok=True)
-    unavailable = [n for n, s in manifest["scenarios"].items() if "unavailable" in s]
-    return _summary(wall, report, list(results.values()), unavailable)
+    infos = rig_infos(manifest)
+    unavailable = [f"{n} ({r})" for r, info in infos.items() for n, s in info.items() if "unavailable" in s]
+    loads = (load0, os.getloadavg()[0])
+    return _summary(wall, report, list(results.values()), unavailable, TARGET_S[rig], loads)
 
 
-def _summary(wall: float, report: float, results: list[dict], unavailable: list[str]) -> str:
+def _summary(
+    wall: float, report: float, results: list[dict], unavailable: list[str], target: float, loads: tuple[float, float]
+) -> str:
     ok = [r for r in results if r["status"] == "ok"]
-    cpu = sum(r.get("wall_s", 0.0) for r in ok)
-    prep = sum(r.get("prepare_wall_s", 0.0) for r in ok)
+    per_rig = {}
+    for r in ok:
+        rig = r["config"]["episode"].get("rig", "paper")
+        cpu, prep = per_rig.get(rig, (0.0, 0.0))
+        per_rig[rig] = (cpu + r.get("wall_s", 0.0), prep + r.get("prepare_wall_s", 0.0))
+    cpu_text = "; ".join(f"{rig}: episode CPU {c:.0f} s, prepare CPU {p:.0f} s" for rig, (c, p) in per_rig.items())
     return (
-        f"wall {wall:.1f} s (target <= 300 s), report {report:.1f} s; {len(ok)}/{len(results)} episodes ok; "
-        f"episode CPU {cpu:.0f} s, prepare CPU {prep:.0f} s; unavailable: {', '.join(unavailable) or '-'}"
+        f"wall {wall:.1f} s (target <= {target:.0f} s), report {report:.1f} s; {len(ok)}/{len(results)} episodes ok; "
+        f"{cpu_text}; load average {loads[0]:.1f} at the start, {loads[1]:.1f} at the end; "
+        f"unavailable: {', '.join(unavailable) or '-'}"
     )
 
 
@@ -63,9 +80,10 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--keep", default=None, help="copy the last run's report, tables and figures here")
+    ap.add_argument("--rig", choices=tuple(TARGET_S), default="all", help="the rig(s) to run on (default: all)")
     a = ap.parse_args()
     for i in range(a.repeats):
-        print(one_run(a.jobs, a.keep if i == a.repeats - 1 else None), flush=True)
+        print(one_run(a.jobs, a.keep if i == a.repeats - 1 else None, a.rig), flush=True)
 
 
 if __name__ == "__main__":

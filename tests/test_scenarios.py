@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -101,14 +102,16 @@ def test_registry_names_documented_and_schedules_increasing():
         "noisy-sensors",
         "real-actuator",
     }
-    for name, sc in S.SCENARIOS.items():
+    for name, rig in [(n, r) for n in S.SCENARIOS for r in ("paper", "realistic")]:
+        sc = S.get_scenario(name, rig)
         assert f"``{name}``" in S.__doc__
         for scale in (1.0, S.QUICK_SCALE):
             assert all(0 < t < sc.length(scale) for t in sc.change_times(scale))
             try:
-                cases = sc.cases(scale)  # builds every env: a run-up a drive cannot deliver is refused here
+                cases = sc.cases(scale, rig)  # builds every env: a run-up a drive cannot deliver is refused here
             except S.Unavailable:
                 continue
+            assert all(spec.rig == rig for _, spec in cases)
             for case, spec in cases:
                 for table in (case.settings.get("schedule") or {}).values():
                     times = [t for t, _ in table]
@@ -173,17 +176,21 @@ def _tiny(monkeypatch) -> None:
 
 def test_plan_pairs_every_run_with_its_reference(monkeypatch):
     _tiny(monkeypatch)
-    tasks, manifest = plan_scenarios(scenarios="load-step,run-up", controllers=["velocity-feedback"], seeds=2)
+    tasks, manifest = plan_scenarios(
+        scenarios="load-step,run-up", controllers=["velocity-feedback"], seeds=2, rig="paper"
+    )
+    assert manifest["rigs"] == ["paper"] and {t["rig"] for t in manifest["tasks"]} == {"paper"}
+    info = manifest["scenarios"]["paper"]
     steps = [t for t in manifest["tasks"] if t["scenario"] == "load-step"]
     refs = [t for t in steps if t["group"] == "reference"]
     runs = [t for t in steps if t["group"] == "scenario"]
     assert len(refs) == len(runs) == 2 and {t["seed"] for t in runs} == {0, 1}
     assert all(r["reference_key"] in {x["key"] for x in refs} for r in runs)
-    assert manifest["scenarios"]["load-step"]["changes"] == [20.0]
+    assert info["load-step"]["changes"] == [20.0]
     up = [t for t in manifest["tasks"] if t["scenario"] == "run-up"]
     assert {t["label"] for t in up} == {"none", "velocity-feedback"}  # no vsmfxlms: no extras
-    speed = np.array(manifest["scenarios"]["run-up"]["speed"])  # against mesh periods (the figures' axis)
-    changes = manifest["scenarios"]["run-up"]["changes"]
+    speed = np.array(info["run-up"]["speed"])  # against mesh periods (the figures' axis)
+    changes = info["run-up"]["changes"]
     assert speed[0].tolist() == [0.0, 0.4] and speed[-1, 1] == pytest.approx(2.6)
     assert np.interp(changes, speed[:, 0], speed[:, 1]) == pytest.approx([0.4, 2.6])
     assert np.all(np.diff(speed[:, 0]) > 0) and np.all(np.diff(speed[:, 1]) >= 0)
@@ -214,11 +221,11 @@ def test_cli_runs_resumes_and_reports(monkeypatch, tmp_path, capsys):
     _tiny(monkeypatch)
     out = tmp_path / "s"
     argv = ["scenarios", "--scenarios", "load-step,noisy-sensors", "--controllers", "none,velocity-feedback"]
-    argv += ["--seeds", "1", "--jobs", "1", "--out", str(out), "--no-progress", "--no-figures"]
+    argv += ["--seeds", "1", "--jobs", "1", "--out", str(out), "--no-progress", "--no-figures", "--rig", "paper"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "## Targets" not in printed and "|" not in printed  # a short summary, not the markdown
-    assert f"tables, targets and figures: {out / 'scenarios.md'}" in printed and "targets:" in printed
+    assert f"tables, targets and figures: {out / 'scenarios.md'}" in printed and "targets (paper rig):" in printed
     first = json.loads((out / "scenarios_run.json").read_text())
     assert first["n_computed"] == 4
     csv_text = (out / "scenarios.csv").read_text()
@@ -278,7 +285,8 @@ def test_quick_real_scenario_with_the_probe_noise(tmp_path):
     from gear_env.sensors import probe_noise
 
     tasks, manifest = plan_scenarios(scenarios="noisy-sensors", controllers=["velocity-feedback"], quick=True)
-    assert manifest["scenarios"]["noisy-sensors"]["n_mesh_periods"] == 80 and manifest["seeds"] == [0]
+    assert manifest["scenarios"]["paper"]["noisy-sensors"]["n_mesh_periods"] == 80 and manifest["seeds"] == [0]
+    assert "has this already" in manifest["scenarios"]["realistic"]["noisy-sensors"]["unavailable"]
     spec = tasks[0].spec
     assert spec.env.sensor_noise == pytest.approx(probe_noise(spec.env)) and spec.env.burn_in_jitter_periods > 0
     out = tmp_path / "q"
@@ -286,3 +294,154 @@ def test_quick_real_scenario_with_the_probe_noise(tmp_path):
     assert main([*argv, "--jobs", "1", "--out", str(out), "--no-progress", "--no-figures"]) == 0
     rows = [r for r in json.loads((out / "scenarios.json").read_text()) if r["label"] == "velocity-feedback"]
     assert len(rows) == 3 and all(r["error_change_db"] < -3.0 for r in rows)  # it damps at every frequency
+    assert {r["rig"] for r in rows} == {"paper"}  # the realistic rig has the probes' noise already: not run there
+    assert "## noisy-sensors (realistic rig)" in (out / "scenarios.md").read_text()
+
+
+# -- the realistic rig ---------------------------------------------------------------------------------------
+PLUGIN = str(Path(__file__).with_name("bench_plugin_controllers.py"))
+
+
+@pytest.mark.parametrize("value", ["lab", "paper,lab", ""])
+def test_bad_rig_is_refused(value, tmp_path, capsys):
+    with pytest.raises(ValueError, match="choose all, paper or realistic"):
+        plan_scenarios(scenarios="load-step", controllers=["none"], rig=value)
+    with pytest.raises(SystemExit) as exc:
+        main(["scenarios", "--rig", value, "--out", str(tmp_path / "o"), "--no-progress"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--rig" in err[0] and "choose all, paper or realistic" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_rigs_parsed_and_planned_with_their_presets():
+    tasks, manifest = plan_scenarios(scenarios="load-step", controllers=["vsmfxlms"], seeds=1)
+    assert manifest["rigs"] == ["paper", "realistic"] and set(manifest["scenarios"]) == {"paper", "realistic"}
+    by_rig = {t.spec.rig: t for t in tasks if t.controller == "vsmfxlms"}
+    assert by_rig["paper"].preset == "standard" and by_rig["realistic"].preset == "realistic"
+    real = by_rig["realistic"].spec
+    assert real.env.sample_rate == 100e3 and real.env.housing is not None and "ahy1" in real.env.sensors
+    assert dict(real.env.schedule)["load_factor"] and real.env.schedule_time == "mesh_periods"
+    entries = {e["rig"] for e in manifest["tasks"]}
+    assert entries == {"paper", "realistic"}
+    only = plan_scenarios(scenarios="load-step", controllers=["vsmfxlms"], seeds=1, rig="realistic")[1]
+    assert only["rigs"] == ["realistic"] and {e["rig"] for e in only["tasks"]} == {"realistic"}
+
+
+def test_realistic_run_up_lasts_its_seconds_at_the_fixed_rate():
+    """At a fixed rate the samples of a speed ramp are its duration times the rate, not its mesh periods at
+    the start speed's samples per mesh period."""
+    sc = S.get_scenario("run-up", "realistic")
+    ((case, spec),) = sc.cases(1.0, "realistic")
+    table = dict(spec.env.schedule)["excitation_frequency"]
+    ramp_end = table[-1][0]
+    assert ramp_end - table[1][0] == pytest.approx(S.REALISTIC_RAMP_SECONDS)
+    f_mesh_end = spec.env.params.mesh_frequency(2.6)
+    seconds = ramp_end + (sc.length() - sc.change_times()[-1]) / f_mesh_end  # the margin at the end speed
+    assert spec.n_samples == pytest.approx(seconds * 100e3, abs=2)
+    # the last quarter of the mesh periods: the samples after the one at which the first three quarters end
+    t = np.arange(spec.n_samples + 1) / 100e3
+    f = spec.env.params.mesh_frequency(np.interp(t, *zip(*table, strict=True)))
+    periods = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) / 100e3)])  # at the end of each sample
+    before = np.searchsorted(periods, sc.length() - round(0.25 * sc.length()))
+    assert spec.final_window_samples == pytest.approx(spec.n_samples - before, abs=2)
+    speed = speed_table(spec.env)
+    assert speed[-1][0] == pytest.approx(sc.change_times()[-1], rel=1e-9)
+    assert sc.length() < S.get_scenario("run-up").length()  # shorter than the paper rig's 1 s ramp
+
+
+def test_fixed_rate_samples_of_a_speed_table_in_mesh_periods():
+    from gear_bench.core.episodes import EpisodeSpec
+    from gear_env.rig import realistic_rig
+
+    table = [(0.0, 0.4), (100.0, 0.4), (1100.0, 2.6)]
+    schedule = {"excitation_frequency": table}
+    env = realistic_rig(0.4, schedule=schedule, schedule_time="mesh_periods", speed_change="sweep")
+    f_n = env.params.mesh_frequency(1.0)
+    seconds = 100 / (f_n * 0.4) + 1000 * math.log(2.6 / 0.4) / (f_n * 2.2) + 100 / (f_n * 2.6)
+    assert EpisodeSpec(env, n_mesh_periods=1200).n_samples == round(seconds * 100e3)
+    steady = EpisodeSpec(realistic_rig(0.52), n_mesh_periods=400)  # constant speed: as before
+    assert steady.n_samples == round(400 * 100e3 / env.params.mesh_frequency(0.52))
+
+
+def test_scenario_numbers_score_the_housing_on_the_realistic_rig():
+    spm, periods = 20, 80
+    n = spm * periods
+    sine = np.sin(2 * np.pi * np.arange(n) / spm)
+    acc = np.column_stack([sine, 2 * sine, sine, sine])
+    ref = {**_arrays(sine), "housing_acc": acc, "phases": np.mod(np.arange(1, n + 1) / spm, 1.0)}
+    ctl = {**ref, "housing_acc": 0.5 * acc}  # the probe y1 unchanged, the housing halved
+    info = {"changes": [40.0], "steps": True, "window_periods": 5}
+    stats = {"rms": 0.07, "saturation_fraction": 0.0, "diverged": False, "controller_diverged": False}
+    paper = {"samples_per_mesh": spm, "n_mesh_periods": periods, "n_groups": 40}
+    assert scenario_numbers(ctl, ref, stats, info, paper)["error_change_db"] == pytest.approx(0.0, abs=1e-9)
+    real = {**paper, "rig": "realistic"}
+    out = scenario_numbers(ctl, ref, stats, info, real)
+    assert out["error_change_db"] == pytest.approx(20 * math.log10(0.5), abs=1e-9)
+    assert out["final_error_rms"] == pytest.approx(0.5 * math.sqrt(7 / 8), rel=1e-6)  # pooled AC RMS, not stats
+    with pytest.raises(ValueError, match="no 'housing_acc'"):
+        scenario_numbers(_arrays(sine), _arrays(sine), stats, info, real)
+
+
+def test_reconvergence_at_a_fractional_samples_per_mesh():
+    spm, wp, n_periods = 32.03, 5, 100
+    n = int(round(n_periods * spm))
+    t = np.arange(n) / spm  # mesh periods
+    amp = np.where(t < 40, 1.0, 2.0 + 4.0 * np.exp(-(t - 40) / 3.0))
+    e = amp * np.sin(2 * np.pi * t)
+    (k,) = reconvergence_periods(e, [40.0], wp, spm, n_periods)
+    window = round(wp * spm) / spm
+    assert 5 <= k <= 20 and (k + 40.0) / window == pytest.approx(round((k + 40.0) / window))
+
+
+def test_order_tracking_puts_a_mesh_order_line_on_its_order():
+    from gear_bench.scenarios.figures import order_map, order_resample
+    from gear_bench.scenarios.metrics import mesh_periods
+
+    rate, f0, a = 100e3, 2400.0, 5000.0  # a linear chirp of the mesh frequency
+    time = np.arange(1, 20001) / rate
+    periods = f0 * time + 0.5 * a * time**2
+    x = np.sin(2 * np.pi * 2 * periods)  # mesh order 2
+    got = mesh_periods({"phases": np.mod(periods, 1.0)})
+    np.testing.assert_allclose(got, periods, atol=1e-6)  # the first sample's advance taken as the second's
+    tracked = order_resample(x, got)
+    _, orders, amp = order_map(tracked, 20)
+    assert np.all(orders[np.argmax(amp, axis=1)] == 2.0)
+
+
+def test_realistic_quick_scenario_with_the_plugin_controllers(monkeypatch, tmp_path):
+    steady = S.Scenario(
+        "load-step",
+        "stand-in load step",
+        30,
+        lambda s: (
+            S.Case(
+                "0.52",
+                0.52,
+                {
+                    "schedule": {"load_factor": [(0.0, 1.0), (15.0, 1.0), (16.0, 1.5)]},
+                    "schedule_time": "mesh_periods",
+                    "burn_in_periods": 20,
+                },
+            ),
+        ),
+        ((15.0, "load +50 %"),),
+    )
+    monkeypatch.setitem(S.SCENARIOS, "load-step", steady)
+    out = tmp_path / "r"
+    argv = ["scenarios", "--scenarios", "load-step,real-actuator", "--plugin", PLUGIN, "--reference", "test-zero"]
+    argv += ["--controllers", "test-zero,test-feedback", "--seeds", "1", "--jobs", "1", "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    rows = json.loads((out / "scenarios.json").read_text())
+    real = [r for r in rows if r["rig"] == "realistic"]
+    assert {r["scenario"] for r in real} == {"load-step"}  # the rig has the piezo actuator: real-actuator not run
+    fb = next(r for r in real if r["label"] == "test-feedback")
+    assert fb["status"] == "ok" and math.isfinite(fb["error_change_db"]) and math.isfinite(fb["te_change_db"])
+    assert {r["rig"] for r in rows} == {"paper", "realistic"}
+    md = (out / "scenarios.md").read_text()
+    assert "## load-step (realistic rig)" in md and "housing acc. dB" in md and "m/s^2 (final)" in md
+    assert "## Targets (realistic rig)" in md and "## Targets (paper rig)" in md
+    assert (out / "figures" / "scenario_realistic_load-step_groups.png").is_file()
+    assert (out / "figures" / "scenario_load-step_groups.png").is_file()
+    csv_text = (out / "scenarios.csv").read_text()
+    assert csv_text.splitlines()[0].startswith("rig,") and "\nrealistic,load-step," in csv_text

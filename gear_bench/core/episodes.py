@@ -145,7 +145,8 @@ class EpisodeSpec:
     # -- derived sizes -----------------------------------------------------------------------
     @property
     def samples_per_mesh_period(self) -> float:
-        """Control samples per mesh period: ``samples_per_mesh`` when synchronous, else ``sample_rate / f_mesh``."""
+        """Control samples per mesh period: ``samples_per_mesh`` when synchronous, else ``sample_rate / f_mesh``
+        (at the start speed when the speed is scheduled)."""
         e = self.env
         if e.sample_rate is None:
             return float(e.samples_per_mesh)
@@ -154,7 +155,45 @@ class EpisodeSpec:
     def _samples(self, periods: int) -> int:
         if self.env.sample_rate is None:
             return periods * self.env.samples_per_mesh
+        if self._speed_table() is not None:  # the speed changes: the time the mesh periods take, at the fixed rate
+            return max(1, int(round(self._seconds_for(periods) * self.env.sample_rate)))
         return max(1, int(round(periods * self.samples_per_mesh_period)))
+
+    def _speed_table(self) -> tuple[tuple[float, float], ...] | None:
+        """The scheduled speed table (``Omega`` against ``schedule_time``), None at constant speed."""
+        return dict(self.env.schedule or ()).get("excitation_frequency")
+
+    def _seconds_for(self, periods: float) -> float:
+        """Seconds from the episode start until ``periods`` mesh periods have passed under the speed table.
+
+        Exact for the piecewise-linear table: the mesh periods are the integral of the mesh frequency
+        ``f_n Omega`` over time, quadratic in time on a segment linear in seconds; on a segment linear in
+        mesh periods the time is the integral of ``1 / (f_n Omega)``, a logarithm.
+        """
+        table, f_n = self._speed_table(), self.env.params.mesh_frequency(1.0)
+        points = list(table)
+        if points[0][0] > 0.0:
+            points.insert(0, (0.0, points[0][1]))
+        points.append((math.inf, points[-1][1]))
+        left, elapsed = float(periods), 0.0
+        for (t0, w0), (t1, w1) in zip(points, points[1:], strict=False):
+            slope = 0.0 if math.isinf(t1) else (w1 - w0) / (t1 - t0)
+            if self.env.schedule_time == "seconds":
+                # mesh periods on this segment after tau seconds: f_n (w0 tau + slope tau^2 / 2)
+                span = math.inf if math.isinf(t1) else f_n * 0.5 * (w0 + w1) * (t1 - t0)
+                if left <= span:
+                    if slope == 0.0:
+                        return elapsed + left / (f_n * w0)
+                    tau = (math.sqrt(w0 * w0 + 2.0 * slope * left / f_n) - w0) / slope
+                    return elapsed + tau
+                elapsed, left = elapsed + (t1 - t0), left - span
+            else:  # times in mesh periods: n mesh periods into the segment take the integral of dn / (f_n Omega)
+                n = min(left, t1 - t0)
+                dt = n / (f_n * w0) if slope == 0.0 else math.log1p(slope * n / w0) / (f_n * slope)
+                elapsed, left = elapsed + dt, left - n
+                if left <= 0.0:
+                    return elapsed
+        return elapsed
 
     @property
     def n_samples(self) -> int:
@@ -163,8 +202,12 @@ class EpisodeSpec:
 
     @property
     def final_window_samples(self) -> int:
-        """Samples in the final window (a whole number of mesh periods, at least one; rounded at a fixed rate)."""
+        """Samples in the final window (a whole number of mesh periods, at least one; rounded at a fixed rate;
+        under a scheduled speed at a fixed rate the samples those last mesh periods take)."""
         periods = max(1, int(round(self.final_fraction * self.n_mesh_periods)))
+        if self.env.sample_rate is not None and self._speed_table() is not None:
+            before = int(round(self._seconds_for(self.n_mesh_periods - periods) * self.env.sample_rate))
+            return max(1, self.n_samples - before)
         return self._samples(periods)
 
     @property

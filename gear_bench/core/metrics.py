@@ -362,9 +362,11 @@ def episode_stats(rec, env, spec) -> dict[str, Any]:
 
 
 def episode_arrays(rec, env) -> dict[str, np.ndarray]:
-    """The time histories the report plots (float32): e (b_c), dte (um), mesh force (N), forces (N)."""
+    """The time histories the reports use (float32): e (b_c), dte (um), mesh force (N), forces (N), the mesh
+    phases, and with a housing its true acceleration at the bearings (n, 4: x1, y1, x2, y2, m/s^2), the
+    realistic rig's scored signal in the scenario metrics (:mod:`gear_bench.scenarios.metrics`)."""
     sig = _signals(rec, env)
-    return {
+    out = {
         "e": sig["e"].astype(np.float32),
         "e_all": sig["e_all"].astype(np.float32),
         "dte_um": (sig["dte"] * 1e6).astype(np.float32),
@@ -372,6 +374,9 @@ def episode_arrays(rec, env) -> dict[str, np.ndarray]:
         "forces": sig["forces"].astype(np.float32),
         "phases": np.asarray(rec.phases, dtype=np.float32),
     }
+    if env.unwrapped.config.housing is not None:
+        out["housing_acc"] = sig["housing_acc"].astype(np.float32)
+    return out
 
 
 def compare(stats: dict[str, Any], ref: dict[str, Any]) -> dict[str, float]:

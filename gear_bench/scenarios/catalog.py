@@ -64,11 +64,18 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
-from gear_bench.core.episodes import STANDARD_FREQUENCIES, STANDARD_JITTER_PERIODS, EpisodeSpec, bench_env_config
+from gear_bench.core.episodes import (
+    BENCH_REWARD,
+    STANDARD_FREQUENCIES,
+    STANDARD_JITTER_PERIODS,
+    EpisodeSpec,
+    bench_env_config,
+)
 from gear_env.config import EnvConfig
+from gear_env.rig import RIGS, realistic_rig
 
 __all__ = [
     "Scenario",
@@ -76,7 +83,9 @@ __all__ = [
     "Unavailable",
     "SCENARIOS",
     "SCENARIO_NAMES",
+    "REALISTIC_SCENARIOS",
     "get_scenario",
+    "scenario_env",
     "parse_scenarios",
     "QUICK_SCALE",
     "ONLINE_MODELLING",
@@ -135,6 +144,7 @@ class Scenario:
     steps: bool = True
     extra: tuple[tuple[str, str, dict[str, Any], str], ...] = field(default=())
     timeline: Callable[[float], tuple[float, tuple[float, ...]]] | None = None
+    not_on: dict[str, str] = field(default_factory=dict)  # rig -> why the scenario does not run on it
 
     def length(self, scale: float = 1.0) -> int:
         """Mesh periods of the episode at ``scale``."""
@@ -147,8 +157,11 @@ class Scenario:
             return self.timeline(scale)[1]
         return tuple(t * scale for t, _ in self.changes)
 
-    def cases(self, scale: float = 1.0) -> tuple[tuple[Case, EpisodeSpec], ...]:
-        """``(case, spec)`` of every case; :class:`Unavailable` when a setting is missing."""
+    def cases(self, scale: float = 1.0, rig: str = "paper") -> tuple[tuple[Case, EpisodeSpec], ...]:
+        """``(case, spec)`` of every case on rig ``rig``; :class:`Unavailable` when a setting is missing or the
+        scenario does not run on that rig (``not_on``)."""
+        if rig in self.not_on:
+            raise Unavailable(self.not_on[rig])
         out = []
         for case in self.build(scale):
             settings = {**COMMON_SETTINGS, **case.settings}
@@ -158,9 +171,21 @@ class Scenario:
                     f"scenario {self.name!r} needs the environment setting(s) {missing}, "
                     "which this gear_env does not have"
                 )
-            env = bench_env_config(excitation_frequency=case.frequency, **settings)
-            out.append((case, EpisodeSpec(env, n_mesh_periods=self.length(scale), seeded_identification=True)))
+            env = scenario_env(rig, case.frequency, settings)
+            spec = EpisodeSpec(env, n_mesh_periods=self.length(scale), seeded_identification=True, rig=rig)
+            out.append((case, spec))
         return tuple(out)
+
+
+def scenario_env(rig: str, frequency: float, settings: dict[str, Any]) -> EnvConfig:
+    """The settings of a scenario episode on rig ``rig`` at start frequency ``frequency``: the paper rig's
+    (:func:`gear_bench.core.episodes.bench_env_config`) or the realistic rig's (:func:`gear_env.rig.realistic_rig`,
+    its sensor noise following its sensors and rate), with the benchmark's reward and the case's ``settings``."""
+    if rig == "paper":
+        return bench_env_config(excitation_frequency=frequency, **settings)
+    if rig == "realistic":
+        return realistic_rig(frequency, **{"reward": BENCH_REWARD, **settings})
+    raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
 
 
 # settings every scenario episode gets: the seeds of the standard episode (gear_bench.core.episodes): a seeded
@@ -228,45 +253,47 @@ RUN_EXTRA = (
     ("vsmfxlms+online", "vsmfxlms", ONLINE_MODELLING, "vsmfxlms"),
 )
 
-RAMP_SECONDS = 1.0  # s, the run-up's ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)
+RAMP_SECONDS = 1.0  # s, the paper rig's run-up ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)
+REALISTIC_RAMP_SECONDS = 0.5  # s, the realistic rig's (module docstring: the drive, the 100 kHz samples, the budget)
 RAMP_MARGIN_PERIODS = 50.0  # mesh periods at the start speed before the ramp, and at the end speed after it
 # mesh frequency (Hz) per unit Omega of the scenarios' gear (default parameters): the ramp's mesh periods
 _MESH_HZ_PER_OMEGA = EnvConfig().params.natural_frequency / (2.0 * math.pi)
 
 
-def _ramp_timeline(a: float, b: float, s: float) -> tuple[float, float, float, float, float, float]:
-    """``(t0, t1, end speed, n0, n1, n)`` of the run ``a -> b`` at scale ``s``: the ramp from ``t0`` to ``t1``
-    seconds, at mesh periods ``n0`` to ``n1`` of ``n``. The scale shortens the margins and the ramp and keeps
-    the acceleration, so the ramp covers the fraction ``s`` of the speed range."""
+def _ramp_timeline(a: float, b: float, s: float, seconds: float) -> tuple[float, float, float, float, float, float]:
+    """``(t0, t1, end speed, n0, n1, n)`` of the run ``a -> b`` in ``seconds`` at scale ``s``: the ramp from ``t0``
+    to ``t1`` seconds, at mesh periods ``n0`` to ``n1`` of ``n``. The scale shortens the margins and the ramp and
+    keeps the acceleration, so the ramp covers the fraction ``s`` of the speed range."""
     end = round(a + (b - a) * s, 9)
     margin = RAMP_MARGIN_PERIODS * s
     t0 = margin / (a * _MESH_HZ_PER_OMEGA)
-    t1 = t0 + RAMP_SECONDS * s
-    n1 = margin + _MESH_HZ_PER_OMEGA * 0.5 * (a + end) * RAMP_SECONDS * s  # the integral of the mesh frequency
+    t1 = t0 + seconds * s
+    n1 = margin + _MESH_HZ_PER_OMEGA * 0.5 * (a + end) * seconds * s  # the integral of the mesh frequency
     return t0, t1, end, margin, n1, n1 + margin
 
 
-def _run(a: float, b: float) -> Callable[[float], tuple[Case, ...]]:
+def _run(a: float, b: float, seconds: float) -> Callable[[float], tuple[Case, ...]]:
     def build(s: float) -> tuple[Case, ...]:
-        t0, t1, end, *_ = _ramp_timeline(a, b, s)
+        t0, t1, end, *_ = _ramp_timeline(a, b, s, seconds)
         ramp = {"excitation_frequency": [(0.0, a), (t0, a), (t1, end)]}
         return (Case(f"{a:g}->{end:.4g}", a, {"schedule": ramp, "schedule_time": "seconds"}),)
 
     return build
 
 
-def _speed_ramp(name: str, a: float, b: float) -> Scenario:
+def _speed_ramp(name: str, a: float, b: float, seconds: float = RAMP_SECONDS) -> Scenario:
     def timeline(s: float) -> tuple[float, tuple[float, ...]]:
-        *_, n0, n1, n = _ramp_timeline(a, b, s)
+        *_, n0, n1, n = _ramp_timeline(a, b, s, seconds)
         return n, (n0, n1)
 
     n, (n0, n1) = timeline(1.0)
     what = (
-        f"speed ramp Omega {a:g} -> {b:g} in {RAMP_SECONDS:g} s (constant acceleration), "
+        f"speed ramp Omega {a:g} -> {b:g} in {seconds:g} s (constant acceleration), "
         f"mesh periods {n0:.0f}-{n1:.0f} of {n:.0f}"
     )
     changes = ((n0, "ramp starts"), (n1, "ramp ends"))
-    return Scenario(name, what, int(round(n)), _run(a, b), changes, steps=False, extra=RUN_EXTRA, timeline=timeline)
+    build = _run(a, b, seconds)
+    return Scenario(name, what, int(round(n)), build, changes, steps=False, extra=RUN_EXTRA, timeline=timeline)
 
 
 _SCENARIO_LIST = (
@@ -312,11 +339,34 @@ _SCENARIO_LIST = (
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _SCENARIO_LIST}
 SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
 
+# the realistic rig's own versions of scenarios (module docstring): its run-ups in REALISTIC_RAMP_SECONDS, and the
+# scenarios whose change the rig has already
+_HAS_ALREADY = (
+    "the realistic rig has this already: its standard episodes (gear-bench run --rig realistic) carry {what}, "
+    "so the scenario is not run on it"
+)
+REALISTIC_SCENARIOS: dict[str, Scenario] = {
+    "run-up": _speed_ramp("run-up", 0.4, 2.6, REALISTIC_RAMP_SECONDS),
+    "run-down": _speed_ramp("run-down", 2.6, 0.4, REALISTIC_RAMP_SECONDS),
+    "noisy-sensors": replace(
+        SCENARIOS["noisy-sensors"],
+        not_on={"realistic": _HAS_ALREADY.format(what="the accelerometers' and the capacitive probes' noise")},
+    ),
+    "real-actuator": replace(
+        SCENARIOS["real-actuator"],
+        not_on={"realistic": _HAS_ALREADY.format(what="the piezo stack's bandwidth, slew rate and force limit")},
+    ),
+}
 
-def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name``; ``ValueError`` listing the known names otherwise."""
+
+def get_scenario(name: str, rig: str = "paper") -> Scenario:
+    """The scenario called ``name`` as it runs on rig ``rig``; ``ValueError`` listing the known names otherwise."""
     if name not in SCENARIOS:
         raise ValueError(f"unknown scenario {name!r}: choose from {list(SCENARIO_NAMES)} (or all)")
+    if rig not in RIGS:
+        raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
+    if rig == "realistic" and name in REALISTIC_SCENARIOS:
+        return REALISTIC_SCENARIOS[name]
     return SCENARIOS[name]
 
 

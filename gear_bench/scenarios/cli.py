@@ -5,6 +5,7 @@
     gear-bench scenarios                          # all scenarios, the standard controllers, 3 seeds
     gear-bench scenarios --scenarios run-up,load-step --controllers none,vsmfxlms --seeds 1
     gear-bench scenarios --quick --out /tmp/s     # 1/5 of every length, one seed: a smoke run
+    gear-bench scenarios --rig realistic          # only the realistic rig (default: both rigs)
     gear-bench scenarios --list                   # the scenarios and what happens in them
 
 The runs are parallel and resumable as those of ``gear-bench run`` (finished episodes cached in
@@ -41,6 +42,12 @@ def add_scenarios(sub: Any, epilog: str, default_out: str, quick_suffix: str) ->
     p.add_argument("--controllers", help="comma-separated controller names (default: the standard set)")
     p.add_argument("--quick", action="store_true", help="every scenario at 1/5 of its length, one seed")
     p.add_argument(
+        "--rig",
+        default="all",
+        help="the rig(s) to run on: paper (rigid ground, ideal actuator, scored on y1), realistic (housing, "
+        "accelerometers, piezo actuator, 100 kHz; scored on the housing acceleration) or all (default)",
+    )
+    p.add_argument(
         "--out",
         default=None,
         help=f"output folder (default: {default_out}; with --quick: {default_out}{quick_suffix})",
@@ -70,17 +77,20 @@ def add_scenarios(sub: Any, epilog: str, default_out: str, quick_suffix: str) ->
 
 
 def list_scenarios() -> str:
-    """One line per scenario: its name, what happens, and whether this environment can run it."""
-    from gear_bench.scenarios.catalog import SCENARIOS, Unavailable
+    """One line per scenario and rig: its name, the rig, what happens, and whether it runs there."""
+    from gear_bench.scenarios.catalog import SCENARIOS, Unavailable, get_scenario
+    from gear_env.rig import RIGS
 
     lines = []
-    for name, sc in SCENARIOS.items():
-        try:
-            sc.cases()
-            state = ""
-        except Unavailable as exc:
-            state = f"  [unavailable: {exc}]"
-        lines.append(f"{name:<16} {sc.summary}{state}")
+    for name in SCENARIOS:
+        for rig in RIGS:
+            sc = get_scenario(name, rig)
+            try:
+                sc.cases(rig=rig)
+                state = ""
+            except Unavailable as exc:
+                state = f"  [unavailable: {exc}]"
+            lines.append(f"{name:<16} {rig:<10} {sc.summary}{state}")
     return "\n".join(lines)
 
 
@@ -94,6 +104,12 @@ def cmd_scenarios(a: argparse.Namespace, execute) -> int:
     if a.list:
         print(list_scenarios())
         return 0
+    from gear_bench.core.episodes import parse_rigs
+
+    try:
+        parse_rigs(a.rig)
+    except ValueError as exc:
+        raise ValueError(f"--rig: {exc}") from None
     controllers = opt.controller_names(a.controllers, "--controllers") if a.controllers is not None else None
     seeds = opt.check_seeds(a.seeds, "--seeds") if a.seeds is not None else None
     episode = opt.episode_from_cli(a.episode)
@@ -106,6 +122,7 @@ def cmd_scenarios(a: argparse.Namespace, execute) -> int:
         reference=a.reference,
         rl_model=a.rl_model,
         episode=episode,
+        rig=a.rig,
     )
     out = Path(a.out) if a.out is not None else Path(a.default_out + (a.quick_suffix if a.quick else ""))
     return execute(a, {}, out, tasks, manifest, MANIFEST, write_scenario_report)

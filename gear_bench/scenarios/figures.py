@@ -8,10 +8,17 @@
   periods against the speed ``Omega`` at the window's centre and the mesh order (sampling is
   tachometer-synchronous, so the spectrum's axis is in mesh orders), uncontrolled and
   with VSMFxLMS (as tuned, and scheduled by speed) and velocity feedback (first seed).
+
+The realistic rig's figures are ``scenario_realistic_<name>_*.png`` (:func:`figure_prefix`): its scored
+signal is the housing acceleration, its groups are equal in time (drawn at their mesh periods, from the
+stored mesh phases), and its order map is order tracking: the housing acceleration in ``y`` at the pinion
+bearing, sampled at a fixed 100 kHz, interpolated onto 20 points per mesh period of the recorded mesh phase
+(:func:`order_resample`) before the same spectra.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +27,25 @@ import numpy as np
 from gear_bench.core.cache import load_arrays
 from gear_bench.standard.figures import pyplot
 
-__all__ = ["scenario_figures", "speed_profile", "order_map"]
+__all__ = ["scenario_figures", "speed_profile", "order_map", "order_resample", "figure_prefix"]
 
 ORDER_WINDOW_PERIODS = 20  # mesh periods per spectrum of the order map
 ORDER_MAP_LABELS = ("uncontrolled", "vsmfxlms", "vsmfxlms-scheduled", "velocity-feedback")
+TRACKED_SAMPLES_PER_MESH = 20  # points per mesh period of the order-tracked signal (the paper rig's sampling)
+# rig -> (the order map's signal, its label)
+ORDER_SIGNALS = {"paper": "y1 amplitude [dB re 1 b_c]", "realistic": "housing acceleration y1 [dB re 1 m/s^2]"}
+
+
+def figure_prefix(name: str, rig: str = "paper") -> str:
+    """The start of the file names of scenario ``name``'s figures on rig ``rig``."""
+    return f"scenario_{name}" if rig == "paper" else f"scenario_{rig}_{name}"
+
+
+def order_resample(x: np.ndarray, periods: np.ndarray, per_mesh: int = TRACKED_SAMPLES_PER_MESH) -> np.ndarray:
+    """``x`` (sampled in time) at ``per_mesh`` equally spaced points per mesh period of ``periods`` (the mesh
+    periods elapsed at each sample, increasing): order tracking, so that a spectrum's axis is in mesh orders."""
+    grid = np.arange(math.ceil(periods[0] * per_mesh), math.floor(periods[-1] * per_mesh) + 1) / per_mesh
+    return np.interp(grid, periods, x)
 
 
 def _table(schedule: Any, name: str) -> list[tuple[float, float]] | None:
@@ -71,14 +93,17 @@ def order_map(e: np.ndarray, samples_per_mesh: int, window_periods: int = ORDER_
     return (starts + w / 2) / samples_per_mesh, orders, np.array(rows)
 
 
-def _groups_figure(plt, path: Path, name: str, info: dict[str, Any], series: dict[str, dict[str, list[float]]]):
+def _groups_figure(
+    plt, path: Path, name: str, info: dict[str, Any], series: dict[str, dict[str, list[float]]], score: str = "error"
+):
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     n = info["n_mesh_periods"]
-    for ax, key, what in zip(axes, ("error_group_db", "te_group_db"), ("error", "transmission error"), strict=True):
+    for ax, key, what in zip(axes, ("error_group_db", "te_group_db"), (score, "transmission error"), strict=True):
         for i, (lab, s) in enumerate(series.items()):
             g = np.asarray(s.get(key) or [], dtype=float)
             if g.size:
-                x = (np.arange(g.size) + 0.5) * n / g.size
+                at = np.asarray(s.get("group_periods") or [], dtype=float)  # groups equal in time: their centres
+                x = at if at.size == g.size else (np.arange(g.size) + 0.5) * n / g.size
                 ax.plot(x, g, marker=".", lw=1, label=lab, color=f"C{i}")
         for t in info["changes"]:
             ax.axvline(t, color="0.5", ls="--", lw=0.8)
@@ -106,7 +131,7 @@ def _speed_axis(ax, table: list[list[float]], n_periods: int) -> None:
     top.set_xlabel("speed Omega", fontsize=8)
 
 
-def _order_figure(plt, path: Path, name: str, maps: list[tuple[str, Any]]):
+def _order_figure(plt, path: Path, name: str, maps: list[tuple[str, Any]], what: str = ORDER_SIGNALS["paper"]):
     fig, axes = plt.subplots(1, len(maps), figsize=(3.6 * len(maps), 4.5), sharey=True, squeeze=False)
     top = max(float(np.max(m[2])) for _, m in maps)
     for ax, (lab, (omega, orders, amp)) in zip(axes[0], maps, strict=True):
@@ -114,14 +139,16 @@ def _order_figure(plt, path: Path, name: str, maps: list[tuple[str, Any]]):
         ax.set_title(lab, fontsize=9)
         ax.set_xlabel("mesh order")
     axes[0][0].set_ylabel("speed Omega (window centre)")
-    fig.colorbar(mesh, ax=axes[0].tolist(), label="y1 amplitude [dB re 1 b_c]")
-    fig.suptitle(f"{name}: order map of y1 (windows of {ORDER_WINDOW_PERIODS} mesh periods)", fontsize=10)
+    fig.colorbar(mesh, ax=axes[0].tolist(), label=what)
+    signal = what.split(" [")[0].removesuffix(" amplitude")
+    fig.suptitle(f"{name}: order map of {signal} (windows of {ORDER_WINDOW_PERIODS} mesh periods)", fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
-def _order_maps(out: Path, rows: list[dict[str, Any]], name: str) -> list[tuple[str, Any]]:
+def _order_maps(out: Path, rows: list[dict[str, Any]], name: str, rig: str = "paper") -> list[tuple[str, Any]]:
     from gear_bench.core.cache import check_entry
+    from gear_bench.scenarios.metrics import mesh_periods
 
     main = [r for r in rows if r["scenario"] == name and r["role"] == "main" and r["status"] == "ok"]
     if not main:
@@ -138,31 +165,44 @@ def _order_maps(out: Path, rows: list[dict[str, Any]], name: str) -> list[tuple[
         if arr is None or res is None:
             continue
         episode = res["config"]["episode"]
-        centres, orders, amp = order_map(arr["e"], int(episode["samples_per_mesh"]))
+        if rig == "paper":
+            centres, orders, amp = order_map(arr["e"], int(episode["samples_per_mesh"]))
+        else:  # fixed rate: order tracking of the housing acceleration (y at the pinion bearing)
+            periods = mesh_periods(arr)
+            tracked = order_resample(np.asarray(arr["housing_acc"][:, 1], dtype=np.float64), periods)
+            centres, orders, amp = order_map(tracked, TRACKED_SAMPLES_PER_MESH)
+            centres = centres + math.ceil(periods[0] * TRACKED_SAMPLES_PER_MESH) / TRACKED_SAMPLES_PER_MESH
         maps.append((r["label"], (speed_profile(episode, centres), orders, amp)))
     return maps
 
 
-def scenario_figures(out: Path, rows: list[dict[str, Any]], agg: dict, manifest: dict[str, Any]) -> list[str]:
-    """Write the figures into ``out/figures``; return their file names."""
+def scenario_figures(
+    out: Path, rows: list[dict[str, Any]], agg: dict, manifest: dict[str, Any], rig: str = "paper"
+) -> list[str]:
+    """Write the figures of rig ``rig`` (``rows``, ``agg`` and ``manifest["scenarios"]`` of that rig) into
+    ``out/figures``; return their file names."""
     plt = pyplot()
     fig_dir = Path(out) / "figures"
     fig_dir.mkdir(exist_ok=True)
+    score = "error" if rig == "paper" else "housing acceleration"
     written = []
     for name, info in manifest["scenarios"].items():
         if "unavailable" in info:
             continue
+        prefix = figure_prefix(name, rig)
         cases = list(dict.fromkeys(k[1] for k, a in agg.items() if k[0] == name and a["role"] == "main"))
         for case in cases:
             series = {k[2]: a for k, a in agg.items() if k[:2] == (name, case) and k[2] != "uncontrolled"}
             tag = "" if len(cases) == 1 else "_" + case.replace(" ", "_")
-            fname = f"scenario_{name}{tag}_groups.png"
-            _groups_figure(plt, fig_dir / fname, f"{name} {case}", info, series)
+            fname = f"{prefix}{tag}_groups.png"
+            title = f"{name} {case}" if rig == "paper" else f"{name} {case} ({rig} rig)"
+            _groups_figure(plt, fig_dir / fname, title, info, series, score)
             written.append(fname)
         if not info.get("steps", True):
-            maps = _order_maps(Path(out), rows, name)
+            maps = _order_maps(Path(out), rows, name, rig)
             if maps:
-                fname = f"scenario_{name}_order_map.png"
-                _order_figure(plt, fig_dir / fname, name, maps)
+                fname = f"{prefix}_order_map.png"
+                title = name if rig == "paper" else f"{name} ({rig} rig)"
+                _order_figure(plt, fig_dir / fname, title, maps, ORDER_SIGNALS[rig])
                 written.append(fname)
     return written

@@ -2,8 +2,14 @@
 
 The signal metrics are :mod:`gear_env.metrics`' (``group_rms``, ``window_rms``,
 ``db_per_window``, ``reconvergence_windows``); this module applies them to a scenario run's
-stored signals (``e`` = the first error sensor as the controller saw it, ``dte_um`` = the
-dynamic transmission error) and names the columns (:data:`SCENARIO_METRICS`).
+stored signals and names the columns (:data:`SCENARIO_METRICS`).
+
+**The scored signal** is the rig's (:data:`SCORES`, :func:`score_signal`): on the paper rig ``e``, the
+first error sensor ``y1`` as the controller saw it (the paper's score); on the realistic rig the true
+housing acceleration at the bearings (``housing_acc``: x1, y1, x2, y2 pooled, each direction's own mean
+removed, no sensor noise), the signal :mod:`gear_bench.core.metrics` scores that rig on
+(``housing_acc_rms_change_db``), not the noisy accelerometer the filters adapt on. The dynamic transmission
+error (``dte_um``) is scored on both.
 
 **Windows.** The episode is cut into ``n_groups`` (40) equal consecutive groups, the paper's
 40-group RMS; in each the AC RMS (the group's own mean removed) of the controlled run is
@@ -15,7 +21,13 @@ scenario's ``window_periods`` mesh periods (5; 27 = one pinion revolution for th
 tooth) of the controlled error; the re-convergence time is the mesh periods from the
 change until every window up to the next change (or the end) is within 1 dB of the new
 steady value (the RMS over the last half of those windows):
-:func:`gear_env.metrics.reconvergence_windows` times the window length.
+:func:`gear_env.metrics.reconvergence_windows` times the window length. At a fixed sample rate (the
+realistic rig; the step changes are at constant speed) a window is the whole number of samples nearest
+to its mesh periods.
+
+**Samples.** The episode's sample count, groups and final window are those of its
+:class:`~gear_bench.core.episodes.EpisodeSpec` (at a fixed rate under a speed ramp the groups are equal
+in time, not in mesh periods).
 """
 
 from __future__ import annotations
@@ -25,15 +37,40 @@ from typing import Any
 
 import numpy as np
 
-from gear_env.metrics import CONVERGENCE_BAND_DB, db, db_per_window, group_rms, reconvergence_windows, rms, window_rms
+from gear_bench.core.episodes import EpisodeSpec
+from gear_env.metrics import (
+    CONVERGENCE_BAND_DB,
+    db,
+    db_per_window,
+    final_window,
+    group_rms,
+    reconvergence_windows,
+    rms,
+    window_rms,
+)
 
-__all__ = ["SCENARIO_METRICS", "scenario_numbers", "reconvergence_periods", "group_changes"]
+__all__ = [
+    "SCENARIO_METRICS",
+    "SCORES",
+    "scenario_numbers",
+    "mesh_periods",
+    "reconvergence_periods",
+    "group_changes",
+    "score_signal",
+]
+
+# rig -> (the scored signal's array in the stored signals, what it is, its unit)
+SCORES: dict[str, tuple[str, str, str]] = {
+    "paper": ("e", "y1 (first sensor)", "b_c"),
+    "realistic": ("housing_acc", "housing acceleration", "m/s^2"),
+}
 
 # column -> (unit, definition)
 SCENARIO_METRICS: dict[str, tuple[str, str]] = {
     "error_change_db": (
         "dB",
-        "mean over the 40 groups of the group error-RMS change (first sensor, AC) vs uncontrolled",
+        "mean over the 40 groups of the group RMS change of the rig's scored signal (AC) vs uncontrolled: "
+        "y1 (the first sensor) on the paper rig, the housing acceleration (4 directions) on the realistic rig",
     ),
     "error_worst_group_db": ("dB", "the largest (worst) group error-RMS change vs uncontrolled"),
     "error_change_total_db": ("dB", "error-RMS change over the whole episode vs uncontrolled"),
@@ -43,7 +80,7 @@ SCENARIO_METRICS: dict[str, tuple[str, str]] = {
         "mesh periods",
         f"after change i: until every window is within {CONVERGENCE_BAND_DB:g} dB of its new steady value",
     ),
-    "final_error_rms": ("b_c", "error RMS (AC) over the final window (last 25 %)"),
+    "final_error_rms": ("b_c or m/s^2", "scored signal's RMS (AC) over the final window (last 25 %)"),
     "saturation_fraction": ("-", "share of (sample, actuator) pairs at the force limit"),
     "control_rms_episode": ("N", "RMS actuator force over the episode"),
     "diverged": ("-", "the plant diverged (the episode ended early)"),
@@ -57,18 +94,24 @@ def group_changes(ctl: np.ndarray, ref: np.ndarray, n_groups: int, n_requested: 
 
 
 def reconvergence_periods(
-    e: np.ndarray, changes: list[float], window_periods: int, samples_per_mesh: int, n_periods: int
+    e: np.ndarray, changes: list[float], window_periods: int, samples_per_mesh: float, n_periods: int
 ) -> list[float]:
-    """Mesh periods to re-converge after each change (NaN: not measurable, e.g. diverged)."""
-    windows = window_rms(e, window_periods * samples_per_mesh)
-    n_windows = n_periods // window_periods
-    starts = [int(math.floor(t / window_periods)) for t in changes]
+    """Mesh periods to re-converge after each change (NaN: not measurable, e.g. diverged).
+
+    ``samples_per_mesh`` may be fractional (a fixed sample rate at constant speed): the windows are then
+    ``round(window_periods * samples_per_mesh)`` samples long.
+    """
+    window = max(1, int(round(window_periods * samples_per_mesh)))
+    windows = window_rms(e, window)
+    n_windows = int(round(n_periods * samples_per_mesh)) // window
+    per_window = window / samples_per_mesh  # mesh periods per window
+    starts = [int(math.floor(t / per_window + 1e-9)) for t in changes]
     out = []
     for i, w0 in enumerate(starts):
         stop = starts[i + 1] if i + 1 < len(starts) else n_windows
         k = reconvergence_windows(windows[:n_windows], w0, stop)
         # from the change itself to the end of the last window outside the band
-        out.append(math.nan if k is None else max(0.0, (w0 + k) * window_periods - changes[i]))
+        out.append(math.nan if k is None else max(0.0, (w0 + k) * per_window - changes[i]))
     return out
 
 
@@ -77,6 +120,37 @@ def _summary(changes: np.ndarray, prefix: str) -> dict[str, float]:
     mean = float(np.mean(finite)) if finite.size == changes.size and finite.size else math.nan
     worst = float(np.max(finite)) if finite.size else math.nan
     return {f"{prefix}_change_db": mean, f"{prefix}_worst_group_db": worst}
+
+
+def episode_of(spec: dict[str, Any]) -> EpisodeSpec:
+    """The :class:`~gear_bench.core.episodes.EpisodeSpec` of a run's stored flat settings (partial is fine)."""
+    d = dict(spec)
+    for k in ("sensors", "actuators"):
+        if k in d:
+            d[k] = tuple(d[k])
+    return EpisodeSpec.from_dict(d)
+
+
+def mesh_periods(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """Mesh periods elapsed at the end of every sample, from the stored mesh phases (0..1 at the end of each
+    sample; a sample advances the phase by less than one mesh period): the unwrapped phase, counted from the
+    episode start (the first sample's advance taken as the second's)."""
+    ph = np.asarray(arrays["phases"], dtype=np.float64)
+    if ph.size < 2:
+        return np.zeros(ph.size)
+    step = np.mod(np.diff(ph), 1.0)
+    return np.concatenate([[step[0]], step[0] + np.cumsum(step)])
+
+
+def score_signal(arrays: dict[str, np.ndarray], rig: str) -> np.ndarray:
+    """The stored signal rig ``rig`` is scored on (:data:`SCORES`); ``ValueError`` naming it when it is missing."""
+    name = SCORES[rig][0]
+    if name not in arrays:
+        raise ValueError(
+            f"the run's stored signals have no {name!r} ({SCORES[rig][1]}, the {rig} rig's score): "
+            "it was cached before they were stored; delete its cache entry and run it again"
+        )
+    return np.asarray(arrays[name], dtype=np.float64)
 
 
 def scenario_numbers(
@@ -89,11 +163,12 @@ def scenario_numbers(
     """The columns of one run: ``arrays``/``stats`` of the run, ``ref_arrays`` of its reference.
 
     ``scenario`` is the manifest's entry of the scenario (changes, steps, window length),
-    ``spec`` the episode's flat settings (``samples_per_mesh``, ``n_mesh_periods``, ``n_groups``).
+    ``spec`` the episode's flat settings (its ``rig`` names the scored signal, :data:`SCORES`).
     """
-    spm, periods, n_groups = int(spec["samples_per_mesh"]), int(spec["n_mesh_periods"]), int(spec["n_groups"])
-    n_req = periods * spm
-    e, er = np.asarray(arrays["e"], dtype=np.float64), np.asarray(ref_arrays["e"], dtype=np.float64)
+    episode = episode_of(spec)
+    rig, periods, n_groups = episode.rig, episode.n_mesh_periods, episode.n_groups
+    n_req, spm = episode.n_samples, episode.samples_per_mesh_period
+    e, er = score_signal(arrays, rig), score_signal(ref_arrays, rig)
     eg = group_changes(e, er, n_groups, n_req)
     tg = group_changes(arrays["dte_um"], ref_arrays["dte_um"], n_groups, n_req)
     out: dict[str, Any] = {**_summary(eg, "error"), **_summary(tg, "te")}
@@ -101,11 +176,17 @@ def scenario_numbers(
     out["error_change_total_db"] = db(rms(e), rms(er)) if complete else math.nan
     out["error_group_db"] = [float(v) for v in eg]
     out["te_group_db"] = [float(v) for v in tg]
+    if episode.env.sample_rate is not None and "phases" in arrays:  # groups equal in time: where they lie
+        centres = (np.arange(n_groups) + 0.5) * (n_req // n_groups)
+        out["group_periods"] = [float(v) for v in np.interp(centres, np.arange(e.shape[0]), mesh_periods(arrays))]
     if scenario.get("steps") and scenario.get("changes"):
         times = [float(t) for t in scenario["changes"]]
         rc = reconvergence_periods(e, times, int(scenario["window_periods"]), spm, periods)
         out.update({f"reconvergence_periods_{i + 1}": v for i, v in enumerate(rc)})
-    out["final_error_rms"] = stats.get("rms", math.nan)
+    if rig == "paper":
+        out["final_error_rms"] = stats.get("rms", math.nan)
+    else:  # the scored signal over the final window (stats["rms"] is the first sensor's, noise included)
+        out["final_error_rms"] = rms(final_window(e, episode.final_window_samples, n_req)) if complete else math.nan
     for k in ("saturation_fraction", "control_rms_episode", "diverged", "controller_diverged"):
         out[k] = stats.get(k, False if "diverged" in k else math.nan)
     out["controller_diverged"] = bool(out["controller_diverged"])

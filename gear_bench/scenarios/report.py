@@ -18,18 +18,19 @@ import numpy as np
 
 from gear_bench.core.cache import atomic_write_text, check_entry, load_arrays
 from gear_bench.scenarios.catalog import get_scenario
-from gear_bench.scenarios.metrics import SCENARIO_METRICS, scenario_numbers
-from gear_bench.scenarios.plan import MANIFEST
+from gear_bench.scenarios.figures import figure_prefix
+from gear_bench.scenarios.metrics import SCENARIO_METRICS, SCORES, scenario_numbers
+from gear_bench.scenarios.plan import MANIFEST, rig_infos
 from gear_bench.standard.tables import damping_line, load_manifest, write_tables
 
-__all__ = ["scenario_rows", "seed_stats", "aggregate_scenarios", "write_scenario_report", "MANIFEST"]
+__all__ = ["scenario_rows", "seed_stats", "aggregate_scenarios", "rows_of_rig", "write_scenario_report", "MANIFEST"]
 
-_SERIES = ("error_group_db", "te_group_db")
+_SERIES = ("error_group_db", "te_group_db", "group_periods")
 
 
 def _row_head(t: dict[str, Any]) -> dict[str, Any]:
     keys = ("scenario", "case", "role", "label", "group", "controller", "frequency", "seed", "key", "reference_key")
-    return {k: t.get(k) for k in keys}
+    return {"rig": t.get("rig") or "paper", **{k: t.get(k) for k in keys}}
 
 
 def scenario_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
@@ -45,6 +46,7 @@ def scenario_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
             arrays[key] = load_arrays(cache, key) if ok else None
         return results[key], arrays[key]
 
+    infos = rig_infos(manifest)
     rows = []
     for t in manifest["tasks"]:
         row = _row_head(t)
@@ -58,9 +60,14 @@ def scenario_rows(out: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
             row.update(status="error", message="the reference run (or the run's signals) is missing")
         else:
             spec = res["config"]["episode"]
-            row.update(status="ok", message="")
-            row.update(scenario_numbers(arr, ref_arr, res["stats"], manifest["scenarios"][t["scenario"]], spec))
-            row["wall_s"] = res.get("wall_s")
+            info = infos[row["rig"]][t["scenario"]]
+            try:
+                numbers = scenario_numbers(arr, ref_arr, res["stats"], info, spec)
+            except ValueError as exc:  # a stored signal the rig's score needs is missing
+                row.update(status="error", message=str(exc))
+            else:
+                row.update(status="ok", message="", **numbers)
+                row["wall_s"] = res.get("wall_s")
         rows.append(row)
     return rows
 
@@ -79,7 +86,10 @@ def seed_stats(values: list[float]) -> tuple[float, float, int]:
 
 
 def aggregate_scenarios(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str], dict[str, Any]]:
-    """Per (scenario, case, label): seed statistics of every numeric column, counts, mean series."""
+    """Per (scenario, case, label): seed statistics of every numeric column, counts, mean series.
+
+    The rows of one rig (:func:`rows_of_rig`): the keys do not name the rig.
+    """
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         groups[(r["scenario"], r["case"], r["label"])].append(r)
@@ -111,9 +121,15 @@ def _fmt(a: dict[str, Any], key: str, fmt: str = "{:+.1f}", ci: bool = True) -> 
     return text + (f" ± {h:.1f}" if ci and h is not None and math.isfinite(h) else "")
 
 
-def _scenario_table(name: str, info: dict[str, Any], agg: dict, labels: list[str]) -> list[str]:
+def rows_of_rig(rows: list[dict[str, Any]], rig: str) -> list[dict[str, Any]]:
+    """The rows of rig ``rig`` (a row without one is the paper rig's)."""
+    return [r for r in rows if (r.get("rig") or "paper") == rig]
+
+
+def _scenario_table(name: str, info: dict[str, Any], agg: dict, labels: list[str], rig: str = "paper") -> list[str]:
     n_changes = len(info["changes"]) if info.get("steps") else 0
-    head = ["case", "controller", "seeds", "error dB", "worst group dB", "TE dB", "TE worst dB"]
+    score = "error dB" if rig == "paper" else "housing acc. dB"
+    head = ["case", "controller", "seeds", score, "worst group dB", "TE dB", "TE worst dB"]
     head += [f"re-conv. {i + 1} (max, mesh per.)" for i in range(n_changes)]
     head += ["sat. %", "diverged", "filter div."]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -128,7 +144,8 @@ def _scenario_table(name: str, info: dict[str, Any], agg: dict, labels: list[str
                 continue
             cells = [case, lab, f"{a['n_ok']}/{a['n']}"]
             if lab == "uncontrolled":  # the reference itself: its error RMS, no change
-                cells += [f"RMS {_fmt(a, 'final_error_rms', '{:.3g}', False)} b_c (final)", "-", "-", "-"]
+                unit = SCORES[rig][2]
+                cells += [f"RMS {_fmt(a, 'final_error_rms', '{:.3g}', False)} {unit} (final)", "-", "-", "-"]
             else:
                 cells += [_fmt(a, "error_change_db"), _fmt(a, "error_worst_group_db")]
                 cells += [_fmt(a, "te_change_db"), _fmt(a, "te_worst_group_db")]
@@ -146,7 +163,11 @@ def _definitions() -> list[str]:
 
 
 def write_scenario_report(out: str | Path, progress: bool = True, figures: bool = True) -> str:
-    """Write ``scenarios.csv``/``.json``, figures and ``scenarios.md`` into ``out``; return the markdown."""
+    """Write ``scenarios.csv``/``.json``, figures and ``scenarios.md`` into ``out``; return the markdown.
+
+    One part per rig of the run (the paper rig's first): its targets (:mod:`gear_bench.scenarios.targets`, the
+    criteria set on the paper rig, applied to each rig's score) and a table per scenario.
+    """
     from gear_bench.scenarios.figures import scenario_figures
     from gear_bench.scenarios.targets import target_rows, targets_table
 
@@ -160,22 +181,39 @@ def write_scenario_report(out: str | Path, progress: bool = True, figures: bool 
         if r["group"] == "reference":
             r["label"] = "uncontrolled"
     write_tables(out, [{k: v for k, v in r.items() if k not in _SERIES} for r in rows], "scenarios")
-    agg = aggregate_scenarios(rows)
-    figs = scenario_figures(out, rows, agg, manifest) if figures else []
+    infos = rig_infos(manifest)
     md = _header(manifest, labels)
-    md += ["## Targets", "", *targets_table(target_rows(agg, manifest)), ""]
-    for name, info in manifest["scenarios"].items():
-        md += [f"## {name}", "", info["summary"] + ".", ""]
-        if "unavailable" in info:
-            md += [f"**Not measured**: {info['unavailable']}.", ""]
-            continue
-        md += _scenario_table(name, info, agg, labels) + [""]
-        md += [damping_line(get_scenario(name).cases(manifest["scale"])[0][1].env.params)]
-        md += [f"![{name}](figures/{p})" for p in figs if p.startswith(f"scenario_{name}")] + [""]
+    for rig, info_of in infos.items():
+        rig_rows = rows_of_rig(rows, rig)
+        agg = aggregate_scenarios(rig_rows)
+        sub = {**manifest, "scenarios": info_of}
+        figs = scenario_figures(out, rig_rows, agg, sub, rig) if figures else []
+        where = RIG_TITLES[rig]
+        md += [f"## Targets ({where})", "", RIG_SCORES[rig], ""]
+        md += [*targets_table(target_rows(agg, sub)), ""]
+        for name, info in info_of.items():
+            md += [f"## {name} ({where})", "", info["summary"] + ".", ""]
+            if "unavailable" in info:
+                md += [f"**Not measured**: {info['unavailable']}.", ""]
+                continue
+            md += _scenario_table(name, info, agg, labels, rig) + [""]
+            md += [damping_line(get_scenario(name, rig).cases(manifest["scale"], rig)[0][1].env.params)]
+            md += [f"![{name}](figures/{p})" for p in figs if p.startswith(figure_prefix(name, rig))] + [""]
     md += ["## Notes", "", *NOTES, "", "## Columns", "", *_definitions(), ""]
     text = "\n".join(md)
     atomic_write_text(out / "scenarios.md", text)
     return text
+
+
+RIG_TITLES = {"paper": "paper rig", "realistic": "realistic rig"}
+RIG_SCORES = {
+    "paper": "Scored on the shaft probe `y1` as the controller saw it (the paper's score); rigid ground, ideal "
+    "actuators, 20 samples per mesh period locked to the tachometer.",
+    "realistic": "Scored on the true housing acceleration at the bearings (4 directions pooled; "
+    "`gear_bench.scenarios.metrics`); the filters adapt on the noisy accelerometers `ahy1, ahy2`. Housing on "
+    "mounts, piezo stack actuators, a fixed 100 kHz with one sample of latency (`gear_env.rig.realistic_rig`). "
+    "The targets are the paper rig's criteria applied to this score.",
+}
 
 
 NOTES = [
@@ -215,18 +253,21 @@ def short_summary(out: str | Path) -> str:
     out = Path(out)
     manifest = load_manifest(out, MANIFEST)
     rows = scenario_rows(out, manifest)
-    agg = aggregate_scenarios(rows)
-    targets = target_rows(agg, manifest)
-    verdicts = [v for _, _, v in targets]
-    names = list(manifest["scenarios"])
+    infos = rig_infos(manifest)
+    names = list(dict.fromkeys(n for info in infos.values() for n in info))
     labels = list(dict.fromkeys(r["label"] for r in rows if r["group"] != "reference"))
     lines = [
-        f"scenarios: {', '.join(names)} ({len(names)}); controllers: {', '.join(labels)}; "
+        f"scenarios: {', '.join(names)} ({len(names)}); rigs: {', '.join(infos)}; controllers: {', '.join(labels)}; "
         f"seeds {len(manifest['seeds'])}",
-        f"targets: {verdicts.count('met')} met, {verdicts.count('MISSED')} missed, "
-        f"{verdicts.count('not measured')} not measured (of {len(targets)})",
     ]
-    lines += [f"  {v:<12} {t}" for t, _, v in targets]
+    for rig, info in infos.items():
+        targets = target_rows(aggregate_scenarios(rows_of_rig(rows, rig)), {"scenarios": info})
+        verdicts = [v for _, _, v in targets]
+        lines.append(
+            f"targets ({RIG_TITLES[rig]}): {verdicts.count('met')} met, {verdicts.count('MISSED')} missed, "
+            f"{verdicts.count('not measured')} not measured (of {len(targets)})"
+        )
+        lines += [f"  {v:<12} {t}" for t, _, v in targets]
     lines.append(f"tables, targets and figures: {out / 'scenarios.md'}")
     return "\n".join(lines)
 
@@ -238,10 +279,12 @@ def _header(manifest: dict[str, Any], labels: list[str]) -> list[str]:
         "# Scenario benchmark (non-stationary operation)",
         "",
         f"Controllers: {', '.join(shown)}; seeds {seeds} ({len(seeds)}); "
-        f"preset {manifest['preset']} (scale {manifest['scale']:g} of the scenario lengths).",
+        f"preset {manifest['preset']} (scale {manifest['scale']:g} of the scenario lengths); "
+        f"rigs: {', '.join(rig_infos(manifest))}.",
         "",
         "Each run is compared with the uncontrolled run of the same scenario, case and seed, group by "
-        "group (40 groups): `error dB` is the mean group change of the first sensor's RMS (AC), "
+        "group (40 groups): `error dB` is the mean group change of the RMS (AC) of the rig's scored signal "
+        "(`y1` on the paper rig, `housing acc. dB`: the housing acceleration on the realistic rig), "
         "`worst group dB` the largest; `TE` the same for the dynamic transmission error. Means over "
         "the seeds with the 95 % interval of the mean (Student t). Re-convergence: the largest over "
         "the seeds. Velocity feedback stands beside every result.",
