@@ -126,7 +126,8 @@ def _add_common(p: argparse.ArgumentParser, default_out: str) -> None:
         default=None,
         help="the rig(s) to score on: paper (rigid ground, ideal actuator, shaft probe y1), realistic "
         "(housing, accelerometers, piezo actuator, 100 kHz with one sample of latency) or all "
-        "(run: default all, the claims on the paper rig; sweep: one rig, default paper; claims-scan: paper)",
+        "(run, fronts and scenarios: default all, the claims on the paper rig; sweep: one rig, default paper; "
+        "claims-scan: paper)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the figures in the report")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

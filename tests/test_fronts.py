@@ -91,7 +91,7 @@ def test_every_knob_applies_to_its_controller_on_its_preset():
 
 
 def test_plan_puts_knob_values_on_the_preset_and_shares_the_tuned_key():
-    tasks, manifest = fr.plan_fronts(controllers=["vsmfxlms"], frequencies="0.52", seeds=1, optimum=None)
+    tasks, manifest = fr.plan_fronts(controllers=["vsmfxlms"], frequencies="0.52", seeds=1, optimum=None, rig="paper")
     by_point = {e["point"]: e for e in manifest["tasks"]}
     tuned, same = by_point["vsmfxlms|tuned|"], by_point["vsmfxlms|notch_effort|0.014"]
     assert same["kwargs"] == {} and same["key"] == tuned["key"]  # the preset's own value: the tuned task
@@ -165,7 +165,11 @@ def test_tuned_point_is_per_frequency(tmp_path):
     argv += ["--controllers", "velocity-feedback", "--knob", "velocity-feedback.gain=30000,300000"]
     assert main([*argv, "--frequencies", "0.52,2.49", "--optimum", "none"]) == 0
     with open(out / "fronts.csv") as fh:
-        tuned = {(r["frequency"], float(r["value"])): r["tuned"] for r in csv.DictReader(fh) if r["knob"] == "gain"}
+        rows = [r for r in csv.DictReader(fh) if r["knob"] == "gain"]
+    assert {r["rig"] for r in rows} == {"paper", "realistic"}  # both rigs by default
+    tuned = {(r["frequency"], float(r["value"])): r["tuned"] for r in rows if r["rig"] == "paper"}
+    real = {(r["frequency"], float(r["value"])): r["tuned"] for r in rows if r["rig"] == "realistic"}
+    assert real == tuned  # the realistic preset of velocity feedback is the standard one
     assert tuned == {
         ("0.52", 3e4): "True",
         ("0.52", 3e5): "False",
@@ -198,3 +202,74 @@ def test_the_default_optimum_is_package_data_and_loads():
     assert DEFAULT_OPTIMUM.is_relative_to(Path(gear_bench.__file__).resolve().parent)
     rows = load_optimum(DEFAULT_OPTIMUM)[0.52]
     assert len(rows) >= 3 and all(math.isfinite(r["error_change_db"]) for r in rows)
+
+
+# -- the two rigs -----------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", ["lab", "paper,lab"])
+def test_bad_rig_is_refused(value, tmp_path, capsys):
+    with pytest.raises(ValueError, match="choose all, paper or realistic"):
+        fr.plan_fronts(controllers=["fxlms"], seeds=1, rig=value)
+    with pytest.raises(SystemExit) as exc:
+        main(["fronts", "--rig", value, "--out", str(tmp_path / "o"), "--no-progress"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "choose all, paper or realistic" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_plan_runs_the_knobs_on_each_rig_with_its_preset():
+    tasks, manifest = fr.plan_fronts(controllers=["vsmfxlms"], frequencies="0.52", seeds=1, optimum=None)
+    assert manifest["rigs"] == ["paper", "realistic"] and set(manifest["rig_specs"]) == {"paper", "realistic"}
+    real = {e["point"]: e for e in manifest["tasks"] if e["rig"] == "realistic"}
+    paper = {e["point"]: e for e in manifest["tasks"] if e["rig"] == "paper"}
+    assert set(real) == set(paper) and all(real[p]["key"] != paper[p]["key"] for p in real)
+    assert real["vsmfxlms|notch_effort|0.014"]["key"] == real["vsmfxlms|tuned|"]["key"]  # the rig's preset value
+    task = next(t for t in tasks if t.key == real["vsmfxlms|notch_effort|0.002"]["key"])
+    assert task.spec.rig == "realistic" and task.preset == "realistic"
+    assert task.config()["preset"]["kwargs"]["error_sensors"] == ["ahy1", "ahy2"]
+    only = fr.plan_fronts(controllers=["vsmfxlms"], frequencies="0.52", seeds=1, optimum=None, rig="realistic")[1]
+    assert {e["rig"] for e in only["tasks"]} == {"realistic"}
+
+
+def test_realistic_optimum_reads_the_housing_rows(tmp_path):
+    (tmp_path / "optimum_front_0.52.csv").write_text("te_bound_db,te_change_db,error_change_db\n0,0,-30\n")
+    (tmp_path / "optimum_realistic_0.52.csv").write_text(
+        "objective,te_change_db,housing_orders_change_db,y1_change_db\nhousing,-0.03,-17.2,-2.3\ny1,0.0,3.6,-40\n"
+    )
+    assert fr.load_rig_optimum(tmp_path, "paper")[0.52][0]["error_change_db"] == -30.0
+    assert fr.load_rig_optimum(tmp_path, "realistic") == {0.52: [{"te_change_db": -0.03, "error_change_db": -17.2}]}
+    assert fr.load_rig_optimum(tmp_path / "optimum_front_0.52.csv", "realistic") == {}  # a file is the paper's
+    (tmp_path / "optimum_realistic_0.52.csv").write_text("objective,te_change_db\nhousing,0\n")
+    with pytest.raises(ValueError, match="housing_orders_change_db"):
+        fr.load_rig_optimum(tmp_path, "realistic")
+
+
+def test_fronts_on_both_rigs_score_each_on_its_headline(tmp_path):
+    out = tmp_path / "both"
+    argv = ["fronts", "--quick", "--out", str(out), "--plugin", PLUGIN, "--reference", "test-zero"]
+    argv += ["--no-progress", "--jobs", "1", "--frequencies", "0.52", "--controllers", "test-feedback"]
+    argv += ["--knob", "test-feedback.gain=0.01,0.2", "--optimum", "none"]
+    assert main(argv) == 0
+    with open(out / "fronts.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["rig"] for r in rows] == ["paper"] * 3 + ["realistic"] * 3
+    # each point's error is its rig's headline: y1 on the paper rig, the housing at mesh orders 1-3 on the other
+    import numpy as np
+
+    from gear_bench.standard.tables import load_rows
+
+    manifest, results = load_rows(out, "fronts_manifest.json")
+    for rig, column in (("paper", "rms_reduction_db"), ("realistic", "housing_acc_orders_change_db")):
+        entry = next(e for e in manifest["tasks"] if e["rig"] == rig and e["point"] == "test-feedback|gain|0.2")
+        res = next(r for e, r in zip(manifest["tasks"], results, strict=True) if e is entry)
+        row = next(r for r in rows if r["rig"] == rig and r["value"] == "0.2")
+        assert float(row["error_change_db"]) == pytest.approx(float(res[column])), rig
+        assert np.isfinite(float(res[column]))
+    md = (out / "fronts.md").read_text()
+    assert md.index("## Paper rig: Omega = 0.52") < md.index("## Realistic rig: Omega = 0.52")
+    assert "housing acceleration at mesh orders 1-3" in md
+    assert (out / "figures" / "front_0p52.png").is_file() and (out / "figures" / "front_realistic_0p52.png").is_file()
+    data = json.loads((out / "fronts.json").read_text())
+    assert {r["rig"] for r in data["best"]} == {"paper", "realistic"}
+    paper_best = next(r for r in data["best"] if r["rig"] == "paper")
+    assert load_headline(out) == {("test-feedback", 0.52): paper_best["best_0"]}  # the run's summary: paper rig

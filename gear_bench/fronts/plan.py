@@ -9,8 +9,10 @@ setting on the standard episodes and seeds, through the same runner and cache as
 
 Definitions (all numbers are seed means of the standard metrics, :mod:`gear_bench.core.metrics`):
 
-- a **point** is one setting at one frequency: error change ``e`` = ``rms_reduction_db``
-  (first sensor, AC, final window) and TE change ``t`` = ``dte_rms_change_db``, with the
+- a **point** is one setting at one frequency on one rig: error change ``e`` = the rig's score
+  (:data:`RIG_SCORES`: on the paper rig ``rms_reduction_db``, the first sensor ``y1``, AC, final window;
+  on the realistic rig ``housing_acc_orders_change_db``, the housing acceleration at mesh orders 1-3, its
+  headline) and TE change ``t`` = ``dte_rms_change_db``, with the
   force RMS and the saturation share beside it; it is **stable** when no seed was unstable
   (``unstable``: diverged, filter stopped, or late growth > 6 dB). Unstable points are drawn
   but never count below.
@@ -29,7 +31,9 @@ Definitions (all numbers are seed means of the standard metrics, :mod:`gear_benc
   when it exists): at a TE level ``t`` its envelope ``O(t)`` = the lowest
   ``error_change_db`` of its rows with ``te_change_db <= t + OPTIMUM_TOLERANCE_DB``; a point's
   **gap** ``e - O(t)`` (dB at equal TE, >= 0 when the optimum is better) and a controller's
-  gap at bound T = its best ``e`` at ``t <= T`` minus ``O(T)``.
+  gap at bound T = its best ``e`` at ``t <= T`` minus ``O(T)``. On the realistic rig the optimum is the
+  periodic-force optimum on the housing score, ``optimum_realistic_<Omega>.csv`` in the same folder, when it
+  exists (:func:`load_rig_optimum`).
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD
+from gear_bench.core.episodes import QUICK, REFERENCE_CONTROLLER, STANDARD, parse_rigs
 from gear_bench.core.metrics import number
 from gear_bench.core.plan import episode_grid, manifest_entry, plan_manifest, tuned_task, with_references
 from gear_bench.core.runner import Task, check_controllers, load_plugins, preset_settings
@@ -61,6 +65,8 @@ __all__ = [
     "load_optimum",
     "optimum_at",
     "optimum_gap",
+    "load_rig_optimum",
+    "RIG_SCORES",
 ]
 
 EFFORTS = (0.0, 5e-4, 2e-3, 5e-3, 0.014, 0.05, 0.2, 1.0)
@@ -84,6 +90,15 @@ OPTIMUM_TOLERANCE_DB = 0.05  # TE tolerance of the optimum's rows (the solver me
 # package data, so that `gear-bench fronts` draws the optimum after a plain `pip install`, from any folder
 DEFAULT_OPTIMUM = Path(__file__).resolve().parent.parent / "data" / "optimum"
 TUNED = "tuned"  # the knob name of a controller's tuned point (its preset alone)
+# rig -> (the results column of a point's error change, what it measures): the rig's headline score against
+# the transmission-error change (dte_rms_change_db) on both
+RIG_SCORES: dict[str, tuple[str, str]] = {
+    "paper": ("rms_reduction_db", "RMS change of y1 (the first sensor, AC, final window)"),
+    "realistic": (
+        "housing_acc_orders_change_db",
+        "change of the housing acceleration at mesh orders 1-3 (true signal, final window)",
+    ),
+}
 
 
 # -- planning ---------------------------------------------------------------------------------------------
@@ -97,12 +112,15 @@ def _knob_table(controllers: Sequence[str] | None, knobs: dict[str, dict[str, li
     return names, table
 
 
-def _points_of(name: str, knobs: dict[str, tuple[Any, ...]], f: float) -> list[tuple[str, Any, dict[str, Any]]]:
+def _points_of(
+    name: str, knobs: dict[str, tuple[Any, ...]], f: float, preset_name: str = "standard"
+) -> list[tuple[str, Any, dict[str, Any]]]:
     """``(knob, value, kwargs)`` of a controller at ``f``: its tuned point, then every knob value.
 
-    A value equal to the preset's is given as no keyword, so it is the tuned point's task (one key).
+    A value equal to the preset's (``preset_name``, the rig's) is given as no keyword, so it is the tuned
+    point's task (one key).
     """
-    preset = preset_settings(name, f, "standard") or {}
+    preset = preset_settings(name, f, preset_name) or {}
     out: list[tuple[str, Any, dict[str, Any]]] = [(TUNED, None, {})]
     for knob, values in knobs.items():
         for v in values:
@@ -121,18 +139,22 @@ def plan_fronts(
     plugins: Sequence[str] = (),
     reference: str = REFERENCE_CONTROLLER,
     optimum: str | None = str(DEFAULT_OPTIMUM),
-    rig: str = "paper",
+    rig: Any = "all",
 ) -> tuple[list[Task], dict[str, Any]]:
     """The tasks and manifest of ``gear-bench fronts``; raises ``ValueError`` on bad arguments.
 
     ``controllers``: default the controllers of :data:`KNOBS` (``--quick``: those of the quick
     set); ``knobs``: ``{controller: {knob: values}}`` replacing that controller's table entry.
-    Each entry of the manifest names its ``point`` (``controller|knob|value``).
+    ``rig``: ``"all"`` (default), ``"paper"`` or ``"realistic"`` (:func:`gear_bench.core.episodes.parse_rigs`):
+    the knobs run on each rig on top of its preset (``controllers.presets.rig_preset``), the points scored on
+    the rig's headline (:data:`RIG_SCORES`). Each entry of the manifest names its ``point``
+    (``controller|knob|value``) and its ``rig``. ``optimum``: the paper rig's optimum fronts (the realistic
+    rig's, when given, are the files of its ``realistic`` subfolder, :func:`optimum_path`).
     """
     import controllers as ctl
+    from controllers.presets import rig_preset
 
-    if rig != "paper":
-        raise ValueError(f"--rig {rig}: gear-bench fronts runs on the paper rig (--rig paper)")
+    rigs = parse_rigs(rig)
     bench = QUICK if quick else STANDARD
     plugins = tuple(plugins)
     load_plugins(plugins)
@@ -146,25 +168,79 @@ def plan_fronts(
     if controllers is None:
         names = [n for n in names if n in registered]
     check_controllers([*names, reference], plugins)
-    freqs, seed_list, base = episode_grid(bench, frequencies, seeds, episode)
+    grids = {r: episode_grid(bench, frequencies, seeds, episode, rig=r) for r in rigs}
     if optimum is not None:  # read before any episode runs: a malformed file is a usage error
-        try:
-            load_optimum(optimum)
-        except ValueError as exc:
-            raise ValueError(f"--optimum: {exc}") from None
+        for r in rigs:
+            try:
+                load_rig_optimum(optimum, r)
+            except ValueError as exc:
+                raise ValueError(f"--optimum: {exc}") from None
     tasks, entries = [], []
-    for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
-        tasks.append(ref)
-        entries.append(manifest_entry(ref, ref, group="reference", point=f"{reference}|{TUNED}|"))
-        for name in names:
-            for knob, value, kw in _points_of(name, table[name], spec.frequency):
-                t = tuned_task(name, spec, s, kw, plugins, group="fronts")
-                tasks.append(t)
-                point = f"{name}|{knob}|" + ("" if value is None else repr(value))
-                entries.append(manifest_entry(t, ref, point=point, knob=knob, value=value))
+    for r, (freqs, seed_list, base) in grids.items():
+        for spec, s, ref in with_references(base, freqs, seed_list, reference, plugins):
+            tasks.append(ref)
+            entries.append(manifest_entry(ref, ref, group="reference", point=f"{reference}|{TUNED}|", rig=r))
+            for name in names:
+                for knob, value, kw in _points_of(name, table[name], spec.frequency, rig_preset(r)):
+                    t = tuned_task(name, spec, s, kw, plugins, group="fronts")
+                    tasks.append(t)
+                    point = f"{name}|{knob}|" + ("" if value is None else repr(value))
+                    entries.append(manifest_entry(t, ref, point=point, knob=knob, value=value, rig=r))
     knob_list = {n: {k: list(v) for k, v in table[n].items()} for n in names}
-    specific = {"controllers": names, "knobs": knob_list, "optimum": optimum}
+    specific = {"controllers": names, "knobs": knob_list, "optimum": optimum, "rigs": list(rigs)}
+    specific["rig_specs"] = {r: g[2].to_dict() for r, g in grids.items()}
+    freqs, seed_list, base = grids[rigs[0]]
     return tasks, plan_manifest("fronts", bench.name, reference, base, freqs, seed_list, plugins, entries, specific)
+
+
+def load_rig_optimum(optimum: str | Path | None, rig: str) -> dict[float, list[dict[str, float]]]:
+    """``{Omega: rows}`` of rig ``rig``'s optimum: the fronts of ``optimum`` (:func:`load_optimum`) on the paper
+    rig; on the realistic rig the files ``optimum_realistic_<Omega>.csv`` of a folder ``optimum`` (the
+    periodic-force optimum on the housing score, ``gear_bench/data/optimum``), their rows of objective
+    ``housing`` (all rows when the file has no ``objective`` column) with ``error_change_db`` =
+    ``housing_orders_change_db``; none for a single file (it is the paper rig's) or a folder without them."""
+    if rig == "paper":
+        return load_optimum(optimum)
+    if optimum is None or not Path(optimum).is_dir():
+        return {}
+    out: dict[float, list[dict[str, float]]] = {}
+    need = ("te_change_db", "housing_orders_change_db")
+    for p in sorted(Path(optimum).iterdir()):
+        m = _REALISTIC_OPT_NAME.match(p.name)
+        if not m:
+            continue
+        rows = _csv_rows(p)
+        if not rows or any(k not in rows[0] for k in need):
+            raise ValueError(f"optimum file {str(p)!r} needs the columns {list(need)} and at least one row")
+        picked = [r for r in rows if r.get("objective", "housing") == "housing"]
+        out[float(m.group(1))] = [
+            {"te_change_db": _number_in(p, i, r, need[0]), "error_change_db": _number_in(p, i, r, need[1])}
+            for i, r in enumerate(picked, start=2)
+        ]
+    return out
+
+
+_REALISTIC_OPT_NAME = re.compile(r"^optimum_realistic_(\d+(?:\.\d+)?)\.csv$")
+
+
+def _csv_rows(p: Path) -> list[dict[str, str]]:
+    try:
+        with open(p, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"optimum file {str(p)!r} is not a readable CSV file: {exc}") from None
+    for i, r in enumerate(rows, start=2):  # line 1 is the header
+        if None in r or any(v is None for v in r.values()):
+            raise ValueError(f"optimum file {str(p)!r}, line {i}: expected {len(rows[0])} columns")
+    return rows
+
+
+def _number_in(p: Path, line: int, row: dict[str, str], key: str) -> float:
+    text = row[key].strip()
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"optimum file {str(p)!r}, line {line}: {key} = {text[:40]!r} is not a number") from None
 
 
 # -- the analysis ---------------------------------------------------------------------------------------
@@ -183,6 +259,7 @@ class Point:
     n_seeds: int = 0
     unstable_n: int = 0
     tuned: bool = False  # the preset alone (a knob value equal to the preset's is the tuned point too)
+    rig: str = "paper"  # the rig the point was scored on (its error is that rig's score, RIG_SCORES)
 
     @property
     def stable(self) -> bool:

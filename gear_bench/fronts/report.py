@@ -19,21 +19,24 @@ from gear_bench.core.cache import atomic_write_text
 from gear_bench.core.episodes import EpisodeSpec
 from gear_bench.fronts.plan import (
     DEFAULT_OPTIMUM,
+    RIG_SCORES,
     TE_BOUNDS,
     TUNED,
     Point,
     best_at,
     dominated_by,
     front,
-    load_optimum,
+    load_rig_optimum,
     optimum_gap,
 )
 from gear_bench.standard.tables import aggregate, damping_line, load_rows
+from gear_env.rig import RIGS
 
 __all__ = ["MANIFEST", "collect_points", "write_fronts_report", "load_headline", "POINT_COLUMNS"]
 
 MANIFEST = "fronts_manifest.json"
 POINT_COLUMNS = (
+    "rig",
     "controller",
     "knob",
     "value",
@@ -50,32 +53,40 @@ POINT_COLUMNS = (
 )
 
 
-def collect_points(out: Path) -> tuple[dict[str, Any], dict[float, dict[str, list[Point]]]]:
-    """The manifest and ``{Omega: {controller: [points]}}`` (seed means) of a fronts folder."""
+def collect_points(out: Path) -> tuple[dict[str, Any], dict[str, dict[float, dict[str, list[Point]]]]]:
+    """The manifest and ``{rig: {Omega: {controller: [points]}}}`` (seed means) of a fronts folder.
+
+    A point's error is its rig's score (:data:`gear_bench.fronts.plan.RIG_SCORES`); an entry without a rig
+    (a manifest written before the rigs) is the paper rig's.
+    """
     manifest, rows = load_rows(out, MANIFEST)
     meta: dict[tuple[str, float], dict[str, Any]] = {}
     for entry, row in zip(manifest["tasks"], rows, strict=True):
-        row["point"] = entry["point"]
-        meta[(entry["point"], float(entry["frequency"]))] = entry
+        rig = entry.get("rig") or "paper"
+        row["point"] = f"{rig}/{entry['point']}"  # one point per rig: the same setting on two rigs differs
+        meta[(row["point"], float(entry["frequency"]))] = entry
     agg = aggregate([r for r in rows if r["group"] == "fronts"], by="point")
-    out_pts: dict[float, dict[str, list[Point]]] = defaultdict(lambda: defaultdict(list))
+    out_pts: dict[str, dict[float, dict[str, list[Point]]]] = {}
     for (pid, f), a in agg.items():
         e = meta[(pid, f)]
+        rig = e.get("rig") or "paper"
         p = Point(
             e["controller"],
             e.get("knob") or TUNED,
             e.get("value"),
             f,
-            a.get("rms_reduction_db", math.nan),
+            a.get(RIG_SCORES[rig][0], math.nan),
             a.get("dte_rms_change_db", math.nan),
             a.get("control_rms", math.nan),
             a.get("saturation_fraction", math.nan),
             a["n_ok"],
             a["unstable_n"] + (a["n"] - a["n_ok"]),
             not e["kwargs"],
+            rig,
         )
-        out_pts[f][p.controller].append(p)
-    return manifest, {f: dict(v) for f, v in sorted(out_pts.items())}
+        out_pts.setdefault(rig, defaultdict(lambda: defaultdict(list)))[f][p.controller].append(p)
+    order = [r for r in RIGS if r in out_pts]
+    return manifest, {r: {f: dict(v) for f, v in sorted(out_pts[r].items())} for r in order}
 
 
 def _summary(by_ctl: dict[str, list[Point]], opt_rows, reference: str) -> list[dict[str, Any]]:
@@ -84,7 +95,12 @@ def _summary(by_ctl: dict[str, list[Point]], opt_rows, reference: str) -> list[d
     out = []
     for name, pts in by_ctl.items():
         tuned = next((p for p in pts if p.knob == TUNED), None)
-        row: dict[str, Any] = {"controller": name, "frequency": pts[0].frequency, "dominated_by": dom[name]}
+        row: dict[str, Any] = {
+            "rig": pts[0].rig,
+            "controller": name,
+            "frequency": pts[0].frequency,
+            "dominated_by": dom[name],
+        }
         for b in TE_BOUNDS:
             best = best_at(pts, b)
             row[f"best_{b:g}"] = _as_dict(best)
@@ -120,7 +136,8 @@ def _point_rows(points: dict[float, dict[str, list[Point]]], optimum) -> list[di
             on = set(map(id, front(pts)))
             for p in pts:
                 gap = optimum_gap(p, optimum.get(f, [])) if p.stable else math.nan
-                vals = (p.controller, p.knob, p.value, f, p.n_seeds, p.error_db, p.te_db, p.force_rms, p.saturation)
+                vals = (p.rig, p.controller, p.knob, p.value, f, p.n_seeds, p.error_db, p.te_db, p.force_rms)
+                vals += (p.saturation,)
                 rows.append(dict(zip(POINT_COLUMNS, (*vals, p.unstable_n, p.tuned, id(p) in on, gap), strict=True)))
     return rows
 
@@ -166,11 +183,16 @@ def _points_table(by_ctl: dict[str, list[Point]]) -> list[str]:
 
 
 def write_fronts_report(out: str | Path, progress: bool = True, figures: bool = True) -> str:
-    """Write ``fronts.csv`` / ``fronts.json`` / ``fronts.md`` (and the figures); return the text tables."""
+    """Write ``fronts.csv`` / ``fronts.json`` / ``fronts.md`` (and the figures); return the text tables.
+
+    One part per rig (the paper rig's first): its fronts on its score (:data:`gear_bench.fronts.plan.RIG_SCORES`:
+    ``y1`` against TE on the paper rig, the housing acceleration at mesh orders 1-3 against TE on the
+    realistic rig); every CSV and JSON row names its rig.
+    """
     out = Path(out)
-    manifest, points = collect_points(out)
-    optimum = load_optimum(manifest.get("optimum"))
-    point_rows = _point_rows(points, optimum)
+    manifest, by_rig = collect_points(out)
+    optimum = {rig: load_rig_optimum(manifest.get("optimum"), rig) for rig in by_rig}
+    point_rows = [row for rig, points in by_rig.items() for row in _point_rows(points, optimum[rig])]
     with open(out / "fronts.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=POINT_COLUMNS)
         w.writeheader()
@@ -178,39 +200,89 @@ def write_fronts_report(out: str | Path, progress: bool = True, figures: bool = 
             {k: ("nan" if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
             for r in point_rows
         )
-    summaries = {f: _summary(by_ctl, optimum.get(f, []), manifest["reference"]) for f, by_ctl in points.items()}
-    data = {"points": point_rows, "best": [r for f in summaries for r in summaries[f]], "te_bounds": list(TE_BOUNDS)}
+    summaries = {
+        rig: {f: _summary(by_ctl, optimum[rig].get(f, []), manifest["reference"]) for f, by_ctl in points.items()}
+        for rig, points in by_rig.items()
+    }
+    best = [r for rig in summaries for f in summaries[rig] for r in summaries[rig][f]]
+    data = {"points": point_rows, "best": best, "te_bounds": list(TE_BOUNDS)}
     atomic_write_text(out / "fronts.json", json.dumps(_jsonable(data), indent=1))
     md, text = _header(manifest, optimum), []
-    for f, by_ctl in points.items():
-        md.append(f"## Omega = {f:g}\n")
-        if figures:
-            from gear_bench.standard.figures import fig_front, pyplot
+    for rig, points in by_rig.items():
+        for f, by_ctl in points.items():
+            where = "" if rig == "paper" else f", {rig} rig"
+            md.append(f"## {RIG_TITLES[rig]}: Omega = {f:g}\n")
+            md.append(f"Error: {RIG_SCORES[rig][1]}.\n")
+            if figures:
+                from gear_bench.standard.figures import fig_front, pyplot
 
-            name = f"front_{f:g}".replace(".", "p") + ".png"
-            (out / "figures").mkdir(exist_ok=True)
-            fig_front(pyplot(), out / "figures" / name, f, by_ctl, optimum.get(f, []))
-            md.append(f"![error against transmission error at {f:g}](figures/{name})\n")
-        table = _table(summaries[f], f in optimum)
-        md += table + [""] + _points_table(by_ctl)
-        text += [f"Omega = {f:g}", *table, ""]
+                stem = f"front_{f:g}" if rig == "paper" else f"front_{rig}_{f:g}"
+                name = stem.replace(".", "p") + ".png"
+                (out / "figures").mkdir(exist_ok=True)
+                plt = pyplot() if rig == "paper" else _Relabelled(pyplot(), RIG_AXIS[rig], f"{RIG_TITLES[rig]}, ")
+                fig_front(plt, out / "figures" / name, f, by_ctl, optimum[rig].get(f, []))
+                md.append(f"![error against transmission error at {f:g}{where}](figures/{name})\n")
+            table = _table(summaries[rig][f], f in optimum[rig])
+            md += table + [""] + _points_table(by_ctl)
+            text += [f"Omega = {f:g}" if rig == "paper" else f"{RIG_TITLES[rig]}, Omega = {f:g}", *table, ""]
     atomic_write_text(out / "fronts.md", "\n".join(md))
     return "\n".join(text)
 
 
-def _header(manifest: dict[str, Any], optimum) -> list[str]:
-    spec = EpisodeSpec.from_dict(manifest["spec"])
+RIG_TITLES = {"paper": "Paper rig", "realistic": "Realistic rig"}
+RIG_AXIS = {"realistic": "housing acceleration change, mesh orders 1-3 [dB]"}  # the y axis of its figure
+
+
+class _Relabelled:
+    """A stand-in for pyplot whose axes take another y label and a title prefix: the figure of
+    :func:`gear_bench.standard.figures.fig_front` (which labels the paper rig's ``y1``) on another rig's score."""
+
+    def __init__(self, plt: Any, ylabel: str, title_prefix: str) -> None:
+        self._plt, self._ylabel, self._prefix = plt, ylabel, title_prefix
+
+    def subplots(self, *args: Any, **kwargs: Any) -> tuple[Any, Any]:
+        fig, ax = self._plt.subplots(*args, **kwargs)
+        return fig, _RelabelledAxes(ax, self._ylabel, self._prefix)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._plt, name)
+
+
+class _RelabelledAxes:
+    """Axes that draw :class:`_Relabelled`'s y label and title prefix; everything else is the axes' own."""
+
+    def __init__(self, ax: Any, ylabel: str, title_prefix: str) -> None:
+        self._ax, self._ylabel, self._prefix = ax, ylabel, title_prefix
+
+    def set_ylabel(self, _label: str, *args: Any, **kwargs: Any) -> Any:
+        return self._ax.set_ylabel(self._ylabel, *args, **kwargs)
+
+    def set_title(self, title: str, *args: Any, **kwargs: Any) -> Any:
+        return self._ax.set_title(self._prefix + title, *args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._ax, name)
+
+
+def _header(manifest: dict[str, Any], optimum: dict[str, dict[float, Any]]) -> list[str]:
+    rigs = list(optimum) or ["paper"]
+    specs = manifest.get("rig_specs") or {rigs[0]: manifest["spec"]}
     md = ["# gear-bench fronts: error against transmission error\n"]
+    for rig in rigs:
+        spec = EpisodeSpec.from_dict(specs[rig])
+        label = "Episodes" if rigs == ["paper"] else f"Episodes ({RIG_TITLES[rig].lower()})"
+        md.append(f"{label}: {spec.describe()}.\n")
+    errors = "; ".join(f"{RIG_TITLES[r].lower()}: {RIG_SCORES[r][1]}" for r in rigs)
     md.append(
-        f"Episodes: {spec.describe()}. Seeds {', '.join(map(str, manifest['seeds']))} (every number a seed mean). "
-        "Error = RMS change of the first sensor (AC, final window); TE = RMS change of the dynamic "
+        f"Seeds {', '.join(map(str, manifest['seeds']))} (every number a seed mean). "
+        f"Error = the rig's score ({errors}); TE = RMS change of the dynamic "
         "transmission error (AC); both against the uncontrolled episode (the origin). Each knob is set on "
-        "top of the controller's standard preset at each frequency; `tuned` = the preset alone "
+        "top of the controller's preset of its rig at each frequency; `tuned` = the preset alone "
         "(the point of `gear-bench run`). Unstable points (any seed) are drawn as crosses and never count. "
         "Dominated: every stable point of the controller is beaten by a point of the other (no more TE, "
-        "lower error); definitions in `gear_bench/fronts.py`.\n"
+        "lower error); definitions in `gear_bench/fronts/plan.py`.\n"
     )
-    md.append(damping_line(spec.env.params))
+    md.append(damping_line(EpisodeSpec.from_dict(manifest["spec"]).env.params))
     if manifest.get("preset") == "quick":
         md.append("**Quick run**: short episodes and one seed, for smoke tests; do not draw conclusions.\n")
     md.append("| controller | knob: values |\n|---|---|")
@@ -218,12 +290,16 @@ def _header(manifest: dict[str, Any], optimum) -> list[str]:
         cell = "; ".join(f"`{k}`: {', '.join(f'{v:g}' for v in vs)}" for k, vs in knobs.items()) or "tuned point only"
         md.append(f"| `{name}` | {cell} |")
     md.append("")
-    where, source = ", ".join(f"{f:g}" for f in optimum), _shown(manifest.get("optimum"))
-    md.append(
-        f"Optimum (offline, not causal): `{source}` at Omega = {where}; gap = error dB above the optimum at equal TE.\n"
-        if optimum
-        else f"No optimum front found (`{source}`): no gaps to it.\n"
-    )
+    source = _shown(manifest.get("optimum"))
+    for rig in rigs:
+        where = ", ".join(f"{f:g}" for f in optimum.get(rig, {}))
+        on = "" if rigs == ["paper"] else f" ({RIG_TITLES[rig].lower()})"
+        md.append(
+            f"Optimum{on} (offline, not causal): `{source}` at Omega = {where}; gap = error dB above the optimum "
+            "at equal TE.\n"
+            if optimum.get(rig)
+            else f"No optimum front found{on} (`{source}`): no gaps to it.\n"
+        )
     return md
 
 
@@ -248,9 +324,11 @@ def _jsonable(v: Any) -> Any:
 
 
 def load_headline(folder: str | Path | None) -> dict[tuple[str, float], dict[str, Any]] | None:
-    """``{(controller, Omega): best point at TE change <= 0}`` from a folder's ``fronts.json`` (None: none)."""
+    """``{(controller, Omega): best point at TE change <= 0}`` of the paper rig from a folder's ``fronts.json``
+    (None: none); the run's summary table it heads is the paper rig's."""
     if folder is None or not (Path(folder) / "fronts.json").is_file():
         return None
     with open(Path(folder) / "fronts.json") as fh:
         data = json.load(fh)
-    return {(r["controller"], float(r["frequency"])): r.get("best_0") for r in data.get("best", [])}
+    best = [r for r in data.get("best", []) if (r.get("rig") or "paper") == "paper"]  # the summary is the paper's
+    return {(r["controller"], float(r["frequency"])): r.get("best_0") for r in best}
