@@ -14,7 +14,8 @@ the re-convergence after.
 ======================  =========================================================================
 ``run-up``              the speed ramps ``Omega`` 0.4 -> 2.6 (period-1, quasi-periodic and chaotic
                         motion) linearly in time over 1 s (:data:`RAMP_SECONDS`), after 50 mesh
-                        periods at 0.4 and before 50 at 2.6: 9,106 mesh periods in all
+                        periods at 0.4 and before 50 at 2.6: 9,106 mesh periods in all (on the
+                        realistic rig in 0.5 s, below)
 ``run-down``            the reverse, 2.6 -> 0.4 (gear systems jump: the two differ)
 ``load-step``           at 0.52: the mean mesh force ``F0`` steps by +50 % at mesh period 200 and
                         back at 400 (each step a one-mesh-period ramp), 600 in all
@@ -31,7 +32,7 @@ the re-convergence after.
                         (:data:`gear_env.actuators.PIEZO_ACTUATOR`)
 ======================  =========================================================================
 
-Sampling stays tachometer-synchronous (20 samples per mesh period at any speed), so mesh
+On the paper rig sampling stays tachometer-synchronous (20 samples per mesh period at any speed), so mesh
 period ``t`` of a scenario is sample ``t * samples_per_mesh``.
 
 The seeds are those of the standard episode: a seeded start on the attractor
@@ -52,6 +53,29 @@ models). A faster ramp is cheaper and loads the mesh more (0.5 s: 87 N m, +1.19 
 the limit allows over this range is 0.34 s. ``--quick`` (:data:`QUICK_SCALE`) keeps the
 acceleration and shortens the ramp, which then covers that fraction of the speed range
 (0.4 -> 0.84, 2.6 -> 2.16).
+
+**The realistic rig** (``--rig realistic``, :func:`gear_env.rig.realistic_rig`: the housing on its mounts,
+the accelerometers and probes with their noise, the piezo stack actuators, a fixed 100 kHz with one sample
+of latency; :func:`scenario_env`) runs the same scenarios with three differences:
+
+- its run-ups and run-downs (:data:`REALISTIC_SCENARIOS`) ramp 0.4 <-> 2.6 in
+  :data:`REALISTIC_RAMP_SECONDS` = 0.5 s, with the same 50 mesh periods before and after (4,603 mesh
+  periods in all). A motor can drive it: ``alpha_1 = 6,147 rad/s^2`` takes an inertia torque of 86.7 N m,
+  1.37 rated drive torques (within the 2 of :data:`gear_env.schedule.MAX_INERTIA_TORQUE_RATIO`; the
+  shortest ramp allowed is 0.34 s) and raises the mean mesh force by 1.19 kN (of 2 kN) during the run-up,
+  lowers it as much during the run-down (``speed_change="driven"``). The rig samples at a fixed rate, so
+  a second is 100,000 samples whatever the speed: the 0.5 s ramp is 52,404 samples (at 0.4 the sample
+  holds 0.024 mesh periods, at 2.6 0.156), the paper rig's 1 s ramp would be 102,000 here; the half
+  second keeps the scenario set on both rigs within its time budget
+  (``benchmarks/scenarios_timing.py``) and still sweeps through every motion state and the housing's
+  mount modes (the resonances cross the mesh orders during the ramp). ``--quick`` keeps the acceleration,
+  as on the paper rig (0.4 -> 0.84, 2.6 -> 2.16).
+- ``noisy-sensors`` and ``real-actuator`` do not run on it: its standard episodes already carry the
+  sensors' noise and the piezo actuator (``gear-bench run --rig realistic`` is those scenarios).
+- the changes at constant speed (``load-step``, ``bearing-change``, ``tooth-crack``) keep their times in
+  mesh periods; at 0.52 a mesh period is 32.0 samples of the 100 kHz controller.
+
+Its episodes are scored on the housing acceleration (:mod:`gear_bench.scenarios.metrics`).
 
 >>> sorted(SCENARIOS) == sorted(SCENARIO_NAMES)
 True
