@@ -240,6 +240,12 @@ NOTES = [
     "identified once knows the plant before the change (the bearing-change yardstick is identified on the "
     "changed plant).",
     "- **RL** runs its numpy actor (`fast_eval=True`: the same policy to float32 round-off, >= 10x faster).",
+    "- **The realistic rig** samples at a fixed 100 kHz: a speed ramp is 100,000 samples a second at any speed, "
+    "its groups are equal in time (drawn at their mesh periods), the secondary path in samples does not move "
+    "with the speed (the mesh orders move through it instead), and velocity feedback keeps its gain. Its "
+    "`housing acc. dB` is the true housing acceleration (no sensor noise), while the filters adapt on the "
+    "noisy accelerometers; its order maps are order-tracked (the signal interpolated onto 20 points per "
+    "mesh period of the recorded mesh phase).",
 ]
 
 
