@@ -4,9 +4,11 @@
 realistic``: one of them. Each repeat starts from an empty cache in a
 fresh temporary folder, so every episode, burn-in and identification is computed; numba
 kernels come from their on-disk cache as in any run after the first. The report and its
-figures are timed separately. The line printed also gives the CPU the episodes and the
-preparations (identification) took, summed over the tasks, per rig, and the load average of the
-machine at the start and the end (other processes on the cores stretch the wall time).
+figures are timed separately. The line printed also gives the CPU time of the run (this
+process and its workers, which are ended for the count: Unix resource usage), that time over the
+workers (the wall time on idle cores with the work evenly shared), the episodes' and preparations'
+(identification) own clock times summed per rig, and the load average of the machine at the start
+and the end (other processes on the cores stretch the wall time, not the CPU time).
 ``--keep DIR`` writes the (last) run's output into ``DIR`` (e.g. ``benchmarks/results/scenarios``,
 without the cache).
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import tempfile
 import time
@@ -38,9 +41,12 @@ def one_run(jobs: int, keep: str | None, rig: str = "all") -> str:
     tasks, manifest = plan_scenarios(rig=rig)
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="gear-scenarios-timing-") as tmp:
+        cpu0 = _cpu_seconds()
         t0 = time.perf_counter()
         results = run_tasks(tasks, tmp, jobs=jobs, progress=False)
         wall = time.perf_counter() - t0
+        _end_workers()
+        cpu = _cpu_seconds() - cpu0
         manifest.update(run_wall_s=wall, jobs=jobs, backend="joblib", n_computed=len(results))
         (Path(tmp) / MANIFEST).write_text(json.dumps(manifest, indent=1, default=str))
         t1 = time.perf_counter()
@@ -55,11 +61,30 @@ def one_run(jobs: int, keep: str | None, rig: str = "all") -> str:
     infos = rig_infos(manifest)
     unavailable = [f"{n} ({r})" for r, info in infos.items() for n, s in info.items() if "unavailable" in s]
     loads = (load0, os.getloadavg()[0])
-    return _summary(wall, report, list(results.values()), unavailable, TARGET_S[rig], loads)
+    return _summary(wall, report, list(results.values()), unavailable, TARGET_S[rig], loads, (cpu, jobs))
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process and of its ended child processes (the runner's workers)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _end_workers() -> None:
+    """End joblib's worker processes, so that their CPU time is counted among the ended children."""
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=True)
 
 
 def _summary(
-    wall: float, report: float, results: list[dict], unavailable: list[str], target: float, loads: tuple[float, float]
+    wall: float,
+    report: float,
+    results: list[dict],
+    unavailable: list[str],
+    target: float,
+    loads: tuple[float, float],
+    cpu: tuple[float, int],
 ) -> str:
     ok = [r for r in results if r["status"] == "ok"]
     per_rig = {}
@@ -67,10 +92,13 @@ def _summary(
         rig = r["config"]["episode"].get("rig", "paper")
         cpu, prep = per_rig.get(rig, (0.0, 0.0))
         per_rig[rig] = (cpu + r.get("wall_s", 0.0), prep + r.get("prepare_wall_s", 0.0))
-    cpu_text = "; ".join(f"{rig}: episode CPU {c:.0f} s, prepare CPU {p:.0f} s" for rig, (c, p) in per_rig.items())
+    cpu_text = "; ".join(f"{rig}: episodes {c:.0f} s, prepare {p:.0f} s" for rig, (c, p) in per_rig.items())
+    total, jobs = cpu
     return (
         f"wall {wall:.1f} s (target <= {target:.0f} s), report {report:.1f} s; {len(ok)}/{len(results)} episodes ok; "
-        f"{cpu_text}; load average {loads[0]:.1f} at the start, {loads[1]:.1f} at the end; "
+        f"CPU of the run {total:.0f} s in all ({total / jobs:.0f} s per worker: the wall time on {jobs} idle cores "
+        f"with the work evenly shared); per task (their own clocks) {cpu_text}; "
+        f"load average {loads[0]:.1f} at the start, {loads[1]:.1f} at the end; "
         f"unavailable: {', '.join(unavailable) or '-'}"
     )
 
