@@ -445,3 +445,12 @@ def test_realistic_quick_scenario_with_the_plugin_controllers(monkeypatch, tmp_p
     assert (out / "figures" / "scenario_load-step_groups.png").is_file()
     csv_text = (out / "scenarios.csv").read_text()
     assert csv_text.splitlines()[0].startswith("rig,") and "\nrealistic,load-step," in csv_text
+
+
+def test_a_manifest_without_rigs_is_the_paper_rigs():
+    from gear_bench.scenarios.plan import rig_infos
+
+    old = {"scenarios": {"load-step": {"changes": [200.0]}}}
+    assert rig_infos(old) == {"paper": old["scenarios"]}
+    new = {"rigs": ["realistic"], "scenarios": {"realistic": {"load-step": {}}}}
+    assert rig_infos(new) == {"realistic": {"load-step": {}}}
