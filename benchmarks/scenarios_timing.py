@@ -90,8 +90,8 @@ def _summary(
     per_rig = {}
     for r in ok:
         rig = r["config"]["episode"].get("rig", "paper")
-        cpu, prep = per_rig.get(rig, (0.0, 0.0))
-        per_rig[rig] = (cpu + r.get("wall_s", 0.0), prep + r.get("prepare_wall_s", 0.0))
+        episodes, prep = per_rig.get(rig, (0.0, 0.0))
+        per_rig[rig] = (episodes + r.get("wall_s", 0.0), prep + r.get("prepare_wall_s", 0.0))
     cpu_text = "; ".join(f"{rig}: episodes {c:.0f} s, prepare {p:.0f} s" for rig, (c, p) in per_rig.items())
     total, jobs = cpu
     return (
