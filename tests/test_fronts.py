@@ -169,7 +169,11 @@ def test_tuned_point_is_per_frequency(tmp_path):
     assert {r["rig"] for r in rows} == {"paper", "realistic"}  # both rigs by default
     tuned = {(r["frequency"], float(r["value"])): r["tuned"] for r in rows if r["rig"] == "paper"}
     real = {(r["frequency"], float(r["value"])): r["tuned"] for r in rows if r["rig"] == "realistic"}
-    assert real == tuned  # the realistic preset of velocity feedback is the standard one
+    # on the realistic rig a knob value is the tuned point where it equals that rig's preset
+    from controllers.presets import preset_kwargs
+
+    gains = {f: preset_kwargs("velocity-feedback", float(f), "realistic")["gain"] for f in ("0.52", "2.49")}
+    assert real == {(f, v): str(v == gains[f]) for f, v in real}
     assert tuned == {
         ("0.52", 3e4): "True",
         ("0.52", 3e5): "False",
@@ -218,12 +222,19 @@ def test_bad_rig_is_refused(value, tmp_path, capsys):
 
 
 def test_plan_runs_the_knobs_on_each_rig_with_its_preset():
-    tasks, manifest = fr.plan_fronts(controllers=["vsmfxlms"], frequencies="0.52", seeds=1, optimum=None)
+    from controllers.presets import preset_kwargs
+
+    real_effort = preset_kwargs("vsmfxlms", 0.52, "realistic")["notch_effort"]
+    paper_effort = preset_kwargs("vsmfxlms", 0.52)["notch_effort"]
+    knobs = {"vsmfxlms": {"notch_effort": sorted({real_effort, paper_effort, 0.002})}}
+    tasks, manifest = fr.plan_fronts(controllers=["vsmfxlms"], knobs=knobs, frequencies="0.52", seeds=1, optimum=None)
     assert manifest["rigs"] == ["paper", "realistic"] and set(manifest["rig_specs"]) == {"paper", "realistic"}
     real = {e["point"]: e for e in manifest["tasks"] if e["rig"] == "realistic"}
     paper = {e["point"]: e for e in manifest["tasks"] if e["rig"] == "paper"}
     assert set(real) == set(paper) and all(real[p]["key"] != paper[p]["key"] for p in real)
-    assert real["vsmfxlms|notch_effort|0.014"]["key"] == real["vsmfxlms|tuned|"]["key"]  # the rig's preset value
+    # the value of each rig's own preset is that rig's tuned point
+    assert real[f"vsmfxlms|notch_effort|{real_effort!r}"]["key"] == real["vsmfxlms|tuned|"]["key"]
+    assert paper[f"vsmfxlms|notch_effort|{paper_effort!r}"]["key"] == paper["vsmfxlms|tuned|"]["key"]
     task = next(t for t in tasks if t.key == real["vsmfxlms|notch_effort|0.002"]["key"])
     assert task.spec.rig == "realistic" and task.preset == "realistic"
     assert task.config()["preset"]["kwargs"]["error_sensors"] == ["ahy1", "ahy2"]
@@ -234,10 +245,14 @@ def test_plan_runs_the_knobs_on_each_rig_with_its_preset():
 def test_realistic_optimum_reads_the_housing_rows(tmp_path):
     (tmp_path / "optimum_front_0.52.csv").write_text("te_bound_db,te_change_db,error_change_db\n0,0,-30\n")
     (tmp_path / "optimum_realistic_0.52.csv").write_text(
-        "objective,te_change_db,housing_orders_change_db,y1_change_db\nhousing,-0.03,-17.2,-2.3\ny1,0.0,3.6,-40\n"
+        "objective,actuator,te_change_db,housing_orders_change_db,y1_change_db\n"
+        "housing,piezo,-0.03,-17.2,-2.3\ny1,piezo,0.0,3.6,-40\nhousing,ideal,0.0,-18.6,-0.3\n"
     )
     assert fr.load_rig_optimum(tmp_path, "paper")[0.52][0]["error_change_db"] == -30.0
+    # the rig's actuator's row of the housing objective
     assert fr.load_rig_optimum(tmp_path, "realistic") == {0.52: [{"te_change_db": -0.03, "error_change_db": -17.2}]}
+    committed = fr.load_rig_optimum(fr.DEFAULT_OPTIMUM, "realistic")[0.52]
+    assert len(committed) == 1 and committed[0]["error_change_db"] < -10.0
     assert fr.load_rig_optimum(tmp_path / "optimum_front_0.52.csv", "realistic") == {}  # a file is the paper's
     (tmp_path / "optimum_realistic_0.52.csv").write_text("objective,te_change_db\nhousing,0\n")
     with pytest.raises(ValueError, match="housing_orders_change_db"):

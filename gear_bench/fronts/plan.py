@@ -196,9 +196,11 @@ def plan_fronts(
 def load_rig_optimum(optimum: str | Path | None, rig: str) -> dict[float, list[dict[str, float]]]:
     """``{Omega: rows}`` of rig ``rig``'s optimum: the fronts of ``optimum`` (:func:`load_optimum`) on the paper
     rig; on the realistic rig the files ``optimum_realistic_<Omega>.csv`` of a folder ``optimum`` (the
-    periodic-force optimum on the housing score, ``gear_bench/data/optimum``), their rows of objective
-    ``housing`` (all rows when the file has no ``objective`` column) with ``error_change_db`` =
-    ``housing_orders_change_db``; none for a single file (it is the paper rig's) or a folder without them."""
+    periodic-force optimum on the housing score, :mod:`gear_bench.optimum_housing`), their rows of objective
+    ``housing`` with the rig's actuator ``piezo`` (a file without those columns: every row) with
+    ``error_change_db`` = ``housing_orders_change_db`` (the mesh-order 1-3 lines of the housing acceleration,
+    four directions pooled: the rig's score); none for a single file (it is the paper rig's) or a folder
+    without them."""
     if rig == "paper":
         return load_optimum(optimum)
     if optimum is None or not Path(optimum).is_dir():
@@ -212,7 +214,9 @@ def load_rig_optimum(optimum: str | Path | None, rig: str) -> dict[float, list[d
         rows = _csv_rows(p)
         if not rows or any(k not in rows[0] for k in need):
             raise ValueError(f"optimum file {str(p)!r} needs the columns {list(need)} and at least one row")
-        picked = [r for r in rows if r.get("objective", "housing") == "housing"]
+        picked = [
+            r for r in rows if r.get("objective", "housing") == "housing" and r.get("actuator", "piezo") == "piezo"
+        ]
         out[float(m.group(1))] = [
             {"te_change_db": _number_in(p, i, r, need[0]), "error_change_db": _number_in(p, i, r, need[1])}
             for i, r in enumerate(picked, start=2)
