@@ -14,7 +14,8 @@ the re-convergence after.
 ======================  =========================================================================
 ``run-up``              the speed ramps ``Omega`` 0.4 -> 2.6 (period-1, quasi-periodic and chaotic
                         motion) linearly in time over 1 s (:data:`RAMP_SECONDS`), after 50 mesh
-                        periods at 0.4 and before 50 at 2.6: 9,106 mesh periods in all
+                        periods at 0.4 and before 50 at 2.6: 9,106 mesh periods in all (on the
+                        realistic rig in 0.5 s, below)
 ``run-down``            the reverse, 2.6 -> 0.4 (gear systems jump: the two differ)
 ``load-step``           at 0.52: the mean mesh force ``F0`` steps by +50 % at mesh period 200 and
                         back at 400 (each step a one-mesh-period ramp), 600 in all
@@ -31,7 +32,7 @@ the re-convergence after.
                         (:data:`gear_env.actuators.PIEZO_ACTUATOR`)
 ======================  =========================================================================
 
-Sampling stays tachometer-synchronous (20 samples per mesh period at any speed), so mesh
+On the paper rig sampling stays tachometer-synchronous (20 samples per mesh period at any speed), so mesh
 period ``t`` of a scenario is sample ``t * samples_per_mesh``.
 
 The seeds are those of the standard episode: a seeded start on the attractor
@@ -53,6 +54,29 @@ the limit allows over this range is 0.34 s. ``--quick`` (:data:`QUICK_SCALE`) ke
 acceleration and shortens the ramp, which then covers that fraction of the speed range
 (0.4 -> 0.84, 2.6 -> 2.16).
 
+**The realistic rig** (``--rig realistic``, :func:`gear_env.rig.realistic_rig`: the housing on its mounts,
+the accelerometers and probes with their noise, the piezo stack actuators, a fixed 100 kHz with one sample
+of latency; :func:`scenario_env`) runs the same scenarios with three differences:
+
+- its run-ups and run-downs (:data:`REALISTIC_SCENARIOS`) ramp 0.4 <-> 2.6 in
+  :data:`REALISTIC_RAMP_SECONDS` = 0.5 s, with the same 50 mesh periods before and after (4,603 mesh
+  periods in all). A motor can drive it: ``alpha_1 = 6,147 rad/s^2`` takes an inertia torque of 86.7 N m,
+  1.37 rated drive torques (within the 2 of :data:`gear_env.schedule.MAX_INERTIA_TORQUE_RATIO`; the
+  shortest ramp allowed is 0.34 s) and raises the mean mesh force by 1.19 kN (of 2 kN) during the run-up,
+  lowers it as much during the run-down (``speed_change="driven"``). The rig samples at a fixed rate, so
+  a second is 100,000 samples whatever the speed: the 0.5 s ramp is 52,404 samples (at 0.4 the sample
+  holds 0.024 mesh periods, at 2.6 0.156), the paper rig's 1 s ramp would be 102,000 here; the half
+  second keeps the scenario set on both rigs within its time budget
+  (``benchmarks/scenarios_timing.py``) and still sweeps through every motion state and the housing's
+  mount modes (the resonances cross the mesh orders during the ramp). ``--quick`` keeps the acceleration,
+  as on the paper rig (0.4 -> 0.84, 2.6 -> 2.16).
+- ``noisy-sensors`` and ``real-actuator`` do not run on it: its standard episodes already carry the
+  sensors' noise and the piezo actuator (``gear-bench run --rig realistic`` is those scenarios).
+- the changes at constant speed (``load-step``, ``bearing-change``, ``tooth-crack``) keep their times in
+  mesh periods; at 0.52 a mesh period is 32.0 samples of the 100 kHz controller.
+
+Its episodes are scored on the housing acceleration (:mod:`gear_bench.scenarios.metrics`).
+
 >>> sorted(SCENARIOS) == sorted(SCENARIO_NAMES)
 True
 >>> parse_scenarios("load-step,run-up")
@@ -64,11 +88,18 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
-from gear_bench.core.episodes import STANDARD_FREQUENCIES, STANDARD_JITTER_PERIODS, EpisodeSpec, bench_env_config
+from gear_bench.core.episodes import (
+    BENCH_REWARD,
+    STANDARD_FREQUENCIES,
+    STANDARD_JITTER_PERIODS,
+    EpisodeSpec,
+    bench_env_config,
+)
 from gear_env.config import EnvConfig
+from gear_env.rig import RIGS, realistic_rig
 
 __all__ = [
     "Scenario",
@@ -76,7 +107,9 @@ __all__ = [
     "Unavailable",
     "SCENARIOS",
     "SCENARIO_NAMES",
+    "REALISTIC_SCENARIOS",
     "get_scenario",
+    "scenario_env",
     "parse_scenarios",
     "QUICK_SCALE",
     "ONLINE_MODELLING",
@@ -135,6 +168,7 @@ class Scenario:
     steps: bool = True
     extra: tuple[tuple[str, str, dict[str, Any], str], ...] = field(default=())
     timeline: Callable[[float], tuple[float, tuple[float, ...]]] | None = None
+    not_on: dict[str, str] = field(default_factory=dict)  # rig -> why the scenario does not run on it
 
     def length(self, scale: float = 1.0) -> int:
         """Mesh periods of the episode at ``scale``."""
@@ -147,8 +181,11 @@ class Scenario:
             return self.timeline(scale)[1]
         return tuple(t * scale for t, _ in self.changes)
 
-    def cases(self, scale: float = 1.0) -> tuple[tuple[Case, EpisodeSpec], ...]:
-        """``(case, spec)`` of every case; :class:`Unavailable` when a setting is missing."""
+    def cases(self, scale: float = 1.0, rig: str = "paper") -> tuple[tuple[Case, EpisodeSpec], ...]:
+        """``(case, spec)`` of every case on rig ``rig``; :class:`Unavailable` when a setting is missing or the
+        scenario does not run on that rig (``not_on``)."""
+        if rig in self.not_on:
+            raise Unavailable(self.not_on[rig])
         out = []
         for case in self.build(scale):
             settings = {**COMMON_SETTINGS, **case.settings}
@@ -158,9 +195,21 @@ class Scenario:
                     f"scenario {self.name!r} needs the environment setting(s) {missing}, "
                     "which this gear_env does not have"
                 )
-            env = bench_env_config(excitation_frequency=case.frequency, **settings)
-            out.append((case, EpisodeSpec(env, n_mesh_periods=self.length(scale), seeded_identification=True)))
+            env = scenario_env(rig, case.frequency, settings)
+            spec = EpisodeSpec(env, n_mesh_periods=self.length(scale), seeded_identification=True, rig=rig)
+            out.append((case, spec))
         return tuple(out)
+
+
+def scenario_env(rig: str, frequency: float, settings: dict[str, Any]) -> EnvConfig:
+    """The settings of a scenario episode on rig ``rig`` at start frequency ``frequency``: the paper rig's
+    (:func:`gear_bench.core.episodes.bench_env_config`) or the realistic rig's (:func:`gear_env.rig.realistic_rig`,
+    its sensor noise following its sensors and rate), with the benchmark's reward and the case's ``settings``."""
+    if rig == "paper":
+        return bench_env_config(excitation_frequency=frequency, **settings)
+    if rig == "realistic":
+        return realistic_rig(frequency, **{"reward": BENCH_REWARD, **settings})
+    raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
 
 
 # settings every scenario episode gets: the seeds of the standard episode (gear_bench.core.episodes): a seeded
@@ -228,45 +277,47 @@ RUN_EXTRA = (
     ("vsmfxlms+online", "vsmfxlms", ONLINE_MODELLING, "vsmfxlms"),
 )
 
-RAMP_SECONDS = 1.0  # s, the run-up's ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)
+RAMP_SECONDS = 1.0  # s, the paper rig's run-up ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)
+REALISTIC_RAMP_SECONDS = 0.5  # s, the realistic rig's (module docstring: the drive, the 100 kHz samples, the budget)
 RAMP_MARGIN_PERIODS = 50.0  # mesh periods at the start speed before the ramp, and at the end speed after it
 # mesh frequency (Hz) per unit Omega of the scenarios' gear (default parameters): the ramp's mesh periods
 _MESH_HZ_PER_OMEGA = EnvConfig().params.natural_frequency / (2.0 * math.pi)
 
 
-def _ramp_timeline(a: float, b: float, s: float) -> tuple[float, float, float, float, float, float]:
-    """``(t0, t1, end speed, n0, n1, n)`` of the run ``a -> b`` at scale ``s``: the ramp from ``t0`` to ``t1``
-    seconds, at mesh periods ``n0`` to ``n1`` of ``n``. The scale shortens the margins and the ramp and keeps
-    the acceleration, so the ramp covers the fraction ``s`` of the speed range."""
+def _ramp_timeline(a: float, b: float, s: float, seconds: float) -> tuple[float, float, float, float, float, float]:
+    """``(t0, t1, end speed, n0, n1, n)`` of the run ``a -> b`` in ``seconds`` at scale ``s``: the ramp from ``t0``
+    to ``t1`` seconds, at mesh periods ``n0`` to ``n1`` of ``n``. The scale shortens the margins and the ramp and
+    keeps the acceleration, so the ramp covers the fraction ``s`` of the speed range."""
     end = round(a + (b - a) * s, 9)
     margin = RAMP_MARGIN_PERIODS * s
     t0 = margin / (a * _MESH_HZ_PER_OMEGA)
-    t1 = t0 + RAMP_SECONDS * s
-    n1 = margin + _MESH_HZ_PER_OMEGA * 0.5 * (a + end) * RAMP_SECONDS * s  # the integral of the mesh frequency
+    t1 = t0 + seconds * s
+    n1 = margin + _MESH_HZ_PER_OMEGA * 0.5 * (a + end) * seconds * s  # the integral of the mesh frequency
     return t0, t1, end, margin, n1, n1 + margin
 
 
-def _run(a: float, b: float) -> Callable[[float], tuple[Case, ...]]:
+def _run(a: float, b: float, seconds: float) -> Callable[[float], tuple[Case, ...]]:
     def build(s: float) -> tuple[Case, ...]:
-        t0, t1, end, *_ = _ramp_timeline(a, b, s)
+        t0, t1, end, *_ = _ramp_timeline(a, b, s, seconds)
         ramp = {"excitation_frequency": [(0.0, a), (t0, a), (t1, end)]}
         return (Case(f"{a:g}->{end:.4g}", a, {"schedule": ramp, "schedule_time": "seconds"}),)
 
     return build
 
 
-def _speed_ramp(name: str, a: float, b: float) -> Scenario:
+def _speed_ramp(name: str, a: float, b: float, seconds: float = RAMP_SECONDS) -> Scenario:
     def timeline(s: float) -> tuple[float, tuple[float, ...]]:
-        *_, n0, n1, n = _ramp_timeline(a, b, s)
+        *_, n0, n1, n = _ramp_timeline(a, b, s, seconds)
         return n, (n0, n1)
 
     n, (n0, n1) = timeline(1.0)
     what = (
-        f"speed ramp Omega {a:g} -> {b:g} in {RAMP_SECONDS:g} s (constant acceleration), "
+        f"speed ramp Omega {a:g} -> {b:g} in {seconds:g} s (constant acceleration), "
         f"mesh periods {n0:.0f}-{n1:.0f} of {n:.0f}"
     )
     changes = ((n0, "ramp starts"), (n1, "ramp ends"))
-    return Scenario(name, what, int(round(n)), _run(a, b), changes, steps=False, extra=RUN_EXTRA, timeline=timeline)
+    build = _run(a, b, seconds)
+    return Scenario(name, what, int(round(n)), build, changes, steps=False, extra=RUN_EXTRA, timeline=timeline)
 
 
 _SCENARIO_LIST = (
@@ -312,11 +363,34 @@ _SCENARIO_LIST = (
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _SCENARIO_LIST}
 SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
 
+# the realistic rig's own versions of scenarios (module docstring): its run-ups in REALISTIC_RAMP_SECONDS, and the
+# scenarios whose change the rig has already
+_HAS_ALREADY = (
+    "the realistic rig has this already: its standard episodes (gear-bench run --rig realistic) carry {what}, "
+    "so the scenario is not run on it"
+)
+REALISTIC_SCENARIOS: dict[str, Scenario] = {
+    "run-up": _speed_ramp("run-up", 0.4, 2.6, REALISTIC_RAMP_SECONDS),
+    "run-down": _speed_ramp("run-down", 2.6, 0.4, REALISTIC_RAMP_SECONDS),
+    "noisy-sensors": replace(
+        SCENARIOS["noisy-sensors"],
+        not_on={"realistic": _HAS_ALREADY.format(what="the accelerometers' and the capacitive probes' noise")},
+    ),
+    "real-actuator": replace(
+        SCENARIOS["real-actuator"],
+        not_on={"realistic": _HAS_ALREADY.format(what="the piezo stack's bandwidth, slew rate and force limit")},
+    ),
+}
 
-def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name``; ``ValueError`` listing the known names otherwise."""
+
+def get_scenario(name: str, rig: str = "paper") -> Scenario:
+    """The scenario called ``name`` as it runs on rig ``rig``; ``ValueError`` listing the known names otherwise."""
     if name not in SCENARIOS:
         raise ValueError(f"unknown scenario {name!r}: choose from {list(SCENARIO_NAMES)} (or all)")
+    if rig not in RIGS:
+        raise ValueError(f"rig {rig!r} is unknown: choose from {', '.join(RIGS)}")
+    if rig == "realistic" and name in REALISTIC_SCENARIOS:
+        return REALISTIC_SCENARIOS[name]
     return SCENARIOS[name]
 
 
