@@ -39,6 +39,8 @@ import numpy as np
 
 from gear_bench.optimum import solve_optimum, uncontrolled_orbit
 from gear_bench.optimum_housing import (
+    OPTIMUM_FREQUENCY,
+    SHOOTING_SAMPLES,
     HousingPlant,
     orbit_changes,
     realistic_check,
@@ -93,9 +95,13 @@ class _Parser(argparse.ArgumentParser):
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
     ap = _Parser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frequency", type=float, default=0.52, help="excitation frequency Omega (period-1 motion)")
+    ap.add_argument(
+        "--frequency", type=float, default=OPTIMUM_FREQUENCY, help="excitation frequency Omega (period-1 motion)"
+    )
     ap.add_argument("--force-harmonics", type=int, default=8, help="force harmonics: mesh orders 1..H per actuator")
-    ap.add_argument("--samples-per-mesh", type=int, default=32, help="samples per mesh period of the shooting grid")
+    ap.add_argument(
+        "--samples-per-mesh", type=int, default=SHOOTING_SAMPLES, help="samples per mesh period of the shooting grid"
+    )
     ap.add_argument("--periods", type=int, default=400, help="mesh periods of the env check")
     ap.add_argument("--ramp-periods", type=int, default=50, help="mesh periods to ramp the force in")
     ap.add_argument("--seed", type=int, default=0)

@@ -70,6 +70,9 @@ __all__ = [
     "write_rows",
 ]
 
+OPTIMUM_FREQUENCY = 0.52  # the period-1 state the committed optimum is computed at
+SHOOTING_SAMPLES = 32  # samples per mesh period of the shooting grid: 99.9 kHz at 0.52's 3.12 kHz mesh frequency
+
 ORDERS = (1, 2, 3)  # the mesh orders of the whine
 OBJECTIVES = ("housing", "housing_y", "y1")
 _HOUSING_ROWS = {"housing": [0, 1, 2, 3], "housing_y": [1, 3]}  # [x1, y1, x2, y2] at the bearings
@@ -106,7 +109,7 @@ class HousingPlant(PeriodicPlant):
         self,
         config: EnvConfig,
         force_harmonics: int = 8,
-        samples_per_mesh: int = 32,
+        samples_per_mesh: int = SHOOTING_SAMPLES,
         slew_rate: float | None = None,
     ) -> None:
         if config.housing is None:
@@ -316,7 +319,7 @@ def realistic_check(
     return _check_metrics(rec, reference, n // 4, ts), reference
 
 
-def realistic_optimum_path(frequency: float = 0.52, folder: Path | str | None = None) -> Path:
+def realistic_optimum_path(frequency: float = OPTIMUM_FREQUENCY, folder: Path | str | None = None) -> Path:
     """The committed CSV of the realistic rig's optimum at ``frequency``."""
     return Path(_DATA if folder is None else folder) / f"optimum_realistic_{frequency:g}.csv"
 
@@ -330,7 +333,7 @@ def write_rows(path: Path | str, rows: list[dict]) -> None:
 
 
 def realistic_optimum_row(
-    frequency: float = 0.52,
+    frequency: float = OPTIMUM_FREQUENCY,
     objective: str = "housing",
     actuator: str = "piezo",
     te_bound_db: float = 0.0,

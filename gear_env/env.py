@@ -52,10 +52,9 @@ class GearVibrationEnv(gym.Env):
     al., *New Multi-Channel VSMFxLMS Algorithm for Vibration Reduction of Gear Systems*,
     with time-varying mesh stiffness (two pairs / one pair, contact ratio 1.7002), backlash,
     tooth friction reversing at the pitch point, static transmission error excitation and
-    shaft torsion (see :mod:`gear_env.dynamics`). The agent pushes on the bearings with
-    actuators and must quiet the bearing vibration measured by displacement sensors.
-    With the default parameters the uncontrolled gear is in period-1 motion at
-    ``Omega = 0.52``, quasi-periodic at 1.05 and chaotic at 2.49.
+    shaft torsion (see :mod:`gear_env.dynamics`). The agent pushes on the bearings with actuators
+    and must quiet the vibration its sensors measure. With the default parameters the uncontrolled
+    gear is in period-1 motion at ``Omega = 0.52``, quasi-periodic at 1.05 and chaotic at 2.49.
 
     Sampling is tachometer-synchronous by default: ``samples_per_mesh`` control samples per
     mesh period, each of ``substeps`` RK4 steps. This is the choice of order-tracking vibration
@@ -364,8 +363,7 @@ class GearVibrationEnv(gym.Env):
 
     @property
     def reward_levels(self) -> np.ndarray | None:
-        """A copy of the normalised reward's uncontrolled levels ``[m_1..m_K, s_1^2..s_K^2, m_Y, s_Y^2]``
-        (:func:`gear_env.reward.reference_levels`); None before the first reset or with ``reward="sensor"``."""
+        """A copy of the normalised reward's uncontrolled levels (:func:`gear_env.reward.reference_levels`) or None."""
         return None if self._reward_levels is None else self._reward_levels.copy()
 
     # -- Gymnasium API -----------------------------------------------------------------------
