@@ -170,4 +170,5 @@ def test_the_yardstick_names_the_best_filter_and_its_distance_from_the_optimum()
         _row("fxlms", 1.05, housing_acc_orders_change_db=-3.0, dte_rms_change_db=0.0),  # no optimum at 1.05
     ]
     lines = optimum_lines(rows, "none")
-    assert len(lines) == 1 and "`fxlms`, is +1.0 dB from it" in lines[0] and f"{opt:+.1f} dB at orders 1-3" in lines[0]
+    assert len(lines) == 1 and "TE not raised, `fxlms`" in lines[0] and "is +1.0 dB from it" in lines[0]
+    assert f"{opt:+.1f} dB at orders 1-3" in lines[0] and "TE within +0.5 dB, `fxlms`" in lines[0]

@@ -58,6 +58,7 @@ RIG_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("demand_stroke_ratio", "load line", "{:.2f}"),
     ("demand_power_W", "amp. power W", "{:.1f}"),
 )
+TUNING_TE_TOLERANCE_DB = 0.5 + 1e-9  # the TE rise the realistic presets were tuned under (tune_controllers.py)
 _CI_KEYS = ("housing_acc_orders_change_db", "mount_force_rms_change_db", "shaft_y1_change_db", "dte_rms_change_db")
 _LIMIT_RATIOS = ("demand_force_ratio", "demand_slew_ratio", "demand_stroke_ratio", "demand_power_ratio")
 
@@ -181,18 +182,20 @@ def optimum_lines(rows: list[dict[str, Any]], reference: str, group: str = "stan
             o = realistic_optimum_row(f, "housing", "piezo", 0.0)
         except (FileNotFoundError, ValueError):
             continue
-        best = None
-        for (lab, g), a in agg.items():
-            if g != f or controller.get(lab) in (reference, "velocity-feedback", "rl") or not a["n_ok"]:
-                continue
-            v, te = number(a.get("housing_acc_orders_change_db")), number(a.get("dte_rms_change_db"))
-            if math.isfinite(v) and te < TE_TOLERANCE_DB and (best is None or v < best[0]):
-                best = (v, lab)
         gap = ""
-        if best is not None:
-            gap = (
-                f"; the best adaptive filter, `{best[1]}`, is {best[0] - o['housing_orders_change_db']:+.1f} dB from it"
-            )
+        for tolerance, words in ((TE_TOLERANCE_DB, "TE not raised"), (TUNING_TE_TOLERANCE_DB, "TE within +0.5 dB")):
+            best = None
+            for (lab, g), a in agg.items():
+                if g != f or controller.get(lab) in (reference, "velocity-feedback", "rl") or not a["n_ok"]:
+                    continue
+                v, te = number(a.get("housing_acc_orders_change_db")), number(a.get("dte_rms_change_db"))
+                if math.isfinite(v) and te < tolerance and (best is None or v < best[0]):
+                    best = (v, lab)
+            if best is not None:
+                d = best[0] - o["housing_orders_change_db"]
+                gap += (
+                    f"; the best adaptive filter with {words}, `{best[1]}` ({best[0]:+.1f} dB), is {d:+.1f} dB from it"
+                )
         out.append(
             f"Omega = {f:g}: the best periodic force (mesh orders 1-8, both actuators, the piezo's force and slew "
             f"limits, TE not raised; `gear_bench/optimum_housing.py`, checked in the env, seed 0) takes "
