@@ -49,6 +49,58 @@ def test_make_loads_the_realistic_model_on_the_realistic_rig(realistic_env):
     assert controllers.make("rl", env=paper).path == DEFAULT_MODEL  # the paper rig keeps its model
 
 
+def test_the_realistic_model_s_base_is_the_realistic_velocity_feedback_preset(realistic_env):
+    from controllers.presets import PRESETS
+
+    preset = PRESETS["realistic"]["velocity-feedback"]
+    ctrl = controllers.make("rl", env=realistic_env)
+    assert ctrl.feature_config.velocity_gain == tuple((f, preset[f]["gain"]) for f in (0.52, 1.05, 2.49))
+
+
+@pytest.mark.parametrize(("omega", "is_base"), [(0.52, False), (1.05, True), (2.49, True)])
+def test_the_realistic_model_is_its_base_at_1_05_and_2_49(omega, is_base):
+    env = GearVibrationEnv(realistic_rig(omega))
+    ctrl = controllers.make("rl", env=env)
+    ctrl.prepare(env, 0)
+    obs, _ = env.reset(seed=0)
+    residual = []
+    for _ in range(40):
+        residual.append(np.abs(ctrl.policy_action(ctrl.policy_features(obs), True)).max())
+        obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+    env.close()
+    if is_base:  # the bands there and the tachometer's weight are zero: the policy adds only the other bands'
+        assert max(residual) < 1e-20  # Gaussian tails, exp(-(0.53 / 0.05)^2 / 2) of their weights
+    else:  # 0.52's band holds the trained feedforward
+        assert max(residual) > 1e-3
+
+
+def test_rl_zero_bands_zeroes_the_given_bands_and_refuses_bad_input(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "rl_zero_bands.py"
+    spec = importlib.util.spec_from_file_location("rl_zero_bands", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "model"
+    base = ["--model", str(REALISTIC_MODEL), "--out", str(out)]
+    assert module.main([*base, "--bands", "1.1"]) == 2
+    assert "--bands [1.1]: not among the model's speed_bands" in capsys.readouterr().err
+    assert module.main(["--model", str(tmp_path), "--out", str(out), "--bands", "0.52"]) == 2
+    assert "no metadata.json and model.zip there" in capsys.readouterr().err
+    assert not out.exists()
+    assert module.main([*base, "--bands", "0.4", "0.52", "2.0"]) == 0
+    env = GearVibrationEnv(realistic_rig(0.52))
+    ctrl = controllers.make("rl", env=env, model_path=out)
+    assert ctrl.metadata["band_selection"]["kept_bands"] == [1.05, 2.49]
+    ctrl.prepare(env, 0)
+    obs, _ = env.reset(seed=0)
+    assert np.abs(ctrl.policy_action(ctrl.policy_features(obs), True)).max() == 0.0  # every band zero near 0.52
+    env.close()
+    assert module.main([*base, "--bands", "0.52"]) == 2  # --out exists now
+    assert "exists" in capsys.readouterr().err
+
+
 def test_the_feedforward_model_loads_on_the_realistic_rig_only(realistic_env):
     path = REALISTIC_MODEL.parent / "ars_realistic_feedforward"
     ctrl = controllers.make("rl", env=realistic_env, model_path=path)
