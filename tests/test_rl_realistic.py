@@ -57,6 +57,18 @@ def test_the_realistic_model_s_base_is_the_realistic_velocity_feedback_preset(re
     assert ctrl.feature_config.velocity_gain == tuple((f, preset[f]["gain"]) for f in (0.52, 1.05, 2.49))
 
 
+@pytest.mark.parametrize(("realistic", "recipe"), [("ars_realistic", "ars"), ("ars_realistic_bands", "ars_warm_bands")])
+def test_the_realistic_configs_are_the_recipe_s_on_the_realistic_preset(realistic, recipe):
+    from controllers.presets import PRESETS
+    from gear_train.settings import CONFIG_DIR, load_config
+
+    preset = PRESETS["realistic"]["velocity-feedback"]
+    mine, theirs = (load_config("ars", CONFIG_DIR / f"{name}.yaml") for name in (realistic, recipe))
+    assert mine["features"].pop("velocity_gain") == [[f, preset[f]["gain"]] for f in (0.52, 1.05, 2.49)]
+    theirs["features"].pop("velocity_gain")
+    assert mine == theirs
+
+
 @pytest.mark.parametrize(("omega", "is_base"), [(0.52, False), (1.05, True), (2.49, True)])
 def test_the_realistic_model_is_its_base_at_1_05_and_2_49(omega, is_base):
     env = GearVibrationEnv(realistic_rig(omega))

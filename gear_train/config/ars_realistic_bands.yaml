@@ -45,4 +45,4 @@ learning_rate_final: 0.001  # linear decay over n_timesteps
 delta_std: 0.03
 delta_std_final: 0.005
 zero_policy: true           # then replaced by init_model's weights
-init_model: controllers/rl/models/ars_speed
+init_model: controllers/rl/models/ars_speed  # a paper-rig model: give the step-1 model, --hyperparams init_model=...
