@@ -288,3 +288,19 @@ def test_fronts_on_both_rigs_score_each_on_its_headline(tmp_path):
     assert {r["rig"] for r in data["best"]} == {"paper", "realistic"}
     paper_best = next(r for r in data["best"] if r["rig"] == "paper")
     assert load_headline(out) == {("test-feedback", 0.52): paper_best["best_0"]}  # the run's summary: paper rig
+
+
+def test_the_gain_margin_knob_turns_the_rule_on_where_the_preset_has_a_fixed_gain():
+    from gear_bench.fronts.plan import KNOBS, _points_of
+
+    knobs = {"velocity_gain_margin": KNOBS["vsmfxlms+vfb"]["velocity_gain_margin"][:2]}
+    real = _points_of("vsmfxlms+vfb", knobs, 0.52, "realistic")  # preset: a fixed gain of 3000 N s/m
+    assert [kw for k, _, kw in real if k == "velocity_gain_margin"] == [
+        {"velocity_gain_margin": 2.0, "velocity_gain": "auto"},
+        {"velocity_gain_margin": 4.0, "velocity_gain": "auto"},
+    ]
+    paper = _points_of("vsmfxlms+vfb", knobs, 0.52, "standard")  # preset: the rule itself
+    assert [kw for k, _, kw in paper if k == "velocity_gain_margin"] == [
+        {"velocity_gain_margin": 2.0},
+        {"velocity_gain_margin": 4.0},
+    ]

@@ -124,7 +124,10 @@ def _points_of(
     out: list[tuple[str, Any, dict[str, Any]]] = [(TUNED, None, {})]
     for knob, values in knobs.items():
         for v in values:
-            out.append((knob, v, {} if knob in preset and preset[knob] == v else {knob: v}))
+            kw = {} if knob in preset and preset[knob] == v else {knob: v}
+            if knob == "velocity_gain_margin" and preset.get("velocity_gain", "auto") != "auto":
+                kw["velocity_gain"] = "auto"  # the margin is the gain rule's: on a preset of fixed gain, the rule on
+            out.append((knob, v, kw))
     return out
 
 
