@@ -31,6 +31,7 @@ import numpy as np
 
 from .base import Controller
 from .evaluation import EpisodeRecord, compiled_env
+from .identification.over_speed import speed_range
 
 __all__ = ["SpeedScheduled", "current_speed", "constant_copy"]
 
@@ -40,17 +41,6 @@ def current_speed(env) -> float:
     base = env.unwrapped
     values = base.schedule_values() if hasattr(base, "schedule_values") else {}
     return float(values.get("excitation_frequency", base.excitation_frequency))
-
-
-def _speed_range(env) -> tuple[float, float]:
-    """The lowest and highest speed of the env's schedule (the constant speed without one)."""
-    cfg = env.unwrapped.config
-    lo = hi = float(cfg.excitation_frequency)
-    for name, table in getattr(cfg, "schedule", None) or ():
-        if name == "excitation_frequency":
-            v = [float(x) for _, x in table]
-            lo, hi = min(lo, *v), max(hi, *v)
-    return lo, hi
 
 
 def constant_copy(env, speed: float):
@@ -113,7 +103,7 @@ class SpeedScheduled(Controller):
         return self.bank[k]
 
     def _prepare(self, env, seed: int | None) -> dict[str, Any]:
-        lo, hi = _speed_range(env if env is not None else self.env_unwrapped)
+        lo, hi = speed_range(env if env is not None else self.env_unwrapped)
         cost: dict[str, Any] = {"speeds": 0}
         for k in range(self._grid_index(lo), self._grid_index(hi) + 1):
             member = self._member(k)

@@ -13,7 +13,7 @@ import math
 from typing import Any
 
 from gear_bench.core.metrics import MOUNT_FORCE_RAISED_DB, number
-from gear_bench.standard.tables import TE_TOLERANCE_DB, aggregate
+from gear_bench.standard.tables import TE_TOLERANCE_DB, aggregate, best_tuned_point
 
 __all__ = [
     "RIG_SENTENCES",
@@ -100,21 +100,10 @@ def _cell(a: dict[str, Any], key: str, fmt: str) -> str:
     return text
 
 
-def _with_intervals(rows: list[dict[str, Any]]) -> dict[tuple[str, float], dict[str, Any]]:
-    from gear_bench.standard.tables import interval95
-
-    agg = aggregate(rows)
-    for (lab, f), a in agg.items():
-        ok = [r for r in rows if r["label"] == lab and float(r["frequency"]) == f and r["status"] == "ok"]
-        for key in _CI_KEYS:
-            a[key + "_ci95"] = interval95([number(r.get(key)) for r in ok])
-    return agg
-
-
 def rig_table(rows: list[dict[str, Any]], group: str = "standard", markdown: bool = True) -> str:
     """The housing / shaft / TE / demand table of one rig's ``rows`` (seed means, ``± 95 %`` over seeds)."""
     sel = [r for r in rows if r["group"] == group]
-    agg = _with_intervals(sel)
+    agg = aggregate(sel)
     labels = list(dict.fromkeys(r["label"] for r in sel))
     header = ["controller", "Omega", "seeds"] + [h for _, h, _ in RIG_COLUMNS] + ["filter stopped"]
     lines = []
@@ -140,19 +129,13 @@ def rig_table(rows: list[dict[str, Any]], group: str = "standard", markdown: boo
 
 def rig_best_sentence(rows: list[dict[str, Any]], reference: str, group: str = "standard") -> str:
     """The controller with the lowest housing acceleration at mesh orders 1-3 per frequency, TE not raised,
-    and whether a real actuator could deliver it (its demand within the realistic limits)."""
+    and the change of its force into the ground."""
     sel = [r for r in rows if r["group"] == group]
     agg = aggregate(sel)
     controller = {r["label"]: r["controller"] for r in sel}
     parts = []
     for f in sorted({float(r["frequency"]) for r in sel}):
-        best: tuple[float, str, float] | None = None
-        for (lab, g), a in agg.items():
-            if g != f or controller.get(lab) == reference or a["n_ok"] == 0 or a.get("diverged_n"):
-                continue
-            err, te = number(a.get("housing_acc_orders_change_db")), number(a.get("dte_rms_change_db"))
-            if math.isfinite(err) and math.isfinite(te) and te < TE_TOLERANCE_DB and (best is None or err < best[0]):
-                best = (err, lab, te)
+        best = best_tuned_point(agg, controller, f, "housing_acc_orders_change_db", exclude=(reference,))
         if best is None:
             parts.append(f"Omega = {f:g}: none")
             continue
@@ -182,15 +165,10 @@ def optimum_lines(rows: list[dict[str, Any]], reference: str, group: str = "stan
             o = realistic_optimum_row(f, "housing", "piezo", 0.0)
         except (FileNotFoundError, ValueError):
             continue
+        not_filters = (reference, "velocity-feedback", "rl")
         gap = ""
         for tolerance, words in ((TE_TOLERANCE_DB, "TE not raised"), (TUNING_TE_TOLERANCE_DB, "TE within +0.5 dB")):
-            best = None
-            for (lab, g), a in agg.items():
-                if g != f or controller.get(lab) in (reference, "velocity-feedback", "rl") or not a["n_ok"]:
-                    continue
-                v, te = number(a.get("housing_acc_orders_change_db")), number(a.get("dte_rms_change_db"))
-                if math.isfinite(v) and te < tolerance and (best is None or v < best[0]):
-                    best = (v, lab)
+            best = best_tuned_point(agg, controller, f, "housing_acc_orders_change_db", tolerance, not_filters)
             if best is not None:
                 d = best[0] - o["housing_orders_change_db"]
                 gap += (

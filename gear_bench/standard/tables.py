@@ -23,6 +23,7 @@ from gear_bench.core.metrics import compare, number
 __all__ = [
     "SUMMARY_COLUMNS",
     "best_sentence",
+    "best_tuned_point",
     "INTERVAL_KEYS",
     "load_manifest",
     "load_rows",
@@ -51,7 +52,15 @@ SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 # metrics reported as mean +- the half-width of a 95 % interval over the seeds (``<key>_ci95``)
-INTERVAL_KEYS = ("rms_reduction_db", "rms_reduction_full_db", "dte_rms_change_db", "mesh_force_rms_change_db")
+INTERVAL_KEYS = (
+    "rms_reduction_db",
+    "rms_reduction_full_db",
+    "dte_rms_change_db",
+    "mesh_force_rms_change_db",
+    "housing_acc_orders_change_db",  # the realistic rig's table (gear_bench.standard.rigs)
+    "mount_force_rms_change_db",
+    "shaft_y1_change_db",
+)
 
 SCALAR_STATS = (
     "rms",
@@ -279,6 +288,30 @@ def _headline_cells(best: dict[str, Any] | None) -> list[str]:
 TE_TOLERANCE_DB = 0.05  # a TE change that the summary table shows as +0.0 dB counts as no rise
 
 
+def best_tuned_point(
+    agg: dict[tuple[str, float], dict[str, Any]],
+    controller: dict[str, str],
+    frequency: float,
+    score: str,
+    te_tolerance: float = TE_TOLERANCE_DB,
+    exclude: tuple[str, ...] = (),
+) -> tuple[float, str, float] | None:
+    """``(score, label, TE change)`` of the tuned point with the lowest seed-mean ``score`` at ``frequency``.
+
+    Candidates (of :func:`aggregate`'s ``agg``; ``controller``: label -> controller name): at least one
+    seed done, none diverged, the controller not in ``exclude``, both numbers finite and the TE change
+    below ``te_tolerance``. None when none qualifies.
+    """
+    best: tuple[float, str, float] | None = None
+    for (lab, g), a in agg.items():
+        if g != frequency or controller.get(lab) in exclude or a["n_ok"] == 0 or a.get("diverged_n"):
+            continue
+        err, te = number(a.get(score)), number(a.get("dte_rms_change_db"))
+        if math.isfinite(err) and math.isfinite(te) and te < te_tolerance and (best is None or err < best[0]):
+            best = (err, lab, te)
+    return best
+
+
 def best_sentence(
     rows: list[dict[str, Any]],
     reference: str,
@@ -297,13 +330,11 @@ def best_sentence(
     controller = {r["label"]: r["controller"] for r in sel}
     parts = []
     for f in sorted({float(r["frequency"]) for r in sel}):
-        best: tuple[float, str, float] | None = None
+        tuned = best_tuned_point(agg, controller, f, "rms_reduction_db", exclude=(reference,))
+        best = None if tuned is None else (tuned[0], f"`{tuned[1]}`", tuned[2])
         for (lab, g), a in agg.items():
             if g != f or controller.get(lab) == reference or a["n_ok"] == 0 or a.get("diverged_n"):
                 continue
-            err, te = number(a.get("rms_reduction_db")), number(a.get("dte_rms_change_db"))
-            if math.isfinite(err) and math.isfinite(te) and te < TE_TOLERANCE_DB and (best is None or err < best[0]):
-                best = (err, f"`{lab}`", te)
             point = (headline or {}).get((controller.get(lab), f))
             if point and point.get("te_change_db") is not None and point["te_change_db"] < TE_TOLERANCE_DB:
                 e = number(point.get("error_change_db"))
