@@ -6,20 +6,84 @@ A filter with ``schedule_path=True`` identifies its secondary path at a grid of 
 ``path_speed_step``) with the options of its plain identification, and its kernel follows the
 tachometer speed every sample (:mod:`controllers.kernel.path_schedule`). The weights are those of
 one filter; only the path model moves with the speed.
+
+The notch's harmonic matrix at each grid speed is the measured one (``harmonic_model="measured"``,
+identified at that speed), or with ``harmonic_model="fir"`` the frequency response of the FIR path at
+the grid speed's order frequencies (:func:`lti_harmonic_matrix`). At
+a fixed sample rate (``sample_rate``: the realistic rig) the FIR path in samples is the same at every
+speed while the mesh orders move through its frequency response, so with ``harmonic_model="fir"`` the
+path is identified once, at the start speed, and its response is read at each grid speed's orders
+(``f_o = o f_mesh(Omega)``, ``rate / f_mesh(Omega)`` samples per mesh period): one identification
+instead of one per grid speed.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from gear_env.schedule import SPEED
 
-from .identification import SecondaryPath, identify_path_over_speed, identify_secondary_path
-from .kernel.path_schedule import path_schedule_config
+from .identification import (
+    PathOverSpeed,
+    SecondaryPath,
+    identify_path_over_speed,
+    identify_secondary_path,
+    speed_grid,
+)
+from .kernel.path_schedule import harmonic_blocks, path_schedule_config
 
-__all__ = ["identify_path", "schedule_record", "tachometer_speed"]
+__all__ = [
+    "identify_path",
+    "schedule_record",
+    "tachometer_speed",
+    "samples_per_mesh_at",
+    "one_fir_over_speed",
+    "lti_harmonic_matrix",
+    "notch_slew",
+]
+
+
+def lti_harmonic_matrix(impulse_response: np.ndarray, orders, samples_per_mesh: float) -> np.ndarray:
+    """The harmonic matrix ``C[m, k, j, o, c, ab]`` of a linear time-invariant path at mesh orders ``orders``.
+
+    ``impulse_response`` (K, J, L) holds the taps at delays 1..L samples; a sample lasts
+    ``1 / samples_per_mesh`` mesh periods (fractional at a fixed sample rate: ``rate / f_mesh``), so
+    order ``o`` is the normalised frequency ``w_o = 2 pi o / samples_per_mesh`` and its gain
+    ``G_o = sum_i h[i] exp(-1j w_o (i + 1))``. The blocks are diagonal in the order (``P = G``, ``Q = 0``):
+    an LTI path answers a force at order ``o`` at order ``o`` only.
+    """
+    orders = np.asarray(orders, dtype=np.float64).reshape(-1)
+    h = np.asarray(impulse_response, dtype=np.float64)
+    if not (math.isfinite(samples_per_mesh) and samples_per_mesh > 0):
+        raise ValueError(f"samples_per_mesh = {samples_per_mesh!r} is invalid: give a positive number")
+    delays = np.arange(1, h.shape[2] + 1)
+    w = 2.0 * math.pi * orders / float(samples_per_mesh)
+    G = np.einsum("ol,kjl->okj", np.exp(-1j * w[:, None] * delays[None, :]), h)  # (O, K, J)
+    P = np.zeros((orders.size, h.shape[0], h.shape[1], orders.size), dtype=complex)
+    for o in range(orders.size):
+        P[o, :, :, o] = G[o]
+    return harmonic_blocks(P, np.zeros_like(P))
+
+
+def samples_per_mesh_at(env, speed: float) -> float:
+    """Control samples per mesh period at speed ``Omega = speed``: ``rate / f_mesh`` at a fixed sample rate,
+    else the synchronous ``samples_per_mesh`` (the same at every speed)."""
+    cfg = env.unwrapped.config
+    if cfg.sample_rate is None:
+        return float(cfg.samples_per_mesh)
+    return float(cfg.sample_rate / cfg.params.mesh_frequency(float(speed)))
+
+
+def one_fir_over_speed(ctrl) -> bool:
+    """Whether ``ctrl`` identifies one FIR path for the whole speed range: a fixed sample rate (the FIR in
+    samples does not move with the speed) and no measured harmonic matrix wanted (``harmonic_model="fir"``
+    or no notch)."""
+    cfg = ctrl.env_unwrapped.config
+    ns = ctrl.settings.notch
+    return cfg.sample_rate is not None and (ns is None or ns.harmonic_model == "fir")
 
 
 def identify_path(ctrl, env, options: dict[str, Any]) -> SecondaryPath:
@@ -32,6 +96,11 @@ def identify_path(ctrl, env, options: dict[str, Any]) -> SecondaryPath:
     op = ctrl._operating_controller()
     if not ident.schedule_path:
         return identify_secondary_path(env, operating_controller=op, **options)
+    if one_fir_over_speed(ctrl):  # one identification at the start speed, its response read at every grid speed
+        sp = identify_secondary_path(env, operating_controller=op, **options)
+        grid = speed_grid(env, ident.speed_step, ident.speeds)
+        ctrl.path_over_speed = PathOverSpeed(grid, [sp] * grid.size, {"one_fir": True, "reused": sp.meta.get("reused")})
+        return sp
     over = identify_path_over_speed(env, ident.speeds, speed_step=ident.speed_step, operating_controller=op, **options)
     ctrl.path_over_speed = over
     return over.path_at(env.unwrapped.config.excitation_frequency)
@@ -47,14 +116,47 @@ def schedule_record(ctrl, sh: np.ndarray):
     for p in over.paths:
         if p.fir.shape[:2] != (K, J) or p.samples_per_mesh != over.paths[0].samples_per_mesh:
             raise ValueError("the path over speed does not match the controller's sensors, actuators or sampling")
-    No = len(ctrl.orders)
     firs = [p.fir for p in over.paths]
-    harms = [p.harmonic_matrix_for(ctrl.orders) if No else np.zeros((0, K, J, 0, 2, 2)) for p in over.paths]
-    record = path_schedule_config(ctrl.settings, ctrl.orders, over.speeds, firs, harms, K, J)
+    harms = [_harmonic_at(ctrl, p, s) for p, s in zip(over.paths, over.speeds, strict=True)]
+    record = path_schedule_config(ctrl.settings, ctrl.orders, over.speeds, firs, harms, K, J, notch_slew(ctrl))
     L = record.fir.shape[3]
     padded = np.zeros((K, J, L))
     padded[:, :, : sh.shape[2]] = sh[:, :, :L]
     return record, padded
+
+
+def _harmonic_at(ctrl, path: SecondaryPath, speed: float) -> np.ndarray:
+    """The notch's harmonic matrix at grid speed ``speed``: the path's measured one for the controller's orders,
+    else the FIR's frequency response at the orders' frequencies there (:func:`samples_per_mesh_at`)."""
+    orders = ctrl.orders
+    K, J, No = ctrl._K, ctrl._J, len(orders)
+    if not No:
+        return np.zeros((0, K, J, 0, 2, 2))
+    measured = path.harmonic_matrix is not None and path.harmonic_orders is not None
+    if measured and path.harmonic_orders.shape == orders.shape and np.allclose(path.harmonic_orders, orders):
+        return path.harmonic_matrix.copy()
+    return lti_harmonic_matrix(path.impulse_response, orders, samples_per_mesh_at(ctrl.env_unwrapped, speed))
+
+
+def notch_slew(ctrl) -> float:
+    """The notch's slew bound ``S / (2 pi f_mesh(Omega = 1) F_u)`` of ``ctrl`` (0: no ``notch_slew_limit``).
+
+    ``S`` is ``notch_slew_limit`` (N/s) or, for ``"actuator"``, the env's ``actuator_slew_rate``
+    (``ValueError`` when the env's actuator has none). At speed ``Omega`` the kernel keeps
+    ``sum_o o A_jo <= bound / Omega`` (:func:`controllers.kernel.path_schedule.limit_notch_slew`).
+    """
+    ns = ctrl.settings.notch
+    if ns is None or ns.slew_limit is None:
+        return 0.0
+    cfg = ctrl.env_unwrapped.config
+    S = ns.slew_limit
+    if S == "actuator":
+        S = float(cfg.actuator_slew_rate)
+        if S <= 0.0:
+            raise ValueError(
+                "notch_slew_limit='actuator' needs an env whose actuator has a slew rate (actuator_slew_rate > 0)"
+            )
+    return float(S) / (2.0 * math.pi * cfg.params.mesh_frequency(1.0) * ctrl.force_unit)
 
 
 def tachometer_speed(env) -> float:

@@ -265,6 +265,31 @@ PRESETS["realistic"] = {
         },
     },
 }
+# The tracking filters (controllers.path_tracking) on the realistic rig: one setting for the whole speed range
+# (key None), chosen on the realistic run-up and run-down (benchmarks/results in docs/tracking.md). The notch
+# on mesh orders 1-3 adapts on the accelerometers; its harmonic matrix at each speed is the frequency response
+# of the one FIR path identified at the start speed (harmonic_model="fir": at the fixed 100 kHz the FIR in
+# samples does not move with the speed, the orders move through its response; the matrix measured at each
+# grid speed is corrupted where the motion is quasi-periodic or chaotic); Newton steps
+# (notch_normalised="matrix") so the step holds whatever the path gain at the speed; the notch weights are
+# kept within the amplifier's slew rate at the tachometer speed (notch_slew_limit="actuator").
+_TRACKING = {
+    **_LINES,
+    "reference": "sensor",
+    "beta": 0.0,
+    "notch_beta": 0.1,
+    "momentum": 0.3,
+    "normalised": True,
+    "notch_normalised": "matrix",
+    "notch_effort": 1e-4,
+    "harmonic_model": "fir",
+    "notch_slew_limit": "actuator",
+}
+PRESETS["realistic"]["vsmfxlms-tracking"] = {None: _TRACKING}
+# the same around velocity feedback on the shaft probes at the realistic velocity-feedback preset's gains
+PRESETS["realistic"]["vsmfxlms+vfb-tracking"] = {
+    f: {**_TRACKING, "velocity_gain": kw["gain"]} for f, kw in PRESETS["realistic"]["velocity-feedback"].items()
+}
 
 
 def rig_preset(rig: str) -> str:

@@ -102,7 +102,9 @@ class NotchSettings:
 
     ``normalisation``: None (as the step rule's ``normalised``), False, True / ``"order"``
     (per-order NLMS) or ``"matrix"`` (Newton-like); ``effort`` rho; ``harmonic_model``:
-    ``"measured"`` harmonic transfer matrix or the LTI ``"fir"`` fallback.
+    ``"measured"`` harmonic transfer matrix or the LTI ``"fir"`` fallback; ``slew_limit``
+    (``notch_slew_limit``, N/s or ``"actuator"``): the notch weights scaled onto the amplifier's slew
+    rate at the tachometer speed (needs ``schedule_path``).
     """
 
     harmonics: int = 5
@@ -112,6 +114,9 @@ class NotchSettings:
     effort: float = dataclasses.field(default=0.0, metadata={"flat": "notch_effort"})
     harmonic_model: str = "measured"
     harmonic_tolerance: float = 0.0
+    # the notch output's slew bound (N/s; "actuator": the env's actuator_slew_rate; None: off), read at the
+    # tachometer speed of the path over speed (controllers.kernel.path_schedule.limit_notch_slew)
+    slew_limit: float | str | None = dataclasses.field(default=None, metadata={"flat": "notch_slew_limit"})
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -139,6 +144,14 @@ class NotchSettings:
             "harmonic_tolerance",
             check_number("harmonic_tolerance", self.harmonic_tolerance, 0.0, 1.0, hi_open=True),
         )
+        if isinstance(self.slew_limit, str):
+            if self.slew_limit != "actuator":
+                raise ValueError(
+                    f"notch_slew_limit = {self.slew_limit!r} is invalid: give a slew rate in N/s, 'actuator' "
+                    "(the env's actuator_slew_rate) or None"
+                )
+        elif self.slew_limit is not None:
+            s(self, "slew_limit", check_number("notch_slew_limit", self.slew_limit, 0.0, 1e15, lo_open=True))
 
 
 @dataclass(frozen=True)
@@ -399,6 +412,10 @@ class ControllerSettings:
             raise ValueError(
                 "schedule_path and online_modelling both set the path model: choose one (the path over speed "
                 "is identified offline, online modelling adapts one model)"
+            )
+        if self.notch is not None and self.notch.slew_limit is not None and not self.identification.schedule_path:
+            raise ValueError(
+                "notch_slew_limit reads the tachometer speed of the path over speed: set schedule_path=True"
             )
         if (self.broadband is not None or self.notch is not None) and self.step is None:
             object.__setattr__(self, "step", StepRuleSettings())

@@ -23,7 +23,7 @@ from gear_env.plant import PlantState, mesh_phase, plant_sample
 from gear_env.schedule import SPEED
 
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
-from .path_schedule import follow_speed
+from .path_schedule import follow_speed, limit_notch_slew
 from .records import REF_IMC
 from .references import (
     PART,
@@ -139,6 +139,8 @@ def sample_adaptation(cfg, st, head, finite, diverged):
             broadband_update(cfg, st, energy)
         if nc.on:
             notch_update(cfg, st, energy)
+    if nc.on and cfg.path_schedule.on:  # the notch within the amplifier's slew rate at the speed
+        limit_notch_slew(cfg, st)
     if cfg.modelling.on and adapt and finite and n > 0 and not st.model_diverged[0]:
         modelling_update(cfg, st)
 

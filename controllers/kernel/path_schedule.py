@@ -25,6 +25,16 @@ identified at a grid of constant speeds ``s_0 < ... < s_{G-1}``
   grid's (a convex combination of positive definite matrices is one: the preconditioner stays a
   descent direction; exact at the grid speeds, an approximation of ``(C^T C / 2 + rho I)^-1`` between).
 
+The notch's slew bound (:func:`limit_notch_slew`, ``notch_slew_limit``): the output of actuator ``j``,
+``sum_o A_jo sin(o Phi + phi_jo)``, changes at most at ``sum_o A_jo 2 pi o f_mesh`` (N/s), so when that
+exceeds the amplifier's slew rate ``S`` at the tachometer speed the actuator's notch weights are scaled
+down onto the bound. The force then stays the sum of sinusoids the filter and its model assume instead
+of the triangle a slew-limited amplifier makes of a larger command (harmonics the model does not hold,
+and weights that wind up against a force that does not come): the rescaling constraint of Qiu & Hansen,
+"A study of time-domain FXLMS algorithms with control output constraint", J. Acoust. Soc. Am. 109 (6),
+2815-2823 (2001), on the slew rate instead of the amplitude, for the notch's sinusoids
+(``F_max = S / (2 pi f)`` for one line).
+
 At a grid speed (and outside the grid: the end entry, held) the grid's own model is copied, so a
 filter at the constant speed of a one-speed grid runs exactly as the filter identified there.
 The model is recomputed only when the speed changes. The filter weights are kept: one filter
@@ -42,7 +52,14 @@ from .build import notch_config
 from .records import PathScheduleConfig
 from .references import PART
 
-__all__ = ["follow_speed", "path_schedule_config", "no_path_schedule", "harmonic_gains", "harmonic_blocks"]
+__all__ = [
+    "follow_speed",
+    "limit_notch_slew",
+    "path_schedule_config",
+    "no_path_schedule",
+    "harmonic_gains",
+    "harmonic_blocks",
+]
 
 
 @nb.njit(**PART)
@@ -135,6 +152,31 @@ def follow_speed(cfg, st):
             st.newton[a, b] = u * n0[a, b] + t * n1[a, b]
 
 
+@nb.njit(**PART)
+def limit_notch_slew(cfg, st):
+    """Scale actuator ``j``'s notch weights onto ``sum_o o A_jo <= notch_slew / Omega`` (``A_jo`` the amplitude
+    of order ``o``): its output's slew bound within the actuator's slew rate at the tachometer speed ``Omega``.
+
+    The previous weights (momentum) are scaled alike, so the step the momentum repeats shrinks with them.
+    """
+    ps = cfg.path_schedule
+    s = st.speed[0]
+    if ps.notch_slew <= 0.0 or not (math.isfinite(s) and s > 0.0):
+        return
+    bound = ps.notch_slew / s
+    wn, wp = st.wn, st.wn_prev
+    for j in range(wn.shape[0]):
+        total = 0.0
+        for o in range(wn.shape[1]):
+            total += ps.orders[o] * math.sqrt(wn[j, o, 0] * wn[j, o, 0] + wn[j, o, 1] * wn[j, o, 1])
+        if total > bound:
+            f = bound / total
+            for o in range(wn.shape[1]):
+                for c in range(2):
+                    wn[j, o, c] *= f
+                    wp[j, o, c] *= f
+
+
 # -- building the record (Python) ------------------------------------------------------------------
 def harmonic_gains(harm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(P, Q)`` (orders, K, J, orders) complex gains of the 2 x 2 blocks of ``harm[m, k, j, o, c, ab]``."""
@@ -162,15 +204,22 @@ def no_path_schedule() -> PathScheduleConfig:
         phase=np.zeros((1, 2, 1)),
         order_power=np.zeros((1, 1)),
         newton=np.zeros((1, 1, 1)),
+        orders=np.zeros(1),
+        notch_slew=0.0,
     )
 
 
-def path_schedule_config(settings, orders: np.ndarray, speeds, firs, harms, K: int, J: int) -> PathScheduleConfig:
+def path_schedule_config(
+    settings, orders: np.ndarray, speeds, firs, harms, K: int, J: int, notch_slew: float = 0.0
+) -> PathScheduleConfig:
     """The record of the path over speed: ``firs[g]`` (K, J, L_g) and ``harms[g]`` (the notch's ``C``) at ``speeds[g]``.
 
     The FIRs are zero-padded to the longest; the notch table, per-order power and Newton matrix of
     each grid speed are those :func:`~controllers.kernel.build.notch_config` builds there.
+    ``notch_slew``: the notch's slew bound ``S / (2 pi f_mesh(1) F_u)`` (:func:`limit_notch_slew`; 0: off).
     """
+    if not (math.isfinite(notch_slew) and notch_slew >= 0.0):
+        raise ValueError(f"notch_slew = {notch_slew!r} is invalid: give a slew bound >= 0 (0: off)")
     speeds = np.asarray(speeds, dtype=np.float64)
     if speeds.ndim != 1 or speeds.size < 1 or np.any(np.diff(speeds) <= 0):
         raise ValueError(f"the path's grid speeds must increase, got {speeds.tolist()}")
@@ -191,4 +240,6 @@ def path_schedule_config(settings, orders: np.ndarray, speeds, firs, harms, K: i
         phase=np.ascontiguousarray(phase, dtype=np.float64),
         order_power=np.ascontiguousarray(np.stack([n.order_power for n in notches])),
         newton=np.ascontiguousarray(np.stack([n.newton for n in notches])),
+        orders=np.ascontiguousarray(np.asarray(orders, dtype=np.float64).reshape(-1)) if len(orders) else np.zeros(1),
+        notch_slew=float(notch_slew),
     )

@@ -116,6 +116,8 @@ class PathScheduleConfig(NamedTuple):
     phase: np.ndarray  # (G, 2, orders K J orders): their phases, unwrapped along the grid
     order_power: np.ndarray  # (G, orders): NotchConfig.order_power per grid speed
     newton: np.ndarray  # (G, 2 J orders, 2 J orders): NotchConfig.newton per grid speed (matrix normalisation)
+    orders: np.ndarray  # (orders,) the notch's mesh orders (the slew bound)
+    notch_slew: float  # slew bound of the notch output: S / (2 pi f_mesh(Omega = 1) F_u); 0: off
 
 
 class KernelConfig(NamedTuple):
