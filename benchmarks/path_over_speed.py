@@ -5,9 +5,10 @@ Run: ``python benchmarks/path_over_speed.py [--rig paper|realistic] [--step 0.05
 Identifies the path at the grid of ``vsmfxlms-tracking`` (the run-up scenario's env of ``--rig``, 0.4 -> 2.6,
 grid ``--step`` apart from the start speed; :func:`controllers.identification.identify_path_over_speed`,
 cached with ``$GEAR_AVC_CACHE``) and draws, for each (sensor, actuator) pair, the magnitude and the
-phase (unwrapped along the grid, as the kernel interpolates it) of the order-1 gain ``P`` of the
-measured harmonic matrix against the speed, with the change of phase between neighbouring grid
-speeds (the grid is fine enough where it stays well below 90 degrees).
+phase of the order-1 gain ``P`` of the measured harmonic matrix against the speed, with the change of
+phase between neighbouring grid speeds (the grid is fine enough where it stays well below 90 degrees).
+The phase is unwrapped along the grid (as the kernel interpolates it); on the realistic rig along the
+FIR's response, which turns smoothly, and the measured phase is drawn within 180 degrees of it.
 
 On the realistic rig (a fixed 100 kHz) it draws beside the measured matrix the order-1 gain that the
 realistic preset of ``vsmfxlms-tracking`` uses: the frequency response of the one FIR path identified
@@ -78,8 +79,10 @@ def main(argv: list[str] | None = None) -> int:
         curves.append(("FIR at the start speed", Pf, "-"))
     fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ref_phase = np.unwrap(np.angle(curves[-1][1]), axis=0)  # the FIR's phase turns smoothly: unwrap along it
     for c, (what, G, style) in enumerate(curves):
-        phase = np.degrees(np.unwrap(np.angle(G), axis=0))
+        # each curve's phase about the reference's, wrapped to +-180 degrees there (no unwrapping through noise)
+        phase = np.degrees(ref_phase + np.angle(G * np.exp(-1j * ref_phase)))
         for k, sensor in enumerate(ctrl.error_sensors):
             for j, actuator in enumerate(env.actuators):
                 colour = colours[(k * len(env.actuators) + j) % len(colours)]
@@ -88,10 +91,11 @@ def main(argv: list[str] | None = None) -> int:
                 ax[0].semilogy(over.speeds, np.abs(G[:, k, j]), style, color=colour, lw=lw, label=label, alpha=0.8)
                 ax[1].plot(over.speeds, phase[:, k, j], style, color=colour, lw=lw, alpha=0.8)
                 if c == 0:
-                    ax[2].plot(over.speeds[1:], np.abs(np.diff(phase[:, k, j])), ".-", color=colour)
-    unit = "m/s^2 per F_u" if args.rig == "realistic" else "b_c per F_u"
+                    step = np.degrees(np.abs(np.angle(G[1:, k, j] / G[:-1, k, j])))
+                    ax[2].plot(over.speeds[1:], step, ".-", color=colour)
+    unit = "accelerometer units per F_u" if args.rig == "realistic" else "b_c per F_u"
     ax[0].set_ylabel(f"|P| order 1 ({unit})")
-    ax[1].set_ylabel("phase (deg, unwrapped)")
+    ax[1].set_ylabel("phase (deg)")
     ax[2].set_ylabel("phase step (deg, measured)")
     ax[2].axhline(90.0, color="k", lw=0.5)
     ax[2].set_xlabel("Omega")
@@ -103,8 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     fig.tight_layout()
     name = "path_over_speed.png" if args.rig == "paper" else f"path_over_speed_{args.rig}.png"
     fig.savefig(out / name, dpi=90)
-    phase = np.degrees(np.unwrap(np.angle(P), axis=0))
-    steps = np.abs(np.diff(phase, axis=0))
+    steps = np.degrees(np.abs(np.angle(P[1:] / P[:-1])))
     g = np.unravel_index(int(np.argmax(steps)), steps.shape)
     print(f"largest phase step {steps.max():.0f} deg between Omega {over.speeds[g[0]]:g} and {over.speeds[g[0] + 1]:g}")
     if fir_ctrl is not None:

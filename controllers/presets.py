@@ -266,24 +266,36 @@ PRESETS["realistic"] = {
     },
 }
 # The tracking filters (controllers.path_tracking) on the realistic rig: one setting for the whole speed range
-# (key None), chosen on the realistic run-up and run-down (benchmarks/results in docs/tracking.md). The notch
-# on mesh orders 1-3 adapts on the accelerometers; its harmonic matrix at each speed is the frequency response
-# of the one FIR path identified at the start speed (harmonic_model="fir": at the fixed 100 kHz the FIR in
-# samples does not move with the speed, the orders move through its response; the matrix measured at each
-# grid speed is corrupted where the motion is quasi-periodic or chaotic); Newton steps
-# (notch_normalised="matrix") so the step holds whatever the path gain at the speed; the notch weights are
-# kept within the amplifier's slew rate at the tachometer speed (notch_slew_limit="actuator").
+# (key None; the hybrid's entries differ only by the inner velocity feedback, the realistic velocity-feedback
+# preset's gains), chosen on the realistic run-up and run-down (docs/tracking.md, seeds 0-2). The notch on mesh
+# orders 1-3 adapts on the accelerometers:
+# - its harmonic matrix at each speed is the frequency response of the one FIR path identified at the start
+#   speed (harmonic_model="fir": at the fixed 100 kHz the FIR in samples does not move with the speed, the
+#   orders move through its response; the matrix measured at each grid speed is corrupted where the motion is
+#   quasi-periodic or chaotic, benchmarks/path_over_speed.py --rig realistic);
+# - a fixed Newton step (notch_normalised="matrix", step_rule="fixed"): every direction converges at 2 mu
+#   whatever the path gain at the speed; the versiera step is beta alpha E while alpha E << 1, and E (the
+#   accelerometers' error energy, ~1e-4 at 0.4) moves with the vibration level, so it does not hold over speed;
+# - the effort weight 2e-3 (Tikhonov, in the Newton matrix and the gradient) keeps the filter off the weak
+#   directions that take the slew rate and move no housing line: on the ramps it raises the reduction (1e-4:
+#   run-up -4.8 dB, 2e-3: -7.1 dB over the groups below Omega 1.0), at a constant 0.52 it costs 5 dB;
+# - the notch weights within three times the amplifier's slew rate at the tachometer speed
+#   (notch_slew_limit = 3 x gear_env.actuators.PIEZO_ACTUATOR's 1.2e7 N/s; sum_o o A_o bounds the line sum's
+#   slope from above, and the amplifier's own limit shapes the rest): without the bound the run-down ends
+#   +10 dB above uncontrolled at 0.4, with the amplifier's rate itself (1x) the reduction at 0.52 halves.
+# The broadband set does not adapt (step_size 0): with it (NLMS 1e-3) the run-up's housing total is +8.2 dB.
 _TRACKING = {
     **_LINES,
     "reference": "sensor",
-    "beta": 0.0,
-    "notch_beta": 0.1,
+    "step_rule": "fixed",
+    "step_size": 0.0,
+    "notch_step_size": 1e-3,
     "momentum": 0.3,
     "normalised": True,
     "notch_normalised": "matrix",
-    "notch_effort": 1e-4,
+    "notch_effort": 2e-3,
     "harmonic_model": "fir",
-    "notch_slew_limit": "actuator",
+    "notch_slew_limit": 3.6e7,
 }
 PRESETS["realistic"]["vsmfxlms-tracking"] = {None: _TRACKING}
 # the same around velocity feedback on the shaft probes at the realistic velocity-feedback preset's gains

@@ -13,6 +13,7 @@ from controllers.kernel.path_schedule import harmonic_gains, limit_notch_slew
 from controllers.path_tracking import lti_harmonic_matrix, notch_slew, samples_per_mesh_at
 from controllers.presets import PRESETS, preset_kwargs
 from controllers.settings import ControllerSettings
+from gear_env.actuators import PIEZO_ACTUATOR
 from gear_env.env import GearVibrationEnv
 from gear_env.rig import realistic_rig
 
@@ -33,7 +34,8 @@ def test_the_realistic_presets_of_the_tracking_filters_exist_and_adapt_on_the_ac
         ctrl = controllers.make(name, env=ramp)
         assert ctrl.error_sensors == ("ahy1", "ahy2")
         s = ctrl.settings
-        assert s.identification.schedule_path and s.notch.harmonic_model == "fir" and s.notch.slew_limit == "actuator"
+        assert s.identification.schedule_path and s.notch.harmonic_model == "fir"
+        assert s.notch.slew_limit == 3 * PIEZO_ACTUATOR["actuator_slew_rate"]
         assert s.notch.normalisation == "matrix" and np.array_equal(ctrl.orders, [1.0, 2.0, 3.0])
     for f in (0.52, 1.05, 2.49):  # the hybrid's inner loop: the realistic velocity-feedback gains
         vfb = preset_kwargs("vsmfxlms+vfb-tracking", f, "realistic")["velocity_gain"]
@@ -84,7 +86,7 @@ def _slew_ctrl(ramp, **kw):
 
 
 def test_the_notch_weights_are_scaled_onto_the_slew_rate_at_the_tachometer_speed(ramp):
-    ctrl = _slew_ctrl(ramp)
+    ctrl = _slew_ctrl(ramp, notch_slew_limit="actuator")
     cfg, st = ctrl.kernel_records
     S = ramp.unwrapped.config.actuator_slew_rate
     bound = S / (2 * math.pi * ramp.unwrapped.params.mesh_frequency(1.0) * ctrl.force_unit)
@@ -107,7 +109,7 @@ def test_the_notch_weights_are_scaled_onto_the_slew_rate_at_the_tachometer_speed
 
 
 def test_a_filter_run_keeps_the_notch_within_the_slew_bound(ramp):
-    ctrl = controllers.make("vsmfxlms-tracking", env=ramp, identification=QUICK, notch_beta=0.5, notch_effort=0.0)
+    ctrl = controllers.make("vsmfxlms-tracking", env=ramp, identification=QUICK, notch_step_size=0.05, notch_effort=0.0)
     ctrl.prepare(ramp, 0)
     controllers.run_episode(ctrl, ramp, 1500, 0)
     cfg, st = ctrl.kernel_records

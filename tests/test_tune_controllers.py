@@ -206,7 +206,7 @@ def test_every_realistic_preset_builds_on_the_realistic_rig():
     for f in (0.52, 1.05, 2.49):
         env = make_env(rig_spec(STANDARD.spec, "realistic").with_(frequency=f))
         for name, table in PRESETS["realistic"].items():
-            kw = table[f]
+            kw = table[f] if f in table else table[None]  # None: one setting for every speed (tracking)
             if name != "velocity-feedback":  # the filters adapt on the housing, identified without slew distortion
                 assert kw["error_sensors"] == list(module.REALISTIC_ERROR_SENSORS), (name, f)
                 assert kw["identification"] == module.REALISTIC_IDENTIFICATION, (name, f)
