@@ -277,13 +277,14 @@ PRESETS["realistic"] = {
 #   whatever the path gain at the speed; the versiera step is beta alpha E while alpha E << 1, and E (the
 #   accelerometers' error energy, ~1e-4 at 0.4) moves with the vibration level, so it does not hold over speed;
 # - the effort weight 2e-3 (Tikhonov, in the Newton matrix and the gradient) keeps the filter off the weak
-#   directions that take the slew rate and move no housing line: on the ramps it raises the reduction (1e-4:
-#   run-up -4.8 dB, 2e-3: -7.1 dB over the groups below Omega 1.0), at a constant 0.52 it costs 5 dB;
+#   directions that take the slew rate and move no housing line: on the run-up it raises the reduction over
+#   the groups below Omega 1.0 from -4.8 dB (1e-4) to -7.1 dB and keeps the run-down's groups below
+#   uncontrolled (1e-4: up to +2.0 dB); at a constant 0.52 it costs 5 dB (-11.4 dB; 1e-4: -16.4 dB on seed 0);
 # - the notch weights within three times the amplifier's slew rate at the tachometer speed
 #   (notch_slew_limit = 3 x gear_env.actuators.PIEZO_ACTUATOR's 1.2e7 N/s; sum_o o A_o bounds the line sum's
-#   slope from above, and the amplifier's own limit shapes the rest): without the bound the run-down ends
-#   +10 dB above uncontrolled at 0.4, with the amplifier's rate itself (1x) the reduction at 0.52 halves.
-# The broadband set does not adapt (step_size 0): with it (NLMS 1e-3) the run-up's housing total is +8.2 dB.
+#   slope from above, and the amplifier's own limit shapes the rest): -0.2 / -1.2 dB more on the run-up /
+#   run-down than without it; at the amplifier's rate itself (1x) the run-down loses 3.6 dB and a group rises.
+# The broadband set does not adapt (step_size 0): with it (NLMS 1e-3) the run-up's housing total is +10.5 dB.
 _TRACKING = {
     **_LINES,
     "reference": "sensor",
