@@ -9,6 +9,7 @@ import pytest
 
 import controllers
 from controllers.identification import PathOverSpeed, SecondaryPath
+from controllers.kernel import loop
 from controllers.kernel.path_schedule import harmonic_gains, limit_notch_slew
 from controllers.path_tracking import lti_harmonic_matrix, notch_slew, samples_per_mesh_at
 from controllers.presets import PRESETS, preset_kwargs
@@ -115,6 +116,9 @@ def test_a_filter_run_keeps_the_notch_within_the_slew_bound(ramp):
     cfg, st = ctrl.kernel_records
     slew = (np.hypot(st.wn[..., 0], st.wn[..., 1]) * ctrl.orders).sum(axis=1)
     assert np.all(slew <= cfg.path_schedule.notch_slew / st.speed[0] * (1 + 1e-9))
+    plain = controllers.make("vsmfxlms", env=ramp, identification=QUICK)  # no path over speed, no slew bound
+    controllers.run_episode(plain, ramp, 50, 0)
+    assert len(loop.run_samples.signatures) == 1  # the slew bound's fields keep one compiled kernel for both
 
 
 def test_bad_slew_settings_are_refused(ramp):
