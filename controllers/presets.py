@@ -275,7 +275,7 @@ PRESETS["realistic"] = {
 #   quasi-periodic or chaotic, benchmarks/path_over_speed.py --rig realistic);
 # - a fixed Newton step (notch_normalised="matrix", step_rule="fixed"): every direction converges at 2 mu
 #   whatever the path gain at the speed; the versiera step is beta alpha E while alpha E << 1, and E (the
-#   accelerometers' error energy, ~1e-4 at 0.4) moves with the vibration level, so it does not hold over speed;
+#   accelerometers' error energy, ~1e-3 at 0.4) moves with the vibration level, so it does not hold over speed;
 # - the effort weight 2e-3 (Tikhonov, in the Newton matrix and the gradient) keeps the filter off the weak
 #   directions that take the slew rate and move no housing line: on the run-up it raises the reduction over
 #   the groups below Omega 1.0 from -4.8 dB (1e-4) to -7.1 dB and keeps the run-down's groups below
