@@ -269,15 +269,16 @@ def test_targets_on_synthetic_aggregates():
         }
 
     rows = [row("run-up", "vsmfxlms", "vsmfxlms", -12.0, s) for s in range(3)]
-    rows += [row("run-up", "fxlms", "fxlms", -11.0), row("run-up", "velocity-feedback", "velocity-feedback", -20.0)]
+    rows += [row("run-up", "fxlms", "fxlms", -11.0), row("run-up", "velocity-feedback", "velocity-feedback", -10.0)]
     manifest = {"scenarios": {"run-up": {"changes": [], "steps": False}}}
     got = {t[:20]: (m, v) for t, m, v in target_rows(aggregate_scenarios(rows), manifest)}
-    assert got["no adaptive filter a"][1] == "met"
-    assert got["run-up: VSMFxLMS <= "][1] == "met"  # mean -12 dB, worst group -7 dB
-    rows[0]["error_worst_group_db"] = 2.0  # one seed's worst group 2 dB over the uncontrolled run
+    up = got["run-up: the best ada"]
+    assert up[1] == "met" and "best `vsmfxlms` -12.0 dB (worst group -7.0 dB); velocity feedback -10.0 dB" in up[0]
+    assert got["run-down: the best a"][1] == "not measured"  # not run
+    rows[-1]["error_change_db"] = -20.0  # velocity feedback ahead of every filter
     got = {t[:20]: (m, v) for t, m, v in target_rows(aggregate_scenarios(rows), manifest)}
-    assert got["run-up: VSMFxLMS <= "][1] == "MISSED" and "velocity feedback -20.0" in got["run-up: VSMFxLMS <= "][0]
-    assert got["VSMFxLMS re-converge"][1] == "not measured"
+    assert got["run-up: the best ada"][1] == "MISSED" and "velocity feedback -20.0" in got["run-up: the best ada"][0]
+    assert got["re-convergence <= 50"][1] == "not measured"
     assert got["VSMFxLMS >= FxLMS (e"][1] == "met"
 
 

@@ -271,10 +271,14 @@ def _actuator(f: float) -> dict[str, Any]:
     return dict(_from_module("gear_env.actuators", "PIEZO_ACTUATOR", "real-actuator"))
 
 
-# a run-up's practitioner's answers: the filter bank scheduled by speed (controllers.scheduled), online modelling
+# a run-up's practitioner's answers: the filter bank scheduled by speed (controllers.scheduled), online modelling,
+# and one filter whose path model follows the tachometer speed (controllers.path_tracking), alone and around
+# velocity feedback
 RUN_EXTRA = (
     ("vsmfxlms-scheduled", "vsmfxlms-scheduled", {}, "vsmfxlms"),
     ("vsmfxlms+online", "vsmfxlms", ONLINE_MODELLING, "vsmfxlms"),
+    ("vsmfxlms-tracking", "vsmfxlms-tracking", {}, "vsmfxlms"),
+    ("vsmfxlms+vfb-tracking", "vsmfxlms+vfb-tracking", {}, "vsmfxlms"),
 )
 
 RAMP_SECONDS = 1.0  # s, the paper rig's run-up ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)

@@ -9,6 +9,11 @@
   tachometer-synchronous, so the spectrum's axis is in mesh orders), uncontrolled and
   with VSMFxLMS (as tuned, and scheduled by speed) and velocity feedback (first seed).
 
+- ``scenario_<name>_vs_rpm.png`` (run-up, run-down): the group change (dB, seed means) against the group's
+  mean pinion speed in rpm (:func:`gear_env.rig.operating_point`), one line per controller, velocity feedback
+  drawn heavier and the uncontrolled run the 0 dB line: on the realistic rig the housing acceleration's mesh
+  orders 1-3 (the actuator's authority limit marked), on the paper rig ``y1``.
+
 The realistic rig's figures are ``scenario_realistic_<name>_*.png`` (:func:`figure_prefix`): its scored
 signal is the housing acceleration, its groups are equal in time (drawn at their mesh periods, from the
 stored mesh phases), and its order map is order tracking: the housing acceleration in ``y`` at the pinion
@@ -27,7 +32,7 @@ import numpy as np
 from gear_bench.core.cache import load_arrays
 from gear_bench.standard.figures import pyplot
 
-__all__ = ["scenario_figures", "speed_profile", "order_map", "order_resample", "figure_prefix"]
+__all__ = ["scenario_figures", "speed_profile", "order_map", "order_resample", "figure_prefix", "speed_figure"]
 
 ORDER_WINDOW_PERIODS = 20  # mesh periods per spectrum of the order map
 ORDER_MAP_LABELS = ("uncontrolled", "vsmfxlms", "vsmfxlms-scheduled", "velocity-feedback")
@@ -176,6 +181,81 @@ def _order_maps(out: Path, rows: list[dict[str, Any]], name: str, rig: str = "pa
     return maps
 
 
+# rig -> (the series of the error-against-speed figure, its axis label)
+SPEED_SERIES = {
+    "paper": ("error_group_db", "y1 group RMS change [dB]"),
+    "realistic": ("orders_group_db", "housing acc. mesh orders 1-3 change [dB]"),
+}
+
+
+def speed_figure(
+    plt, path: Path, title: str, series: dict[str, dict[str, Any]], rig: str = "paper", params: Any = None
+) -> bool:
+    """The group change against the group's mean pinion speed (rpm), one line per controller; False (nothing
+    written) when no series has both the changes and the speeds.
+
+    ``series``: ``{label: aggregate}`` (the seed means of :func:`gear_bench.scenarios.report.aggregate_scenarios`);
+    ``params``: the gear's :class:`gear_env.params.GearParams` (the defaults if None), for the rpm.
+    """
+    from gear_bench.scenarios.metrics import AUTHORITY_OMEGA
+    from gear_env.rig import operating_point
+
+    key, what = SPEED_SERIES[rig]
+    per_omega = operating_point(1.0, params)[1]  # rpm per unit Omega
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    drawn = 0
+    for i, (lab, a) in enumerate(series.items()):
+        g = np.asarray(a.get(key) or [], dtype=float)
+        omega = np.asarray(a.get("group_speed") or [], dtype=float)
+        if not g.size or g.size != omega.size:
+            continue
+        order = np.argsort(omega)
+        rpm = omega[order] * per_omega
+        if lab == "velocity-feedback":
+            ax.plot(rpm, g[order], color="k", lw=2.2, label=lab, zorder=5)
+        else:
+            ls = ("-", "--", ":", "-.")[(i // 10) % 4]
+            ax.plot(rpm, g[order], lw=1.1, ls=ls, marker=".", ms=3, color=f"C{i % 10}", label=lab)
+        drawn += 1
+    if not drawn:
+        plt.close(fig)
+        return False
+    ax.axhline(0.0, color="0.4", lw=1.2, label="uncontrolled (0 dB)")
+    if rig == "realistic":
+        ax.axvline(AUTHORITY_OMEGA * per_omega, color="0.5", ls="--", lw=0.9)
+        ax.text(
+            AUTHORITY_OMEGA * per_omega,
+            ax.get_ylim()[1],
+            f" actuator authority below Omega {AUTHORITY_OMEGA:g}",
+            fontsize=7,
+            va="top",
+            color="0.3",
+        )
+    top = ax.secondary_xaxis("top", functions=(lambda r: r / per_omega, lambda w: w * per_omega))
+    top.set_xlabel("speed Omega", fontsize=8)
+    ax.set_xlabel("pinion speed [rpm] (group mean)")
+    ax.set_ylabel(what, fontsize=8)
+    ax.set_title(f"{title}: group change against speed (seed means)", fontsize=10)
+    ax.legend(fontsize=6, ncol=3, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return True
+
+
+def _episode_params(out: Path, rows: list[dict[str, Any]], name: str) -> Any:
+    """The gear parameters of scenario ``name``'s episodes (its first stored run; the defaults without one)."""
+    from gear_bench.core.cache import check_entry
+    from gear_env.params import GearParams
+
+    for r in rows:
+        if r["scenario"] == name and r["status"] == "ok":
+            res = check_entry(out / "cache", r["key"]).result
+            if res is not None:
+                return GearParams.from_dict(res["config"]["episode"].get("params") or {})
+    return GearParams()
+
+
 def scenario_figures(
     out: Path, rows: list[dict[str, Any]], agg: dict, manifest: dict[str, Any], rig: str = "paper"
 ) -> list[str]:
@@ -205,4 +285,11 @@ def scenario_figures(
                 title = name if rig == "paper" else f"{name} ({rig} rig)"
                 _order_figure(plt, fig_dir / fname, title, maps, ORDER_SIGNALS[rig])
                 written.append(fname)
+            for case in cases:
+                series = {k[2]: a for k, a in agg.items() if k[:2] == (name, case) and k[2] != "uncontrolled"}
+                tag = "" if len(cases) == 1 else "_" + case.replace(" ", "_")
+                fname = f"{prefix}{tag}_vs_rpm.png"
+                title = f"{name} {case}" if rig == "paper" else f"{name} {case} ({rig} rig)"
+                if speed_figure(plt, fig_dir / fname, title, series, rig, _episode_params(Path(out), rows, name)):
+                    written.append(fname)
     return written

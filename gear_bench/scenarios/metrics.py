@@ -25,6 +25,18 @@ steady value (the RMS over the last half of those windows):
 realistic rig; the step changes are at constant speed) a window is the whole number of samples nearest
 to its mesh periods.
 
+**Mesh orders.** On each group also the mesh-order lines 1-3 of the scored signal (:data:`ORDERS`):
+their amplitudes fitted by least squares against the recorded mesh phase of the group's samples (order
+tracking: :func:`gear_env.demand.mesh_order_amplitudes` on the unwrapped phase, the fit
+:mod:`gear_bench.core.metrics` scores the standard episodes' whine with, ``housing_acc_orders``), the lines'
+RMS pooled over the channels and summed over the orders, and its change against the uncontrolled group:
+``orders_group_db``. The fit needs no resampling, so a line near the Nyquist frequency (order 3 at 2.6 on the
+100 kHz rig is at 47 kHz) keeps its amplitude. ``group_speed`` is the group's mean speed ``Omega`` (the speed
+schedule at each sample's elapsed mesh periods, averaged over the group's samples).
+
+**Actuator authority.** On the realistic rig ``orders_authority_*`` are the same over the groups whose mean
+speed lies below :data:`AUTHORITY_OMEGA`, the speeds at which the rig's piezo amplifier can move the housing.
+
 **Samples.** The episode's sample count, groups and final window are those of its
 :class:`~gear_bench.core.episodes.EpisodeSpec` (at a fixed rate under a speed ramp the groups are equal
 in time, not in mesh periods).
@@ -38,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from gear_bench.core.episodes import EpisodeSpec
+from gear_env.demand import mesh_order_amplitudes
 from gear_env.metrics import (
     CONVERGENCE_BAND_DB,
     db,
@@ -57,6 +70,11 @@ __all__ = [
     "reconvergence_periods",
     "group_changes",
     "score_signal",
+    "ORDERS",
+    "AUTHORITY_OMEGA",
+    "order_group_rms",
+    "group_speeds",
+    "authority_summary",
 ]
 
 # rig -> (the scored signal's array in the stored signals, what it is, its unit)
@@ -64,6 +82,13 @@ SCORES: dict[str, tuple[str, str, str]] = {
     "paper": ("e", "y1 (first sensor)", "b_c"),
     "realistic": ("housing_acc", "housing acceleration", "m/s^2"),
 }
+
+ORDERS = (1, 2, 3)  # the mesh orders of the whine (gear_bench.core.metrics.N_HARMONICS on the standard episodes)
+# Omega below which the realistic rig's piezo stack on its PD200 amplifier (1.2e7 N/s) has authority over the
+# housing: benchmarks/results/sizing/sizing.md, where that actuator takes 12-16 dB off the housing at 0.52 and
+# -10 dB at 1.05 takes 3-10 times its slew rate (at 1.05 no harmonic force within 1.2e7 N/s moves the housing
+# by more than 0.6 dB); the sizing grid has no speed between 0.52 and 1.05, so the limit is put at 1.0
+AUTHORITY_OMEGA = 1.0
 
 # column -> (unit, definition)
 SCENARIO_METRICS: dict[str, tuple[str, str]] = {
@@ -74,6 +99,20 @@ SCENARIO_METRICS: dict[str, tuple[str, str]] = {
     ),
     "error_worst_group_db": ("dB", "the largest (worst) group error-RMS change vs uncontrolled"),
     "error_change_total_db": ("dB", "error-RMS change over the whole episode vs uncontrolled"),
+    "orders_change_db": (
+        "dB",
+        "mean over the 40 groups of the change of the scored signal's mesh-order lines 1-3 (fitted against the "
+        "recorded mesh phase, lines' RMS summed) vs uncontrolled: the housing acceleration's whine on the "
+        "realistic rig, y1's on the paper rig",
+    ),
+    "orders_worst_group_db": ("dB", "the largest (worst) group change of the mesh-order lines 1-3"),
+    "orders_authority_change_db": (
+        "dB",
+        f"realistic rig: the mean of the groups' mesh-order change over the groups whose mean speed is below "
+        f"Omega {AUTHORITY_OMEGA:g}, where the rig's actuator has authority (benchmarks/results/sizing)",
+    ),
+    "orders_authority_worst_db": ("dB", "realistic rig: the largest of those groups' mesh-order changes"),
+    "group_speed": ("-", "mean speed Omega of each group (scenarios.json)"),
     "te_change_db": ("dB", "mean over the 40 groups of the transmission-error RMS change vs uncontrolled"),
     "te_worst_group_db": ("dB", "the largest group transmission-error RMS change vs uncontrolled"),
     "reconvergence_periods_<i>": (
@@ -91,6 +130,69 @@ SCENARIO_METRICS: dict[str, tuple[str, str]] = {
 def group_changes(ctl: np.ndarray, ref: np.ndarray, n_groups: int, n_requested: int) -> np.ndarray:
     """dB change of each group's AC RMS of ``ctl`` against ``ref`` (NaN where a run ended early)."""
     return db_per_window(group_rms(ctl, n_groups, n_requested), group_rms(ref, n_groups, n_requested))
+
+
+def _group_bounds(n_groups: int, n_requested: int, n_have: int) -> list[tuple[int, int]]:
+    """``(lo, hi)`` of each group (:func:`gear_env.metrics.group_rms`'s: the last takes the remainder), cut to
+    the ``n_have`` samples the run has."""
+    size = n_requested // n_groups
+    out = []
+    for g in range(n_groups):
+        lo = g * size
+        hi = n_requested if g == n_groups - 1 else lo + size
+        out.append((min(lo, n_have), min(hi, n_have)))
+    return out
+
+
+def order_group_rms(
+    x: np.ndarray, periods: np.ndarray, n_groups: int, n_requested: int, orders: tuple[int, ...] = ORDERS
+) -> np.ndarray:
+    """RMS of the mesh-order lines ``orders`` in each group of ``x`` (channels pooled, orders summed).
+
+    ``periods``: the mesh periods elapsed at each sample of ``x`` (:func:`mesh_periods`). Each group's lines
+    are fitted against its own phase (order tracking), over the whole mesh periods it spans; NaN for a group
+    the run never reached or one too short to resolve the orders.
+    """
+    x2 = np.asarray(x, dtype=np.float64)
+    x2 = x2.reshape(x2.shape[0], -1)
+    out = np.full(n_groups, np.nan)
+    for g, (lo, hi) in enumerate(_group_bounds(n_groups, n_requested, min(x2.shape[0], periods.shape[0]))):
+        if hi - lo < 2 or periods[hi - 1] - periods[lo] < 1.0:
+            continue
+        try:
+            amp = mesh_order_amplitudes(x2[lo:hi], periods[lo:hi], orders, unwrapped=True)
+        except ValueError:  # too few samples for the orders
+            continue
+        out[g] = math.sqrt(float(np.sum(np.mean(amp * amp, axis=1) / 2.0)))
+    return out
+
+
+def group_speeds(episode: dict[str, Any], periods: np.ndarray, n_groups: int, n_requested: int) -> np.ndarray:
+    """The mean speed ``Omega`` of each group of an episode (its flat settings): the schedule's speed at each
+    sample's elapsed mesh periods (``periods``), averaged over the group's samples (constant without a speed
+    schedule; NaN for a group not reached)."""
+    from gear_bench.scenarios.figures import speed_profile
+
+    omega = speed_profile(episode, periods)
+    out = np.full(n_groups, np.nan)
+    for g, (lo, hi) in enumerate(_group_bounds(n_groups, n_requested, periods.shape[0])):
+        if hi > lo:
+            out[g] = float(np.mean(omega[lo:hi]))
+    return out
+
+
+def authority_summary(changes: np.ndarray, speeds: np.ndarray, limit: float = AUTHORITY_OMEGA) -> dict[str, float]:
+    """``orders_authority_change_db`` / ``orders_authority_worst_db``: the mean and the largest of the group
+    ``changes`` over the groups whose mean speed is below ``limit`` (NaN without such a group, and the mean NaN
+    when one of them is not finite)."""
+    inside = np.asarray(changes, dtype=float)[np.asarray(speeds, dtype=float) < limit]
+    if inside.size == 0:
+        return {"orders_authority_change_db": math.nan, "orders_authority_worst_db": math.nan}
+    s = _summary(inside, "orders")
+    return {
+        "orders_authority_change_db": s["orders_change_db"],
+        "orders_authority_worst_db": s["orders_worst_group_db"],
+    }
 
 
 def reconvergence_periods(
@@ -179,6 +281,16 @@ def scenario_numbers(
     if episode.env.sample_rate is not None and "phases" in arrays:  # groups equal in time: where they lie
         centres = (np.arange(n_groups) + 0.5) * (n_req // n_groups)
         out["group_periods"] = [float(v) for v in np.interp(centres, np.arange(e.shape[0]), mesh_periods(arrays))]
+    if "phases" in arrays and "phases" in ref_arrays:  # the mesh-order lines, tracked at the recorded phase
+        p, pr = mesh_periods(arrays), mesh_periods(ref_arrays)
+        og = db_per_window(order_group_rms(e, p, n_groups, n_req), order_group_rms(er, pr, n_groups, n_req))
+        # at the reference's phases: the same schedule, and every group reached
+        speeds = group_speeds(episode.to_dict(), pr, n_groups, n_req)
+        out.update(_summary(og, "orders"))
+        out["orders_group_db"] = [float(v) for v in og]
+        out["group_speed"] = [float(v) for v in speeds]
+        if rig == "realistic":
+            out.update(authority_summary(og, speeds))
     if scenario.get("steps") and scenario.get("changes"):
         times = [float(t) for t in scenario["changes"]]
         rc = reconvergence_periods(e, times, int(scenario["window_periods"]), spm, periods)

@@ -19,13 +19,13 @@ import numpy as np
 from gear_bench.core.cache import atomic_write_text, check_entry, load_arrays
 from gear_bench.scenarios.catalog import get_scenario
 from gear_bench.scenarios.figures import figure_prefix
-from gear_bench.scenarios.metrics import SCENARIO_METRICS, SCORES, scenario_numbers
+from gear_bench.scenarios.metrics import AUTHORITY_OMEGA, SCENARIO_METRICS, SCORES, scenario_numbers
 from gear_bench.scenarios.plan import MANIFEST, rig_infos
 from gear_bench.standard.tables import damping_line, load_manifest, write_tables
 
 __all__ = ["scenario_rows", "seed_stats", "aggregate_scenarios", "rows_of_rig", "write_scenario_report", "MANIFEST"]
 
-_SERIES = ("error_group_db", "te_group_db", "group_periods")
+_SERIES = ("error_group_db", "te_group_db", "group_periods", "orders_group_db", "group_speed")
 
 
 def _row_head(t: dict[str, Any]) -> dict[str, Any]:
@@ -129,7 +129,12 @@ def rows_of_rig(rows: list[dict[str, Any]], rig: str) -> list[dict[str, Any]]:
 def _scenario_table(name: str, info: dict[str, Any], agg: dict, labels: list[str], rig: str = "paper") -> list[str]:
     n_changes = len(info["changes"]) if info.get("steps") else 0
     score = "error dB" if rig == "paper" else "housing acc. dB"
-    head = ["case", "controller", "seeds", score, "worst group dB", "TE dB", "TE worst dB"]
+    orders = rig == "realistic"  # the whine: the housing acceleration's mesh orders, all groups and with authority
+    head = ["case", "controller", "seeds", score, "worst group dB"]
+    if orders:
+        below = f"Omega < {AUTHORITY_OMEGA:g}"
+        head += ["orders dB", "orders worst dB", f"orders {below} dB", f"orders {below} worst dB"]
+    head += ["TE dB", "TE worst dB"]
     head += [f"re-conv. {i + 1} (max, mesh per.)" for i in range(n_changes)]
     head += ["sat. %", "diverged", "filter div."]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -146,8 +151,12 @@ def _scenario_table(name: str, info: dict[str, Any], agg: dict, labels: list[str
             if lab == "uncontrolled":  # the reference itself: its error RMS, no change
                 unit = SCORES[rig][2]
                 cells += [f"RMS {_fmt(a, 'final_error_rms', '{:.3g}', False)} {unit} (final)", "-", "-", "-"]
+                cells += ["-"] * (4 if orders else 0)
             else:
                 cells += [_fmt(a, "error_change_db"), _fmt(a, "error_worst_group_db")]
+                if orders:
+                    cells += [_fmt(a, "orders_change_db"), _fmt(a, "orders_worst_group_db")]
+                    cells += [_fmt(a, "orders_authority_change_db"), _fmt(a, "orders_authority_worst_db")]
                 cells += [_fmt(a, "te_change_db"), _fmt(a, "te_worst_group_db")]
             cells += [_fmt(a, f"reconvergence_periods_{i + 1}_max", "{:.0f}", False) for i in range(n_changes)]
             cells += [_fmt(a, "saturation_fraction", "{:.1%}", False)]
@@ -169,7 +178,7 @@ def write_scenario_report(out: str | Path, progress: bool = True, figures: bool 
     criteria set on the paper rig, applied to each rig's score) and a table per scenario.
     """
     from gear_bench.scenarios.figures import scenario_figures
-    from gear_bench.scenarios.targets import target_rows, targets_table
+    from gear_bench.scenarios.targets import overall_rows, target_rows, targets_table
 
     out = Path(out)
     manifest = load_manifest(out, MANIFEST)
@@ -182,15 +191,17 @@ def write_scenario_report(out: str | Path, progress: bool = True, figures: bool 
             r["label"] = "uncontrolled"
     write_tables(out, [{k: v for k, v in r.items() if k not in _SERIES} for r in rows], "scenarios")
     infos = rig_infos(manifest)
+    aggs = {rig: aggregate_scenarios(rows_of_rig(rows, rig)) for rig in infos}
     md = _header(manifest, labels)
+    md += ["## Targets (both rigs)", "", *targets_table(overall_rows(aggs, manifest)), ""]
     for rig, info_of in infos.items():
         rig_rows = rows_of_rig(rows, rig)
-        agg = aggregate_scenarios(rig_rows)
+        agg = aggs[rig]
         sub = {**manifest, "scenarios": info_of}
         figs = scenario_figures(out, rig_rows, agg, sub, rig) if figures else []
         where = RIG_TITLES[rig]
         md += [f"## Targets ({where})", "", RIG_SCORES[rig], ""]
-        md += [*targets_table(target_rows(agg, sub)), ""]
+        md += [*targets_table(target_rows(agg, sub, rig)), ""]
         for name, info in info_of.items():
             md += [f"## {name} ({where})", "", info["summary"] + ".", ""]
             if "unavailable" in info:
@@ -212,7 +223,11 @@ RIG_SCORES = {
     "realistic": "Scored on the true housing acceleration at the bearings (4 directions pooled; "
     "`gear_bench.scenarios.metrics`); the filters adapt on the noisy accelerometers `ahy1, ahy2`. Housing on "
     "mounts, piezo stack actuators, a fixed 100 kHz with one sample of latency (`gear_env.rig.realistic_rig`). "
-    "The targets are the paper rig's criteria applied to this score.",
+    "The ramps are scored at the mesh orders 1-3 of that acceleration (the whine, each group's lines fitted "
+    "against the recorded mesh phase): over all 40 groups and over the groups whose mean speed is below "
+    f"Omega {AUTHORITY_OMEGA:g}, where the rig's piezo amplifier has authority over the housing "
+    "(`benchmarks/results/sizing`: its 1.2e7 N/s takes 12-16 dB off at 0.52, while -10 dB at 1.05 takes 3-10 "
+    "times that slew rate).",
 }
 
 
@@ -230,7 +245,10 @@ NOTES = [
     "over at a switch (a filter its divergence guard stopped is restarted by the next one; `filter div.` "
     "counts the runs in which that happened). "
     "`vsmfxlms+online` adds online path modelling (it adapts the FIR model only; the notch's harmonic "
-    "matrix stays as identified).",
+    "matrix stays as identified). `vsmfxlms-tracking` and `vsmfxlms+vfb-tracking` (`controllers.path_tracking`, "
+    "docs/tracking.md) keep one filter whose path model (FIR and the notch's harmonic matrix) is identified on a "
+    "speed grid and interpolated at the tachometer speed every sample; the second runs it around collocated "
+    "velocity feedback. A controller without settings of the rig's preset runs its class settings.",
     "- **Velocity feedback** differentiates the displacement over the sample time at the start speed; "
     "under tachometer sampling the sample time shrinks as the speed rises, so its effective gain falls "
     "with the speed (to 0.4 / 2.6 of the nominal at the end of the run-up).",
@@ -245,7 +263,11 @@ NOTES = [
     "with the speed (the mesh orders move through it instead), and velocity feedback keeps its gain. Its "
     "`housing acc. dB` is the true housing acceleration (no sensor noise), while the filters adapt on the "
     "noisy accelerometers; its order maps are order-tracked (the signal interpolated onto 20 points per "
-    "mesh period of the recorded mesh phase).",
+    "mesh period of the recorded mesh phase), and its `orders` columns fit the lines of orders 1-3 to each "
+    "group's samples against that phase (least squares, no resampling: order 3 at 2.6 lies at 47 kHz, near the "
+    "Nyquist frequency of 50 kHz, where an interpolation would lose it).",
+    "- **Speed and rpm**: a group's speed is the mean of the scheduled `Omega` over its samples, its rpm that of "
+    "the pinion (`gear_env.rig.operating_point`).",
 ]
 
 
@@ -254,7 +276,7 @@ def short_summary(out: str | Path) -> str:
 
     The full tables are in ``scenarios.md`` (written by :func:`write_scenario_report`).
     """
-    from gear_bench.scenarios.targets import target_rows
+    from gear_bench.scenarios.targets import overall_rows, target_rows
 
     out = Path(out)
     manifest = load_manifest(out, MANIFEST)
@@ -266,11 +288,13 @@ def short_summary(out: str | Path) -> str:
         f"scenarios: {', '.join(names)} ({len(names)}); rigs: {', '.join(infos)}; controllers: {', '.join(labels)}; "
         f"seeds {len(manifest['seeds'])}",
     ]
-    for rig, info in infos.items():
-        targets = target_rows(aggregate_scenarios(rows_of_rig(rows, rig)), {"scenarios": info})
+    aggs = {rig: aggregate_scenarios(rows_of_rig(rows, rig)) for rig in infos}
+    parts = [("both rigs", overall_rows(aggs, manifest))]
+    parts += [(RIG_TITLES[rig], target_rows(aggs[rig], {"scenarios": info}, rig)) for rig, info in infos.items()]
+    for where, targets in parts:
         verdicts = [v for _, _, v in targets]
         lines.append(
-            f"targets ({RIG_TITLES[rig]}): {verdicts.count('met')} met, {verdicts.count('MISSED')} missed, "
+            f"targets ({where}): {verdicts.count('met')} met, {verdicts.count('MISSED')} missed, "
             f"{verdicts.count('not measured')} not measured (of {len(targets)})"
         )
         lines += [f"  {v:<12} {t}" for t, _, v in targets]
@@ -293,7 +317,10 @@ def _header(manifest: dict[str, Any], labels: list[str]) -> list[str]:
         "(`y1` on the paper rig, `housing acc. dB`: the housing acceleration on the realistic rig), "
         "`worst group dB` the largest; `TE` the same for the dynamic transmission error. Means over "
         "the seeds with the 95 % interval of the mean (Student t). Re-convergence: the largest over "
-        "the seeds. Velocity feedback stands beside every result.",
+        "the seeds. Velocity feedback stands beside every result. On the realistic rig `orders` is the same "
+        "change for the housing acceleration's mesh-order lines 1-3 (the whine), over all 40 groups and over "
+        f"the groups whose mean speed is below Omega {AUTHORITY_OMEGA:g} (where its actuator has authority); the "
+        "ramps' `*_vs_rpm.png` draw each controller's group change against the pinion speed.",
         "",
     ]
     if "run_wall_s" in manifest:
