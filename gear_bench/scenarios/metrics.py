@@ -157,8 +157,8 @@ def order_group_rms(
     x2 = x2.reshape(x2.shape[0], -1)
     out = np.full(n_groups, np.nan)
     for g, (lo, hi) in enumerate(_group_bounds(n_groups, n_requested, min(x2.shape[0], periods.shape[0]))):
-        if hi - lo < 2 or periods[hi - 1] - periods[lo] < 1.0:
-            continue
+        if hi - lo < 2 or (periods[hi - 1] - periods[lo]) * (hi - lo) / (hi - lo - 1) < 1.0 - 1e-9:
+            continue  # less than one whole mesh period
         try:
             amp = mesh_order_amplitudes(x2[lo:hi], periods[lo:hi], orders, unwrapped=True)
         except ValueError:  # too few samples for the orders

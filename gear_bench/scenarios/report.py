@@ -10,6 +10,7 @@ of the mean (Student t over the seeds). The scenario targets are checked in
 from __future__ import annotations
 
 import math
+import warnings
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -107,7 +108,9 @@ def aggregate_scenarios(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str]
             agg[c + "_max"] = max((float(v) for v in vals if v is not None and math.isfinite(v)), default=math.nan)
         for c in _SERIES:
             s = [np.asarray(r[c], dtype=float) for r in ok if r.get(c)]
-            agg[c] = np.nanmean(np.vstack(s), axis=0).tolist() if s else []
+            with warnings.catch_warnings():  # a group no seed measured stays NaN
+                warnings.simplefilter("ignore", RuntimeWarning)
+                agg[c] = np.nanmean(np.vstack(s), axis=0).tolist() if s else []
         out[k] = agg
     return out
 
