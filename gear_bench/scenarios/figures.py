@@ -226,9 +226,10 @@ def speed_figure(
         ax.text(
             AUTHORITY_OMEGA * per_omega,
             ax.get_ylim()[1],
-            f" actuator authority below Omega {AUTHORITY_OMEGA:g}",
+            f"actuator authority below Omega {AUTHORITY_OMEGA:g} ",
             fontsize=7,
             va="top",
+            ha="right",
             color="0.3",
         )
     top = ax.secondary_xaxis("top", functions=(lambda r: r / per_omega, lambda w: w * per_omega))
