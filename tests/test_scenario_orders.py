@@ -146,6 +146,12 @@ def test_reconvergence_names_the_best_filter_and_vsmfxlms():
     assert verdict == "met"
     assert "best `notch-fxlms`: load-step 1 45, load-step 2 40, bearing-change 1 40" in text
     assert "`vsmfxlms`: load-step 1 45, load-step 2 90, bearing-change 1 399" in text
+    only_fb = [r for r in rows if r["controller"] in ("fxlms", "velocity-feedback")]
+    ((_, text, verdict),) = [r for r in target_rows(aggregate_scenarios(only_fb), manifest) if r[0].startswith("re-c")]
+    assert verdict == "MISSED" and text.startswith("no adaptive filter lowers the error in both scenarios")
+    only_vfb = [r for r in rows if r["controller"] == "velocity-feedback"]
+    ((_, text, verdict),) = [r for r in target_rows(aggregate_scenarios(only_vfb), manifest) if r[0].startswith("re-c")]
+    assert verdict == "not measured" and text.startswith("no adaptive filter ran both")
 
 
 def test_the_targets_over_both_rigs():

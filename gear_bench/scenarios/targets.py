@@ -203,7 +203,9 @@ def _reconvergence(agg, manifest) -> tuple[str, str, bool | None]:
     parts.append(f"`vsmfxlms`: {listed(vsm)}")
     parts.append(f"velocity feedback: {listed(_reconvergence_of(agg, manifest, _VFB))}")
     if best is None:
-        return target, "; ".join(["no adaptive filter lowers the error in both scenarios", *parts[-2:]]), False
+        measured = [lab for lab in _adaptive(steps) if lab in bearing]
+        why = "no adaptive filter lowers the error in both scenarios" if measured else "no adaptive filter ran both"
+        return target, "; ".join([why, *parts[-2:]]), False if measured else None
     return target, "; ".join(parts), max(v for _, v in times[best]) <= RECONVERGENCE_PERIODS
 
 
