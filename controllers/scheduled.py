@@ -168,23 +168,61 @@ class SpeedScheduled(Controller):
         }
 
 
-# not handed over: the path model (each filter keeps its own) and the divergence flags (a filter whose guard
-# stopped it is restarted by the next one, from the zeroed weights; the bank reports that it happened)
-_OWN_FIELDS = ("sh", "diverged", "model_diverged")
+# never handed over: the path model and the filtered references made with it (each filter keeps its own
+# and builds its own), and the divergence flags (a filter whose guard stopped it is restarted by the next
+# one, from the zeroed weights; the bank reports that it happened)
+_OWN_FIELDS = ("sh", "r", "diverged", "model_diverged")
+# weight sets: handed over only where they mean the same force in both filters (:func:`_weights_fit`)
+_BROADBAND_FIELDS = ("wb", "wb_prev")
+_NOTCH_FIELDS = ("wn", "wn_prev")
+
+
+def _weights_fit(old: Controller, new: Controller) -> tuple[bool, bool]:
+    """``(broadband, notch)``: whether ``old``'s weights of each set are a force command of ``new``'s.
+
+    The notch weights are the sine and cosine amplitudes of the force at each mesh order: they fit
+    where both filters act at the same orders. The broadband weights are taps on the reference
+    signal: they fit where both use the same reference (the measured error, the internal-model
+    disturbance or the transmission error) with the same number of taps. Two filters tuned at
+    different speeds may differ there (the presets use the internal-model reference at one speed
+    and the measured error at another): taps on one reference applied to the other are a
+    different filter, and such a hand-over stopped the bank by its guard on the realistic run-up.
+    """
+    a, b = getattr(old, "settings", None), getattr(new, "settings", None)
+    if a is None or b is None:
+        return False, False
+    ba, bb = a.broadband, b.broadband
+    broadband = ba is not None and bb is not None and ba == bb
+    na, nb = getattr(old, "orders", None), getattr(new, "orders", None)
+    notch = (
+        a.notch is not None
+        and b.notch is not None
+        and na is not None
+        and nb is not None
+        and np.array_equal(np.asarray(na), np.asarray(nb))
+    )
+    return broadband, notch
 
 
 def _hand_over(old: Controller, new: Controller) -> None:
     """Start ``new`` from ``old``'s kernel state: every field whose shape agrees, except :data:`_OWN_FIELDS`.
 
-    Fields of another shape (a filter of another structure, a tap line of another path length)
-    start from ``new``'s reset values: a short re-convergence.
+    The weights of a set go over only where they fit (:func:`_weights_fit`), else that set starts
+    from zero (a short re-convergence). Fields of another shape (a tap line of another length)
+    start from ``new``'s reset values.
     """
     new.reset()
     a, b = getattr(old, "_state", None), getattr(new, "_state", None)
     if a is None or b is None:
         return
+    broadband, notch = _weights_fit(old, new)
+    skip = set(_OWN_FIELDS)
+    if not broadband:
+        skip.update(_BROADBAND_FIELDS)
+    if not notch:
+        skip.update(_NOTCH_FIELDS)
     for f in a._fields:
-        if f in _OWN_FIELDS:
+        if f in skip:
             continue
         pairs = _arrays(getattr(a, f), getattr(b, f))
         if all(x.shape == y.shape and x.dtype == y.dtype for x, y in pairs):  # a tap line: both or neither

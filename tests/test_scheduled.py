@@ -62,3 +62,19 @@ def test_identification_holds_a_schedule_at_its_start():
     assert dict(held)["load_factor"] == ((0.0, 1.0),)
     late = GearVibrationEnv(excitation_frequency=0.52, schedule={"bearing1_stiffness_factor": [(0.0, 0.8)]})
     assert dict(identification_config(late).schedule)["bearing1_stiffness_factor"] == ((0.0, 0.8),)
+
+
+def test_hand_over_between_filters_on_different_references_starts_the_broadband_set_afresh(env):
+    # the presets tuned at two speeds may put the broadband taps on different references (the realistic rig's
+    # vsmfxlms: the measured error at 0.52, the internal-model disturbance at 1.05): taps on one reference are
+    # another filter on the other, so only the notch weights (force amplitudes at the same orders) go over
+    old = controllers.make("vsmfxlms", env=env, reference="sensor")
+    new = controllers.make("vsmfxlms", env=env, reference="imc")
+    controllers.run_episode(old, env, 400, 0)
+    assert np.any(old.weights["broadband"] != 0) and np.any(old.weights["notch"] != 0)
+    _hand_over(old, new)
+    np.testing.assert_array_equal(new.weights["notch"], old.weights["notch"])
+    assert not np.any(new.weights["broadband"])
+    other_orders = controllers.make("vsmfxlms", env=env, harmonics=2, subharmonic_denominator=2)
+    _hand_over(old, other_orders)  # orders 0.5, 1, 1.5, 2 against 1-4: the same shape, other forces
+    assert not np.any(other_orders.weights["notch"])
