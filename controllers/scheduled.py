@@ -13,9 +13,10 @@ filter of the nearest grid speed while running. :class:`SpeedScheduled` is that 
   ``controller`` on a copy of the env at the constant speed ``s`` (preset ``"standard"`` at
   the tuned frequency nearest ``s``, :func:`controllers.make`) and identifies its path there;
 - every ``segment_periods`` mesh periods the speed the env reports picks the active filter;
-  at a switch the new filter takes over the old one's state (weights, tap lines, step
-  sizes) when both have the same structure (the same preset family), else it starts from
-  zero (a re-convergence), and keeps its own path model.
+  at a switch the new filter takes over the old one's state (tap lines, step sizes) and the
+  weights of each set that mean the same force in both (the notch at the same mesh orders, the
+  broadband taps on the same reference); a set that does not fit starts from zero (a
+  re-convergence). Each filter keeps its own path model and the filtered references made with it.
 
 At a constant speed the bank is the one filter of that speed: the same actions and records.
 ``speed_step`` is the grid spacing in ``Omega``; the grid holds the start speed (the env's
