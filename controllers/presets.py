@@ -65,17 +65,18 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
             1.05: {"reference": "sensor", "step_size": 3e-07},  # -5.9 dB, DTE -4.4 dB
             2.49: {"reference": "sensor", "step_size": 1e-06},  # -19.9 dB, DTE -3.5 dB
         },
-        # the notch's harmonic matrix follows the tachometer speed (schedule_path): under tachometer-synchronous
-        # sampling the path turns by up to 180 degrees over a ramp, and with the matrix of the start speed alone the
-        # filter grows until its guard stops it on the run-down 2.6 -> 0.4; at a constant speed the
-        # path over speed is the one identification at that speed, and the filter acts exactly as without it
+        # at 2.49 the notch's harmonic matrix follows the tachometer speed (schedule_path): under
+        # tachometer-synchronous sampling the path turns by up to 180 degrees over a ramp, and with the matrix of the
+        # start speed alone the filter grows until its guard stops it on the run-down 2.6 -> 0.4 (which starts on this
+        # entry). At a constant speed the path over speed is the one identification at that speed: the filter acts
+        # exactly as without it. Not at 0.52: on the run-up 0.4 -> 2.6 (which starts on that entry) the notch with the
+        # path over speed at step 0.003 drove the plant to divergence (seed 0); without it the run-up ends +1.7 dB
         "notch-fxlms": {
             0.52: {
                 "harmonics": 4,
                 "subharmonic_denominator": 1,
                 "step_size": 0.003,
                 "normalised": True,
-                "schedule_path": True,
             },  # no setting kept the DTE RMS: least DTE increase
             # on the torus the notch filter saturates (62 % of the samples): -1.4 dB, DTE -0.6 dB
             1.05: {
@@ -83,7 +84,6 @@ PRESETS: dict[str, dict[str, dict[float | None, dict[str, Any]]]] = {
                 "subharmonic_denominator": 2,
                 "step_size": 0.001,
                 "normalised": True,
-                "schedule_path": True,
             },
             2.49: {
                 "harmonics": 4,

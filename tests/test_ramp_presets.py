@@ -10,11 +10,11 @@ from controllers.presets import preset_frequencies, preset_kwargs
 from gear_env.env import GearVibrationEnv
 
 
-def test_the_paper_rigs_notch_fxlms_follows_the_path_over_speed():
+def test_the_paper_rigs_notch_fxlms_follows_the_path_over_speed_from_2p49():
     # with the harmonic matrix of its start speed alone the notch filter grows until its guard stops it on the
-    # paper rig's run-down 2.6 -> 0.4: the path turns by up to 180 degrees over the ramp
-    for f in preset_frequencies("notch-fxlms", "standard"):
-        assert preset_kwargs("notch-fxlms", f, "standard")["schedule_path"] is True
+    # paper rig's run-down 2.6 -> 0.4 (which runs the entry tuned at 2.49): the path turns by up to 180 degrees
+    assert 2.49 in preset_frequencies("notch-fxlms", "standard")
+    assert preset_kwargs("notch-fxlms", 2.49, "standard")["schedule_path"] is True
 
 
 @pytest.mark.parametrize("frequency", [2.49])
