@@ -8,6 +8,9 @@ practitioner does for a run-up: identify the path at a grid of speeds beforehand
 tuned settings of the nearest tuned speed with each, and let the tachometer pick the
 filter of the nearest grid speed while running. :class:`SpeedScheduled` is that bank:
 
+- every filter of the bank runs with back-calculation anti-windup (:data:`MEMBER_ANTI_WINDUP`,
+  unless ``anti_windup`` is given): the weights handed from one to the next stay a force the actuator
+  can apply;
 - ``prepare(env)`` builds, for every grid speed ``s`` within the speed range of the env's
   schedule (``excitation_frequency``; the start speed alone without one), the controller
   ``controller`` on a copy of the env at the constant speed ``s`` (preset ``"standard"`` at
@@ -18,7 +21,8 @@ filter of the nearest grid speed while running. :class:`SpeedScheduled` is that 
   broadband taps on the same reference); a set that does not fit starts from zero (a
   re-convergence). Each filter keeps its own path model and the filtered references made with it.
 
-At a constant speed the bank is the one filter of that speed: the same actions and records.
+At a constant speed the bank is the one filter of that speed: the same actions and records while it does not
+clip (anti-windup acts on clipped samples only).
 ``speed_step`` is the grid spacing in ``Omega``; the grid holds the start speed (the env's
 ``excitation_frequency``, the schedule's value at time 0) and its multiples of ``speed_step`` away.
 """
@@ -74,7 +78,8 @@ class SpeedScheduled(Controller):
         base = env.unwrapped
         super().__init__(len(base.actuators))
         self.env_unwrapped = base
-        self.controller, self.speed_step, self.kwargs = controller, float(speed_step), dict(kwargs)
+        self.controller, self.speed_step = controller, float(speed_step)
+        self.kwargs = _member_kwargs(controller, kwargs)
         self.segment = segment_periods * base.system.samples_per_mesh
         self.bank: dict[int, Controller] = {}
         self.active: int | None = None
@@ -167,6 +172,31 @@ class SpeedScheduled(Controller):
             "switches": self.switches,
             "speeds": sorted(self.grid_speed(k) for k in self.bank),
         }
+
+
+# back-calculation anti-windup of the bank's adaptive filters (controllers.kernel.rules.anti_windup_update): the
+# share of a filter's clipped excess taken out of its weights per clipped sample
+MEMBER_ANTI_WINDUP = 1.0
+
+
+def _member_kwargs(controller: str, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keywords of every filter of the bank: ``kwargs`` over :data:`MEMBER_ANTI_WINDUP` for an adaptive filter.
+
+    Over a ramp a filter meets speeds where its path model is poor (on the paper rig's run-down the FIR models
+    identified 0.05 apart in the chaotic range near 2.35 differ in the sign of their first taps) and runs into the
+    force limit; without anti-windup its weights then integrate the clipped part past anything the actuator can
+    apply until the divergence guard stops the bank, and the next filter would inherit them. With it the clipped
+    part is taken out of the weights, and the bank recovers when the next filter takes over. Where no filter
+    clips the bank is unchanged (at a constant speed it is its one filter).
+    """
+    from .fxlms import AdaptiveFilterController
+    from .registry import _factory
+
+    factory = _factory(controller)
+    cls = getattr(factory, "func", factory)
+    if isinstance(cls, type) and issubclass(cls, AdaptiveFilterController):
+        return {"anti_windup": MEMBER_ANTI_WINDUP, **kwargs}
+    return dict(kwargs)
 
 
 # never handed over: the path model and the filtered references made with it (each filter keeps its own

@@ -78,3 +78,18 @@ def test_hand_over_between_filters_on_different_references_starts_the_broadband_
     other_orders = controllers.make("vsmfxlms", env=env, harmonics=2, subharmonic_denominator=2)
     _hand_over(old, other_orders)  # orders 0.5, 1, 1.5, 2 against 1-4: the same shape, other forces
     assert not np.any(other_orders.weights["notch"])
+
+
+def test_the_banks_filters_take_their_clipped_excess_out_of_their_weights():
+    # over a ramp a filter meets speeds where its path model is poor and runs into the force limit: without
+    # anti-windup its weights wound up past the limit until the guard stopped the bank (paper rig, run-down)
+    weak = GearVibrationEnv(excitation_frequency=0.52, force_limit=100.0)
+    peaks = {}
+    for kw in ({}, {"anti_windup": 0.0}):
+        bank = controllers.make("vsmfxlms-scheduled", env=weak, **kw)
+        bank.prepare(weak, 0)
+        controllers.run_episode(bank, weak, 3000, 0)
+        member = bank.bank[bank.active]
+        peaks[member.settings.step.anti_windup] = np.abs(member.weights["notch"]).max() * member.force_unit
+    assert peaks[1.0] <= 2.0 * 100.0  # a force amplitude the actuator can apply
+    assert peaks[0.0] > 10.0 * 100.0  # wound up
