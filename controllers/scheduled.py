@@ -8,16 +8,21 @@ practitioner does for a run-up: identify the path at a grid of speeds beforehand
 tuned settings of the nearest tuned speed with each, and let the tachometer pick the
 filter of the nearest grid speed while running. :class:`SpeedScheduled` is that bank:
 
+- every filter of the bank runs with back-calculation anti-windup (:data:`MEMBER_ANTI_WINDUP`,
+  unless ``anti_windup`` is given): the weights handed from one to the next stay a force the actuator
+  can apply;
 - ``prepare(env)`` builds, for every grid speed ``s`` within the speed range of the env's
   schedule (``excitation_frequency``; the start speed alone without one), the controller
   ``controller`` on a copy of the env at the constant speed ``s`` (preset ``"standard"`` at
   the tuned frequency nearest ``s``, :func:`controllers.make`) and identifies its path there;
 - every ``segment_periods`` mesh periods the speed the env reports picks the active filter;
-  at a switch the new filter takes over the old one's state (weights, tap lines, step
-  sizes) when both have the same structure (the same preset family), else it starts from
-  zero (a re-convergence), and keeps its own path model.
+  at a switch the new filter takes over the old one's state (tap lines, step sizes) and the
+  weights of each set that mean the same force in both (the notch at the same mesh orders, the
+  broadband taps on the same reference); a set that does not fit starts from zero (a
+  re-convergence). Each filter keeps its own path model and the filtered references made with it.
 
-At a constant speed the bank is the one filter of that speed: the same actions and records.
+At a constant speed the bank is the one filter of that speed: the same actions and records while it does not
+clip (anti-windup acts on clipped samples only).
 ``speed_step`` is the grid spacing in ``Omega``; the grid holds the start speed (the env's
 ``excitation_frequency``, the schedule's value at time 0) and its multiples of ``speed_step`` away.
 """
@@ -73,7 +78,8 @@ class SpeedScheduled(Controller):
         base = env.unwrapped
         super().__init__(len(base.actuators))
         self.env_unwrapped = base
-        self.controller, self.speed_step, self.kwargs = controller, float(speed_step), dict(kwargs)
+        self.controller, self.speed_step = controller, float(speed_step)
+        self.kwargs = _member_kwargs(controller, kwargs)
         self.segment = segment_periods * base.system.samples_per_mesh
         self.bank: dict[int, Controller] = {}
         self.active: int | None = None
@@ -168,23 +174,86 @@ class SpeedScheduled(Controller):
         }
 
 
-# not handed over: the path model (each filter keeps its own) and the divergence flags (a filter whose guard
-# stopped it is restarted by the next one, from the zeroed weights; the bank reports that it happened)
-_OWN_FIELDS = ("sh", "diverged", "model_diverged")
+# back-calculation anti-windup of the bank's adaptive filters (controllers.kernel.rules.anti_windup_update): the
+# share of a filter's clipped excess taken out of its weights per clipped sample
+MEMBER_ANTI_WINDUP = 1.0
+
+
+def _member_kwargs(controller: str, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keywords of every filter of the bank: ``kwargs`` over :data:`MEMBER_ANTI_WINDUP` for an adaptive filter.
+
+    Over a ramp a filter meets speeds where its path model is poor (on the paper rig's run-down the FIR models
+    identified 0.05 apart in the chaotic range near 2.35 differ in the sign of their first taps) and runs into the
+    force limit; without anti-windup its weights then integrate the clipped part past anything the actuator can
+    apply until the divergence guard stops the bank, and the next filter would inherit them. With it the clipped
+    part is taken out of the weights, and the bank recovers when the next filter takes over. Where no filter
+    clips the bank is unchanged (at a constant speed it is its one filter).
+    """
+    from .fxlms import AdaptiveFilterController
+    from .registry import _factory
+
+    factory = _factory(controller)
+    cls = getattr(factory, "func", factory)
+    if isinstance(cls, type) and issubclass(cls, AdaptiveFilterController):
+        return {"anti_windup": MEMBER_ANTI_WINDUP, **kwargs}
+    return dict(kwargs)
+
+
+# never handed over: the path model and the filtered references made with it (each filter keeps its own
+# and builds its own), and the divergence flags (a filter whose guard stopped it is restarted by the next
+# one, from the zeroed weights; the bank reports that it happened)
+_OWN_FIELDS = ("sh", "r", "diverged", "model_diverged")
+# weight sets: handed over only where they mean the same force in both filters (:func:`_weights_fit`)
+_BROADBAND_FIELDS = ("wb", "wb_prev")
+_NOTCH_FIELDS = ("wn", "wn_prev")
+
+
+def _weights_fit(old: Controller, new: Controller) -> tuple[bool, bool]:
+    """``(broadband, notch)``: whether ``old``'s weights of each set are a force command of ``new``'s.
+
+    The notch weights are the sine and cosine amplitudes of the force at each mesh order: they fit
+    where both filters act at the same orders. The broadband weights are taps on the reference
+    signal: they fit where both use the same reference (the measured error, the internal-model
+    disturbance or the transmission error) with the same number of taps. Two filters tuned at
+    different speeds may differ there (the presets use the internal-model reference at one speed
+    and the measured error at another): taps on one reference applied to the other are a
+    different filter, and such a hand-over stopped the bank by its guard on the realistic run-up.
+    """
+    a, b = getattr(old, "settings", None), getattr(new, "settings", None)
+    if a is None or b is None:
+        return False, False
+    ba, bb = a.broadband, b.broadband
+    broadband = ba is not None and bb is not None and ba == bb
+    na, nb = getattr(old, "orders", None), getattr(new, "orders", None)
+    notch = (
+        a.notch is not None
+        and b.notch is not None
+        and na is not None
+        and nb is not None
+        and np.array_equal(np.asarray(na), np.asarray(nb))
+    )
+    return broadband, notch
 
 
 def _hand_over(old: Controller, new: Controller) -> None:
     """Start ``new`` from ``old``'s kernel state: every field whose shape agrees, except :data:`_OWN_FIELDS`.
 
-    Fields of another shape (a filter of another structure, a tap line of another path length)
-    start from ``new``'s reset values: a short re-convergence.
+    The weights of a set go over only where they fit (:func:`_weights_fit`), else that set starts
+    from zero (a short re-convergence). Fields of another shape (a tap line of another length)
+    start from ``new``'s reset values.
     """
     new.reset()
     a, b = getattr(old, "_state", None), getattr(new, "_state", None)
     if a is None or b is None:
         return
+    broadband, notch = _weights_fit(old, new)
+    skip = set(_OWN_FIELDS)
+    if not broadband:
+        skip.update(_BROADBAND_FIELDS)
+    if not notch:
+        skip.update(_NOTCH_FIELDS)
     for f in a._fields:
-        if f in _OWN_FIELDS:
+        if f in skip:
             continue
         pairs = _arrays(getattr(a, f), getattr(b, f))
         if all(x.shape == y.shape and x.dtype == y.dtype for x, y in pairs):  # a tap line: both or neither
