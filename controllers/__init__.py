@@ -13,6 +13,7 @@ from .fxlms import (  # noqa: F401
     FxLMSTracking,
     NotchFxLMS,
     VSMFxLMS,
+    VSMFxLMSOnline,
     VSMFxLMSTracking,
     VSMFxLMSVelocityFeedback,
     VSMFxLMSVelocityFeedbackTracking,
@@ -32,6 +33,7 @@ for _cls in (
     VSMFxLMSTracking,
     VSMFxLMSVelocityFeedbackTracking,
     FxLMSTracking,
+    VSMFxLMSOnline,
 ):
     register(_cls.name, _cls)
 del _cls

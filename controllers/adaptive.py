@@ -23,6 +23,7 @@ from .base import Controller
 from .evaluation import EpisodeRecord, compiled_env
 from .kernel import ReplayEntry, closed_loop, new_state
 from .kernel.build import kernel_config, notch_config
+from .online_modelling import AuxiliaryNoise, modelling_record, noise_rms
 from .path_tracking import identify_path, schedule_record, tachometer_speed
 from .secondary_path import SecondaryPath, default_force_unit, resolve_cache_dir
 from .settings import ControllerSettings, check_integer, mesh_orders
@@ -66,14 +67,8 @@ class KernelController(Controller):
         self.force_unit = default_force_unit(base) if settings.force_unit is None else settings.force_unit
         self._configure_signals(base, settings)
         self._configure_feedback(base, settings)
-        ms = settings.modelling
-        self.online_modelling = ms is not None
-        self.modelling_noise_rms = 0.0
-        if ms is not None:
-            fl = base.force_limit
-            self.modelling_noise_rms = 0.02 * fl if ms.noise_rms is None else ms.noise_rms
-            if self.modelling_noise_rms > fl:
-                raise ValueError(f"modelling_noise_rms = {ms.noise_rms!r} is invalid: it must be in [0, {fl:g}] N")
+        self.online_modelling = settings.modelling is not None
+        self.modelling_noise_rms = noise_rms(settings, base.force_limit)  # N (controllers.online_modelling)
         ident = settings.identification
         sp = ident.path
         if isinstance(sp, str):
@@ -245,6 +240,7 @@ class KernelController(Controller):
             fb_gain=self._fb[1],
             fb_pgain=self._fb[2],
             path_schedule=schedule,
+            modelling=modelling_record(self, nc, self._sh0) if self.online_modelling else None,
         )
         self._nnz = int(np.count_nonzero(nc.harmonic))
         self._alloc()
@@ -253,16 +249,13 @@ class KernelController(Controller):
         """Fresh kernel state (weights, tap lines, histories) and auxiliary-noise stream."""
         self._state = new_state(self._cfg, self._sh0)
         self._rn = self._state.rn.reshape(self._K, self._J, len(self.orders), 2)  # view: notch filtered references
-        # auxiliary noise stream: fixed blocks from a seeded generator, so the sequence does not
-        # depend on how it is consumed (one row per predict, n rows per compiled rollout)
-        self._vrng = np.random.default_rng(self.settings.modelling.seed if self.online_modelling else 0)
-        self._vblock = np.zeros((0, self._J))
-        self._vpos = 0
+        ms = self.settings.modelling
+        sig = self.modelling_noise_rms / self.force_unit
+        self._noise = AuxiliaryNoise(sig, self._J, ms.seed if ms is not None else 0, self.online_modelling)
         # predict's one-sample buffers, allocated here rather than on every sample
         base = self.env_unwrapped
         self._obs_row = np.zeros((1, len(base.sensors) + 2 * base.harmonics), dtype=np.float32)
         self._act_row = np.empty((1, self._J))
-        self._no_noise = np.zeros((0, self._J))
         self._vnoise_row = np.zeros((1, self._J))
         self._replay_entry: ReplayEntry | None = None  # predict's C entry on these records, made on first use
 
@@ -270,19 +263,6 @@ class KernelController(Controller):
     def _sh(self) -> np.ndarray:
         """The secondary-path model the filters use now (the kernel state's array)."""
         return self._state.sh
-
-    _NOISE_BLOCK = 4096
-
-    def _noise_rows(self, n: int) -> np.ndarray:
-        """The next ``n`` auxiliary-noise rows (force units), without consuming them."""
-        if not self.online_modelling:
-            return self._no_noise
-        while self._vblock.shape[0] - self._vpos < n:
-            sig = self.modelling_noise_rms / self.force_unit
-            new = sig * self._vrng.standard_normal((self._NOISE_BLOCK, self._J))
-            self._vblock = np.concatenate([self._vblock[self._vpos :], new])
-            self._vpos = 0
-        return np.ascontiguousarray(self._vblock[self._vpos : self._vpos + n])
 
     def __getstate__(self):
         state = super().__getstate__()  # without the binding to an env
@@ -304,7 +284,7 @@ class KernelController(Controller):
         row[0] = observation  # float32, as the closed loop reads it: both paths are bit-identical
         if self._cfg.path_schedule.on:  # the closed loop reads the tachometer in the kernel
             self._state.speed[0] = tachometer_speed(self.env_unwrapped)
-        vnoise = self._noise_rows(1)
+        vnoise = self._noise.rows(1)
         if self.online_modelling:  # the entry's own buffer: a fresh row per sample would need a new table
             self._vnoise_row[:] = vnoise
             vnoise = self._vnoise_row
@@ -313,7 +293,7 @@ class KernelController(Controller):
             entry = self._replay_entry = ReplayEntry(self._cfg, self._state, row, vnoise, self._act_row)
         entry()
         act = self._act_row.copy()
-        self._vpos += int(self.online_modelling)
+        self._noise.consume(1)
         self.diverged = bool(self._state.diverged[0])
         if self.diverged:
             self._warn_diverged()
@@ -373,7 +353,18 @@ class KernelController(Controller):
             "modelling_noise_rms_N": self.modelling_noise_rms,
             "modelling_error_energy": float(st.modelling_error[0]),
             "modelling_diverged": bool(st.model_diverged[0]),
+            "modelling_harmonic": bool(self._cfg.modelling.harmonic),
         }
+
+    @property
+    def harmonic_matrix_model(self) -> np.ndarray:
+        """The notch table (``NotchConfig.harmonic`` layout: orders, [sin, cos], K J orders 2) the notch reads now.
+
+        Modelled online (``modelling_harmonic``) or over speed: the state's; else the identified one.
+        """
+        self._ensure_path()
+        on = self._cfg.modelling.harmonic or self._cfg.path_schedule.on
+        return (self._state.harmonic if on else self._cfg.notch.harmonic).copy()
 
     @property
     def secondary_path_model(self) -> np.ndarray:
@@ -429,10 +420,9 @@ class KernelController(Controller):
         observations = np.empty((n, K))
         forces = np.empty((n, self._J))
         n_done = closed_loop(
-            plant, self._cfg, self._state, n, inj, noise, self._noise_rows(n), states, phases, observations, forces
+            plant, self._cfg, self._state, n, inj, noise, self._noise.rows(n), states, phases, observations, forces
         )
-        if self.online_modelling:
-            self._vpos += int(n_done)
+        self._noise.consume(n_done)
         self.diverged = bool(self._state.diverged[0])
         self._started = True
         return EpisodeRecord(

@@ -11,6 +11,8 @@ convention and stability bounds are in :mod:`controllers.kernel`; what each acce
 ``fxlms+notch``    the paper's parallel structure (Fig. 3), fixed steps
 ``vsmfxlms``       the combined structure with the block-weighted versiera step (Eq. 15)
                    and momentum (Eq. 22) on both weight sets: the paper's algorithm
+``vsmfxlms+        VSMFxLMS with online modelling of its whole path (auxiliary noise: the FIR
+online``           and the notch's harmonic matrix, :mod:`controllers.online_modelling`)
 ``vsmfxlms+vfb``   VSMFxLMS around an inner collocated velocity feedback (a hybrid, not the
                    paper's algorithm; its secondary path is identified with the feedback on;
                    inner gain by the rule ``velocity_gain="auto"``, :mod:`controllers.gain_rule`)
@@ -47,6 +49,7 @@ __all__ = [
     "VSMFxLMSTracking",
     "VSMFxLMSVelocityFeedbackTracking",
     "FxLMSTracking",
+    "VSMFxLMSOnline",
 ]
 
 
@@ -105,6 +108,17 @@ class VSMFxLMS(AdaptiveFilterController):
         "beta": 2e-3,
         "momentum": 0.5,
     }
+
+
+class VSMFxLMSOnline(AdaptiveFilterController):
+    """VSMFxLMS with online modelling of its whole path: the FIR and the notch's harmonic matrix.
+
+    Auxiliary white noise on the actuators (:mod:`controllers.online_modelling`); its presets are the
+    rig's ``vsmfxlms`` settings with the noise RMS and modelling step of the rig (:mod:`controllers.presets`).
+    """
+
+    name = "vsmfxlms+online"
+    _defaults = dict(VSMFxLMS._defaults, online_modelling=True)
 
 
 class VSMFxLMSVelocityFeedback(AdaptiveFilterController):

@@ -32,6 +32,7 @@ from typing import Any
 
 __all__ = [
     "PRESETS",
+    "ONLINE_MODELLING",
     "TUNED_TOLERANCE",
     "preset_kwargs",
     "preset_frequencies",
@@ -265,6 +266,21 @@ PRESETS["realistic"] = {
         },
     },
 }
+
+
+# "vsmfxlms+online" (controllers.online_modelling): each rig's vsmfxlms settings with online modelling of the
+# whole path (the FIR on auxiliary white noise, the notch's harmonic matrix from it). The noise RMS is chosen by
+# its own cost, an episode with the noise alone against no control (benchmarks/online_modelling.py --noise-cost):
+# on the paper rig 100 N (2 % of the 5 kN limit); on the realistic rig 10 N, the identification's injection level,
+# which the amplifier's 1.2e7 N/s slew limit passes undistorted (100 N of white noise at 100 kHz would need
+# about 1.4e7 N/s RMS).
+ONLINE_MODELLING = {
+    "standard": {"online_modelling": True, "modelling_noise_rms": 100.0, "modelling_step_size": 0.005},
+    "realistic": {"online_modelling": True, "modelling_noise_rms": 10.0, "modelling_step_size": 0.005},
+}
+for _preset, _modelling in ONLINE_MODELLING.items():
+    PRESETS[_preset]["vsmfxlms+online"] = {f: {**kw, **_modelling} for f, kw in PRESETS[_preset]["vsmfxlms"].items()}
+del _preset, _modelling
 
 
 def rig_preset(rig: str) -> str:

@@ -255,13 +255,20 @@ class FeedbackSettings:
 
 @dataclass(frozen=True)
 class ModellingSettings:
-    """Online secondary-path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step."""
+    """Online path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step, harmonic matrix.
+
+    ``harmonic``: the notch's harmonic matrix follows the online FIR (its LTI part,
+    :mod:`controllers.kernel.harmonic_model`), recomputed every ``harmonic_interval`` samples; False
+    keeps the identified matrix and adapts the FIR only.
+    """
 
     noise_rms: float | None = None
     step_size: float = 0.01
     normalised: bool = True
     length: int | None = None
     seed: int = 0
+    harmonic: bool = True
+    harmonic_interval: int = 20
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -278,6 +285,8 @@ class ModellingSettings:
         if self.length is not None:
             s(self, "length", check_integer("modelling_length", self.length, 1, 4096))
         s(self, "seed", check_integer("modelling_seed", self.seed, 0, 2**63 - 1))
+        s(self, "harmonic", _flag("modelling_harmonic", self.harmonic))
+        s(self, "harmonic_interval", check_integer("modelling_harmonic_interval", self.harmonic_interval, 1, 10**6))
 
 
 @dataclass(frozen=True)

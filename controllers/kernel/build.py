@@ -13,7 +13,7 @@ from ..settings import BroadbandSettings, ModellingSettings, NotchSettings, Step
 from . import records as kr
 from .records import BroadbandConfig, FeedbackConfig, KernelConfig, ModellingConfig, NotchConfig, StepRule
 
-__all__ = ["order_denominator", "order_multiples", "notch_config", "kernel_config"]
+__all__ = ["order_denominator", "order_multiples", "notch_config", "modelling_config", "kernel_config"]
 
 _I64 = np.int64
 
@@ -89,6 +89,36 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     )
 
 
+def modelling_config(settings, orders: np.ndarray, notch: NotchConfig, sh0: np.ndarray, w0: float) -> ModellingConfig:
+    """The online-modelling record: the FIR's NLMS step and, with a notch, its harmonic matrix from the FIR.
+
+    ``sh0`` (K, J, L) is the initial FIR model and ``w0`` the mesh phase advance per sample at the
+    start speed: the LTI table of ``sh0`` at ``w0`` (:func:`~controllers.kernel.harmonic_model.lti_table`) is
+    what the online matrix subtracts, so it starts as the identified one.
+    """
+    from .harmonic_model import lti_table
+
+    ms = settings.modelling or ModellingSettings()
+    on = settings.modelling is not None
+    harmonic = bool(on and notch.on and ms.harmonic and notch.n_orders > 0)
+    orders = np.asarray(orders, dtype=np.float64)
+    if harmonic:
+        identified = np.ascontiguousarray(notch.harmonic, dtype=np.float64)
+        lti0 = np.ascontiguousarray(lti_table(np.asarray(sh0, dtype=np.float64), orders, float(w0)))
+    else:
+        identified = lti0 = np.zeros((1, 2, 1))
+    return ModellingConfig(
+        on=on,
+        step_size=float(ms.step_size),
+        normalised=bool(ms.normalised),
+        harmonic=harmonic,
+        interval=int(ms.harmonic_interval),
+        orders=np.ascontiguousarray(orders if harmonic else np.zeros(1)),
+        identified=identified,
+        lti0=lti0,
+    )
+
+
 def kernel_config(
     settings,
     *,
@@ -102,10 +132,12 @@ def kernel_config(
     fb_gain,
     fb_pgain,
     path_schedule=None,
+    modelling=None,
 ) -> KernelConfig:
     """The whole kernel record (types coerced, so every controller shares one compiled kernel).
 
     ``path_schedule``: the record of the path over speed (:mod:`controllers.kernel.path_schedule`; None: off).
+    ``modelling``: the online-modelling record (:func:`modelling_config`; None: the FIR only, no harmonic matrix).
     """
     if path_schedule is None:
         from .path_schedule import no_path_schedule
@@ -138,9 +170,17 @@ def kernel_config(
         displacement_gain=np.ascontiguousarray(fb_pgain, dtype=float),
         smoothing=float(settings.feedback.velocity_filter),
     )
-    modelling = ModellingConfig(
-        on=settings.modelling is not None, step_size=float(ms.step_size), normalised=bool(ms.normalised)
-    )
+    if modelling is None:
+        modelling = ModellingConfig(
+            on=settings.modelling is not None,
+            step_size=float(ms.step_size),
+            normalised=bool(ms.normalised),
+            harmonic=False,
+            interval=int(ms.harmonic_interval),
+            orders=np.zeros(1),
+            identified=np.zeros((1, 2, 1)),
+            lti0=np.zeros((1, 2, 1)),
+        )
     return KernelConfig(
         n_err=int(K),
         n_act=int(J),

@@ -22,6 +22,7 @@ from gear_env.jit import KERNEL
 from gear_env.plant import PlantState, mesh_phase, plant_sample
 from gear_env.schedule import SPEED
 
+from .harmonic_model import state_path, update_harmonic_model
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .path_schedule import follow_speed
 from .records import REF_IMC
@@ -115,7 +116,7 @@ def sample_references(cfg, st, ob):
         esum = modelling_error(cfg, st)
     if nc.on:
         notch_references(nc, st, Phi)
-        notch_filtered_references(nc, st, cfg.path_schedule.on)
+        notch_filtered_references(nc, st, state_path(cfg))
     if bc.on:
         broadband_filtered_references(cfg, st)
     head = st.n[0] % st.energy.shape[0]
@@ -127,7 +128,8 @@ def sample_references(cfg, st, ob):
 
 @nb.njit(**STAGE)
 def sample_adaptation(cfg, st, head, finite, diverged):
-    """The weight updates (Eqs. 12-15, 22), then the online model (after its last use of the sample)."""
+    """The weight updates (Eqs. 12-15, 22), then the online model (after its last use of the sample): the FIR
+    and, every ``interval`` samples, the notch's harmonic matrix from it."""
     n = st.n[0]
     adapt = st.adapt[0]
     bc, nc = cfg.broadband, cfg.notch
@@ -141,6 +143,8 @@ def sample_adaptation(cfg, st, head, finite, diverged):
             notch_update(cfg, st, energy)
     if cfg.modelling.on and adapt and finite and n > 0 and not st.model_diverged[0]:
         modelling_update(cfg, st)
+        if cfg.modelling.harmonic and not st.model_diverged[0]:
+            update_harmonic_model(cfg, st)
 
 
 @nb.njit(**STAGE)

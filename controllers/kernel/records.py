@@ -98,11 +98,16 @@ class FeedbackConfig(NamedTuple):
 
 
 class ModellingConfig(NamedTuple):
-    """Online secondary-path modelling with auxiliary white noise."""
+    """Online secondary-path modelling with auxiliary white noise; the notch's harmonic matrix from the online FIR."""
 
     on: bool
     step_size: float  # mu_s
     normalised: bool
+    harmonic: bool  # the notch's harmonic matrix follows the online FIR (controllers.kernel.harmonic_model)
+    interval: int  # samples between two recomputations of the harmonic matrix
+    orders: np.ndarray  # (orders,) the notch's mesh orders
+    identified: np.ndarray  # (orders, 2, K J orders 2): the identified notch table (NotchConfig.harmonic)
+    lti0: np.ndarray  # the same layout: the LTI part of the initial FIR model at the start speed
 
 
 class PathScheduleConfig(NamedTuple):
@@ -186,6 +191,7 @@ class KernelState(NamedTuple):
     harmonic: np.ndarray  # the notch table at the speed (path over speed; else a (1, 2, 1) placeholder)
     order_power: np.ndarray  # (orders,) per-order power at the speed (path over speed)
     newton: np.ndarray  # Newton matrix at the speed (path over speed; else (1, 1))
+    model_phase: np.ndarray  # (2,) mesh phase Phi and sample n of the last recomputation of the harmonic matrix
 
 
 def _line(shape: tuple[int, ...]) -> TapLine:
@@ -199,6 +205,8 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
     No = cfg.notch.n_orders
     mult = cfg.notch.multiples
     ps = cfg.path_schedule
+    own = cfg.modelling.harmonic  # the harmonic matrix is the state's, adapted online from the identified one
+    nc = cfg.notch
     return KernelState(
         sh=np.ascontiguousarray(sh, dtype=np.float64).copy(),
         wb=np.zeros((J, R, Lw)),
@@ -232,7 +240,8 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
         model_diverged=np.zeros(1, dtype=np.bool_),
         speed=np.full(1, ps.speeds[0] if ps.on else 0.0),
         path_speed=np.full(1, np.nan),
-        harmonic=ps.table[0].copy() if ps.on else np.zeros((1, 2, 1)),
-        order_power=ps.order_power[0].copy() if ps.on else np.zeros(max(1, No)),
-        newton=ps.newton[0].copy() if ps.on else np.zeros((1, 1)),
+        harmonic=ps.table[0].copy() if ps.on else nc.harmonic.copy() if own else np.zeros((1, 2, 1)),
+        order_power=ps.order_power[0].copy() if ps.on else nc.order_power.copy() if own else np.zeros(max(1, No)),
+        newton=ps.newton[0].copy() if ps.on else nc.newton.copy() if own else np.zeros((1, 1)),
+        model_phase=np.full(2, np.nan),
     )

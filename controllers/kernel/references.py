@@ -80,7 +80,7 @@ def notch_filtered_references(nc, st, scheduled):
 
     ``nc.harmonic[m, ab]`` holds ``C[m, ..., ab]`` for every ``rn`` entry (0 below the tolerance):
     each term is added to all entries in one contiguous pass (vectorised), in the order ``(m, ab)``.
-    With the path over speed (``scheduled``) the table is the state's, set for the tachometer speed.
+    With the path over speed or the matrix modelled online (``scheduled``) the table is the state's.
     """
     rn = st.rn
     tbl = st.harmonic if scheduled else nc.harmonic

@@ -12,6 +12,7 @@ import numba as nb
 
 from gear_env.jit import KERNEL
 
+from .harmonic_model import state_path
 from .records import NORM_MATRIX, NORM_ORDER
 from .references import PART
 
@@ -131,7 +132,7 @@ def notch_gradient(cfg, st):
 def newton_direction(nc, st, scheduled):
     """Matrix normalisation: ``d = P g``, ``P = (C^T C / 2 + (rho + eps) I)^-1`` (else ``d = g``).
 
-    With the path over speed (``scheduled``) ``P`` is the state's, set for the tachometer speed.
+    With the path over speed or the matrix modelled online (``scheduled``) ``P`` is the state's.
     """
     nW = st.gv.shape[0]
     if nc.normalisation == NORM_MATRIX:
@@ -157,7 +158,7 @@ def notch_update(cfg, st, energy):
     mu_set = step_size(nc.rule, energy)
     st.mu[1] = mu_set
     keep = 1.0 - nc.leakage
-    scheduled = cfg.path_schedule.on
+    scheduled = state_path(cfg)  # the state's matrices: path over speed or modelled online
     notch_gradient(cfg, st)
     newton_direction(nc, st, scheduled)
     order_power = st.order_power if scheduled else nc.order_power

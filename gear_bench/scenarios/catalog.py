@@ -91,6 +91,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from controllers.presets import ONLINE_MODELLING as _ONLINE_PRESETS
 from gear_bench.core.episodes import (
     BENCH_REWARD,
     STANDARD_FREQUENCIES,
@@ -116,12 +117,11 @@ __all__ = [
 ]
 
 QUICK_SCALE = 0.2  # --quick: every scenario's times (and length) times this
-# online secondary-path modelling, the setting of the bearing-change comparison (benchmarks/online_modelling.py)
-ONLINE_MODELLING: dict[str, Any] = {
-    "online_modelling": True,
-    "modelling_noise_rms": 100.0,
-    "modelling_step_size": 0.005,
-}
+# online modelling of the whole path on the paper rig (the rig's settings: controllers.presets.ONLINE_MODELLING,
+# the vsmfxlms+online entries the scenarios run)
+ONLINE_MODELLING: dict[str, Any] = dict(_ONLINE_PRESETS["standard"])
+# the extra run of online modelling: the registered controller on its rig's preset
+_ONLINE_RUN = ("vsmfxlms+online", "vsmfxlms+online", {}, "vsmfxlms")
 
 
 class Unavailable(ValueError):
@@ -274,7 +274,7 @@ def _actuator(f: float) -> dict[str, Any]:
 # a run-up's practitioner's answers: the filter bank scheduled by speed (controllers.scheduled), online modelling
 RUN_EXTRA = (
     ("vsmfxlms-scheduled", "vsmfxlms-scheduled", {}, "vsmfxlms"),
-    ("vsmfxlms+online", "vsmfxlms", ONLINE_MODELLING, "vsmfxlms"),
+    _ONLINE_RUN,
 )
 
 RAMP_SECONDS = 1.0  # s, the paper rig's run-up ramp 0.4 -> 2.6 (module docstring: its inertia torque and its cost)
@@ -336,7 +336,7 @@ _SCENARIO_LIST = (
         600,
         _bearing_change,
         ((200.0, "bearing stiffness -20 %"),),
-        extra=(("vsmfxlms+online", "vsmfxlms", ONLINE_MODELLING, "vsmfxlms"),),
+        extra=(_ONLINE_RUN,),
     ),
     Scenario(
         "tooth-crack",

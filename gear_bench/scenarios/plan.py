@@ -138,7 +138,7 @@ def plan_scenarios(
             if speed:  # the speed against mesh periods, for the figures' speed axis
                 info[name]["speed"] = speed
             runs = [(c, c, dict(kwargs.get(c, {}))) for c in ctl_names]
-            runs += [e[:3] for e in sc.extra if e[3] in ctl_names and e[1] in registered]
+            runs += [e[:3] for e in sc.extra if e[3] in ctl_names and e[1] in registered and e[0] not in ctl_names]
             for case, spec in cases:
                 for s in seed_list:
                     ref = reference_task(spec, s, reference, plugins)

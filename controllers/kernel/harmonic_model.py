@@ -1,0 +1,149 @@
+r"""Online modelling of the notch's harmonic transfer matrix from the online FIR model.
+
+With online secondary-path modelling the FIR model ``Sh`` adapts on auxiliary white noise (Eriksson
+& Allie 1989, :func:`~controllers.kernel.parts.modelling_update`). The notch filters do not read the
+FIR: they read the harmonic transfer matrix ``C`` (:mod:`controllers.kernel`), identified offline.
+Every ``interval`` samples :func:`update_harmonic_model` recomputes ``C`` from the online FIR: the
+frequency response of the FIR at each mesh order is the linear time-invariant (LTI) part of the
+path there (the diagonal blocks ``C[o, k, j, o]``; Elliott, *Signal Processing for Active Control*,
+2001, Sec. 3.3 and 7.2: the harmonic controller needs the plant's response at the reference
+frequencies only, which the FIR's response gives), and its change since the start is added to the
+identified matrix::
+
+    G_kj(o, n) = sum_i Sh_kj[i](n) exp(-1j o w(n) (i + 1))
+    C(n)       = C_identified + B(G(o, n)) - B(G_0(o))
+
+``B(G)`` is the 2 x 2 block of an LTI gain (``[[Re G, Im G], [-Im G, Re G]]``, rows input sin / cos,
+columns output sin / cos), ``G_0`` the response of the initial FIR at the start speed. So the
+matrix starts as identified (with its periodically time-varying parts, a force at order ``o``
+answering at ``o +- 1``, which an FIR cannot hold and which are kept), and its LTI part follows
+the path as the online FIR learns it: exact for the LTI part of a changed path, the mirror and
+cross-order terms stay those identified.
+
+``w(n)`` is the mesh phase advance per sample over the interval, read from the unwrapped
+tachometer phase: constant ``2 pi / samples_per_mesh`` on a rig sampled synchronously with the
+mesh, the mesh frequency over the sample rate on a fixed-rate rig (where it follows a run-up).
+With the notch's normalisations the per-order power ``P_o = sum |C_.o|^2 / 2`` and the Newton
+matrix ``(C^T C / 2 + (rho + eps) I)^-1`` are recomputed from the new ``C`` as well
+(:func:`~controllers.kernel.build.notch_config` builds them the same way offline).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .records import NORM_MATRIX
+from .references import PART
+
+__all__ = ["update_harmonic_model", "lti_table", "state_path"]
+
+
+@nb.njit(**PART)
+def state_path(cfg):
+    """Whether the notch reads the state's harmonic table (path over speed, or modelled online)."""
+    return cfg.path_schedule.on or cfg.modelling.harmonic
+
+
+@nb.njit(**PART)
+def _lti_gain(s, w):
+    """``sum_i s[i] exp(-1j w (i + 1))``: the FIR's response at ``w`` rad per sample (taps at delays 1, 2, ...)."""
+    z = complex(math.cos(w), -math.sin(w))
+    p = z
+    acc = 0j
+    for i in range(s.shape[0]):
+        acc += s[i] * p
+        p *= z
+    return acc
+
+
+@nb.njit(**PART)
+def update_harmonic_model(cfg, st):
+    """Every ``interval`` samples: the state's notch table, per-order power and Newton matrix from ``st.sh``.
+
+    The mesh phase advance per sample is the tachometer's since the last recomputation; the first
+    call only records the phase. A non-finite gain (a diverged model) leaves the matrix as it was.
+    """
+    mc, nc = cfg.modelling, cfg.notch
+    n = st.n[0]
+    if n % mc.interval != 0:
+        return
+    Phi, last, n_last = st.phase[0], st.model_phase[0], st.model_phase[1]
+    st.model_phase[0] = Phi
+    st.model_phase[1] = n
+    if math.isnan(last) or not (Phi > last and n > n_last):
+        return
+    w = (Phi - last) / (n - n_last)
+    K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
+    tbl, ident, lti0 = st.harmonic, mc.identified, mc.lti0
+    for o in range(No):
+        wo = mc.orders[o] * w
+        for k in range(K):
+            for j in range(J):
+                g = _lti_gain(st.sh[k, j], wo)
+                if not (math.isfinite(g.real) and math.isfinite(g.imag)):
+                    return
+                q = ((k * J + j) * No + o) * 2
+                block = (g.real, g.imag, -g.imag, g.real)  # [c][ab]: input sin / cos -> output sin / cos
+                for c in range(2):
+                    for ab in range(2):
+                        tbl[o, ab, q + c] = ident[o, ab, q + c] + block[2 * c + ab] - lti0[o, ab, q + c]
+    for o in range(No):
+        pw = 0.0
+        for m in range(No):
+            for ab in range(2):
+                for k in range(K):
+                    for j in range(J):
+                        q = ((k * J + j) * No + o) * 2
+                        pw += tbl[m, ab, q] ** 2 + tbl[m, ab, q + 1] ** 2
+        st.order_power[o] = 0.5 * pw
+    if nc.normalisation == NORM_MATRIX:
+        _newton(cfg, st)
+
+
+@nb.njit(**PART)
+def _newton(cfg, st):
+    """``(C^T C / 2 + (rho + eps) I)^-1`` of the state's table; ``C`` rows ``(k, m, ab)``, columns ``(j, o, c)``."""
+    K, J, No = cfg.n_err, cfg.n_act, cfg.notch.n_orders
+    nW = 2 * J * No
+    tbl = st.harmonic
+    h = np.zeros((nW, nW))
+    for k in range(K):
+        for m in range(No):
+            for ab in range(2):
+                for j in range(J):
+                    for o in range(No):
+                        for c in range(2):
+                            a = tbl[m, ab, ((k * J + j) * No + o) * 2 + c]
+                            if a == 0.0:
+                                continue
+                            col = (j * No + o) * 2 + c
+                            for j2 in range(J):
+                                for o2 in range(No):
+                                    for c2 in range(2):
+                                        b = tbl[m, ab, ((k * J + j2) * No + o2) * 2 + c2]
+                                        h[col, (j2 * No + o2) * 2 + c2] += 0.5 * a * b
+    for q in range(nW):
+        h[q, q] += cfg.notch.effort + cfg.eps
+    st.newton[:] = np.linalg.inv(h)
+
+
+def lti_table(fir: np.ndarray, orders: np.ndarray, w: float) -> np.ndarray:
+    """The notch table (``NotchConfig.harmonic`` layout) of the LTI blocks of ``fir`` (K, J, L) at ``w`` rad/sample.
+
+    Only the diagonal blocks ``C[o, k, j, o]`` are non-zero; the same blocks :func:`update_harmonic_model` builds.
+    """
+    K, J, L = fir.shape
+    No = len(orders)
+    table = np.zeros((No, 2, K * J * No * 2))
+    delays = np.arange(1, L + 1)
+    for o in range(No):
+        G = np.einsum("kjl,l->kj", fir, np.exp(-1j * orders[o] * w * delays))
+        for k in range(K):
+            for j in range(J):
+                q = ((k * J + j) * No + o) * 2
+                g = G[k, j]
+                table[o, :, q : q + 2] = np.array([[g.real, -g.imag], [g.imag, g.real]])  # [ab, c]
+    return table
