@@ -8,6 +8,14 @@ auxiliary noise RMS, and the relative distance of the final model from the path 
 at the operating point itself (the reference row uses that path).
 
     python benchmarks/online_modelling.py [--name fxlms] [--samples 16000] [--noise 100]
+
+``--noise-cost``: the cost of the auxiliary noise alone, on both rigs at ``--omega``: an episode with no
+control and only the modelling noise of each RMS level of ``--levels`` (N, white, per actuator, the stream
+:class:`controllers.online_modelling.AuxiliaryNoise` draws) against the same episode without it. Printed
+per rig and level: the change (dB, final half) of the true housing acceleration (the bearings' four
+directions pooled; rigid ground has none) in total and at mesh orders 1-3, and of the shaft probe ``y1``.
+
+    python benchmarks/online_modelling.py --noise-cost [--levels 3,10,30,100] [--seeds 2]
 """
 
 from __future__ import annotations
@@ -15,6 +23,52 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+
+
+def _noise_stats(env, ctrl, n: int, rms_n: float, seed: int) -> dict[str, float]:
+    """True housing acceleration (total, orders 1-3) and ``y1`` RMS over the final half of a no-control
+    episode of ``n`` samples with auxiliary noise of ``rms_n`` N RMS per actuator (0: none)."""
+    from controllers.online_modelling import AuxiliaryNoise
+    from gear_bench.core.metrics import _support_signals
+    from gear_env.demand import mesh_order_rms
+
+    inj = AuxiliaryNoise(rms_n / env.force_limit, len(env.actuators), seed, True).rows(n) if rms_n > 0 else None
+    obs, _ = env.reset(seed=seed)
+    ctrl.reset()
+    rec = ctrl.rollout_compiled(env, n, obs, inject=inj)
+    sig = _support_signals(rec, env)
+    h = n // 2
+    acc, probes, ph = sig["housing_acc"][h:], sig["probes"][h:], rec.phases[h:]
+    y1 = probes[:, 0] - probes[:, 0].mean()
+    out = {"y1": float(np.sqrt(np.mean(y1**2)))}
+    if np.any(acc != 0.0):
+        a = acc - acc.mean(0)
+        out["acc"] = float(np.sqrt(np.mean(a**2)))
+        out["acc_orders"] = float(np.sqrt(np.sum(mesh_order_rms(acc, ph, (1, 2, 3)) ** 2)))
+    return out
+
+
+def noise_cost(omega: float, levels: list[float], seeds: int, periods: int) -> None:
+    """Print the auxiliary noise's cost alone on both rigs (module docstring)."""
+    import controllers
+    from gear_bench.core.episodes import bench_env_config
+    from gear_env.env import GearVibrationEnv
+    from gear_env.rig import realistic_rig
+
+    for rig, cfg in (("paper", bench_env_config(excitation_frequency=omega)), ("realistic", realistic_rig(omega))):
+        env = GearVibrationEnv(config=cfg)
+        n = int(round(periods * env.system.mesh_period / env.sample_time))
+        ctrl = controllers.make("none", env=env)
+        base = [_noise_stats(env, ctrl, n, 0.0, s) for s in range(seeds)]
+        print(f"{rig} rig, Omega {omega}, {n} samples ({periods} mesh periods), seeds 0-{seeds - 1}, final half:")
+        for lv in levels:
+            rows = [_noise_stats(env, ctrl, n, lv, s) for s in range(seeds)]
+            parts = []
+            for key, name in (("acc", "housing acc"), ("acc_orders", "housing acc orders 1-3"), ("y1", "y1")):
+                if key in base[0]:
+                    d = np.mean([20.0 * np.log10(r[key] / b[key]) for r, b in zip(rows, base, strict=True)])
+                    parts.append(f"{name} {d:+6.2f} dB")
+            print(f"  noise {lv:6.1f} N RMS: " + ", ".join(parts))
 
 
 def main() -> None:
@@ -30,7 +84,20 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=100.0, help="auxiliary noise RMS per actuator, N")
     ap.add_argument("--modelling-step", type=float, default=0.005)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--noise-cost", action="store_true", help="the noise alone on both rigs (module docstring)")
+    ap.add_argument("--levels", default="3,10,30,100", help="--noise-cost: noise RMS levels, N")
+    ap.add_argument("--seeds", type=int, default=2, help="--noise-cost: seeds 0..N-1")
+    ap.add_argument("--periods", type=int, default=400, help="--noise-cost: mesh periods per episode")
     a = ap.parse_args()
+    if a.noise_cost:
+        try:
+            levels = [float(x) for x in a.levels.split(",")]
+        except ValueError:
+            ap.error(f"--levels {a.levels!r}: give comma-separated numbers of N")
+        if not levels or any(not np.isfinite(x) or x <= 0 for x in levels) or a.seeds < 1 or a.periods < 2:
+            ap.error("--levels must be positive numbers, --seeds >= 1, --periods >= 2")
+        noise_cost(a.omega, levels, a.seeds, a.periods)
+        return
 
     env = GearVibrationEnv(excitation_frequency=a.omega)
     kw = preset_kwargs(a.name, a.omega)

@@ -489,6 +489,86 @@ def test_online_modelling_bad_input(env):
         FxLMS(env, secondary_path=path_from_taps(env, s), online_modelling="yes")
 
 
+def _osm_notch(env, init, **kw):
+    """A two-order notch filter on the FIR's harmonic matrix of ``init``, with online modelling."""
+    return NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, init),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=1,
+        step_size=0.003,
+        notch_normalised="matrix",
+        online_modelling=True,
+        modelling_noise_rms=0.2 * default_force_unit(env),
+        modelling_step_size=0.02,
+        **kw,
+    )
+
+
+def test_online_modelling_adapts_the_harmonic_matrix_to_the_changed_plant(env):
+    # the filter starts on the matrix of another plant; its harmonic matrix converges to the one a filter
+    # identified on the plant it runs on has, and the notch then cancels the tones
+    s = _osm_plant()
+    init = s.copy()
+    init[0, 0] = [0.2, 0.5, 0.1, 0.0]  # a bearing that changed: another direct path on sensor 0
+    init[1, 1] = [0.8, 0.1, 0.0, 0.0]
+    yardstick = NotchFxLMS(
+        env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2, subharmonic_denominator=1
+    )
+    target = yardstick.harmonic_matrix_model
+    ctrl = _osm_notch(env, init)
+    start = ctrl.harmonic_matrix_model
+    scale = np.abs(target).max()
+    assert np.abs(start - target).max() > 0.3 * scale  # the identified matrix of the other plant
+    n = 12000
+    E = simulate_switching(ctrl, lambda i: s, _osm_tone, n)
+    got = ctrl.harmonic_matrix_model
+    assert np.abs(got - target).max() < 0.05 * scale, np.abs(got - target).max() / scale
+    assert ctrl.info["modelling_harmonic"] and not ctrl.diverged
+    D = np.array([_osm_tone(i, 2 * np.pi * i / N) for i in range(n)])
+    q = slice(n - 2000, n)
+    assert 20 * np.log10(tone_amplitude(E[q]) / tone_amplitude(D[q])) <= -20.0
+    # the FIR alone (modelling_harmonic=False) adapts the same way, but the notch's matrix stays the other plant's
+    fir_only = _osm_notch(env, init, modelling_harmonic=False)
+    simulate_switching(fir_only, lambda i: s, _osm_tone, 2000)
+    np.testing.assert_array_equal(fir_only.harmonic_matrix_model, start)
+    assert not fir_only.info["modelling_harmonic"]
+
+
+def test_online_harmonic_matrix_starts_as_identified_with_its_time_varying_parts(env):
+    # an identified matrix with cross-order terms (the meshing gear's o -> o +- 1): they are kept, and on the
+    # plant it was identified on the matrix stays within the FIR's misadjustment of the identified one
+    s = _osm_plant()
+    sp = path_from_taps(env, s)
+    C = sp.harmonic_matrix_for(np.array([1.0, 2.0]))
+    C[1, 0, 0, 0] = [[0.05, 0.02], [-0.02, 0.05]]  # order 1 on actuator 0 answers at order 2 on sensor 0
+    sp.harmonic_matrix, sp.harmonic_orders = C, np.array([1.0, 2.0])
+    kw = dict(harmonics=2, subharmonic_denominator=1, step_size=0.003, notch_normalised="matrix")
+    ident = NotchFxLMS(env, secondary_path=sp, **kw).harmonic_matrix_model
+    ctrl = NotchFxLMS(
+        env, secondary_path=sp, online_modelling=True, modelling_noise_rms=0.2 * default_force_unit(env), **kw
+    )
+    np.testing.assert_array_equal(ctrl.harmonic_matrix_model, ident)
+    simulate_switching(ctrl, lambda i: s, _osm_tone, 4000)
+    got = ctrl.harmonic_matrix_model
+    assert not np.array_equal(got, ident)  # recomputed online
+    assert np.abs(got - ident).max() < 0.05 * np.abs(ident).max()
+    cross = ((0 * 2 + 0) * 2 + 0) * 2  # table column of (k 0, j 0, o 0), c = 0
+    np.testing.assert_array_equal(got[1, :, cross : cross + 2], ident[1, :, cross : cross + 2])
+
+
+def test_online_harmonic_modelling_bad_input(env):
+    s = _osm_plant()
+    with pytest.raises(ValueError, match="modelling_harmonic = 'yes' is invalid"):
+        _osm_notch(env, s, modelling_harmonic="yes")
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="modelling_harmonic_interval = .* is invalid: it must be an integer"):
+            _osm_notch(env, s, modelling_harmonic_interval=bad)
+    with pytest.raises(ValueError, match="modelling_harmonic.*online_modelling=False"):
+        NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", modelling_harmonic=False)
+
+
 # -- configuration: what each controller accepts ----------------------------------------------------
 
 
