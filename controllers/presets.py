@@ -269,14 +269,16 @@ PRESETS["realistic"] = {
 
 
 # "vsmfxlms+online" (controllers.online_modelling): each rig's vsmfxlms settings with online modelling of the
-# whole path (the FIR on auxiliary white noise, the notch's harmonic matrix from it). The noise RMS is chosen by
-# its own cost, an episode with the noise alone against no control (benchmarks/online_modelling.py --noise-cost):
-# on the paper rig 100 N (2 % of the 5 kN limit); on the realistic rig 10 N, the identification's injection level,
-# which the amplifier's 1.2e7 N/s slew limit passes undistorted (100 N of white noise at 100 kHz would need
-# about 1.4e7 N/s RMS).
+# whole path: the notch's harmonic matrix by the direct estimate of the path's gains at the mesh orders (the
+# default source "phasor", NLMS step 0.3, the best of 0.003-0.5 on the paper rig's bearing change and load step,
+# seeds 0-2). No auxiliary noise: the direct estimate needs none, and the noise costs more than the FIR it
+# trains gives back (paper rig, bearing change, final quarter against vsmfxlms identified on the changed plant:
+# 100 N of noise with the FIR adapting +3.5 dB; the direct estimate alone +0.5 dB, with 30 N / 100 N of noise
+# +1.2 / +3.7 dB; the load step -0.5 dB alone, +5.3 / +8.1 dB with them; docs/controllers.md). So the FIR stays
+# as identified (its NLMS update has nothing to learn from without noise).
 ONLINE_MODELLING = {
-    "standard": {"online_modelling": True, "modelling_noise_rms": 100.0, "modelling_step_size": 0.005},
-    "realistic": {"online_modelling": True, "modelling_noise_rms": 10.0, "modelling_step_size": 0.005},
+    "standard": {"online_modelling": True, "modelling_noise_rms": 0.0},
+    "realistic": {"online_modelling": True, "modelling_noise_rms": 0.0},
 }
 for _preset, _modelling in ONLINE_MODELLING.items():
     PRESETS[_preset]["vsmfxlms+online"] = {f: {**kw, **_modelling} for f, kw in PRESETS[_preset]["vsmfxlms"].items()}

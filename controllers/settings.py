@@ -257,9 +257,11 @@ class FeedbackSettings:
 class ModellingSettings:
     """Online path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step, harmonic matrix.
 
-    ``harmonic``: the notch's harmonic matrix follows the online FIR (its LTI part,
-    :mod:`controllers.kernel.harmonic_model`), recomputed every ``harmonic_interval`` samples; False
-    keeps the identified matrix and adapts the FIR only.
+    ``harmonic``: the notch's harmonic matrix is modelled online too (its LTI part,
+    :mod:`controllers.kernel.harmonic_model`), recomputed every ``harmonic_interval`` samples, from
+    ``harmonic_source``: ``"phasor"``, the path's gains at the mesh orders estimated directly with the
+    disturbance's phasors (NLMS step ``harmonic_step``), or ``"fir"``, the online FIR's response there;
+    False keeps the identified matrix and adapts the FIR only.
     """
 
     noise_rms: float | None = None
@@ -269,6 +271,8 @@ class ModellingSettings:
     seed: int = 0
     harmonic: bool = True
     harmonic_interval: int = 20
+    harmonic_source: str = "phasor"
+    harmonic_step: float = 0.3
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -287,6 +291,12 @@ class ModellingSettings:
         s(self, "seed", check_integer("modelling_seed", self.seed, 0, 2**63 - 1))
         s(self, "harmonic", _flag("modelling_harmonic", self.harmonic))
         s(self, "harmonic_interval", check_integer("modelling_harmonic_interval", self.harmonic_interval, 1, 10**6))
+        if self.harmonic_source not in ("phasor", "fir"):
+            raise ValueError(
+                f"modelling_harmonic_source = {self.harmonic_source!r} is invalid: choose 'phasor' (the gains at the "
+                "orders estimated directly) or 'fir' (from the online FIR's response)"
+            )
+        s(self, "harmonic_step", check_number("modelling_harmonic_step", self.harmonic_step, 0.0, 2.0, hi_open=True))
 
 
 @dataclass(frozen=True)

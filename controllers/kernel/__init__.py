@@ -18,6 +18,7 @@ are :mod:`controllers.settings`, turned into records by :mod:`~controllers.kerne
                                        leakage and momentum (Eq. 22) updates
 :mod:`~controllers.kernel.parts`       outputs and the divergence guard, inner feedback,
                                        online secondary-path modelling
+:mod:`~controllers.kernel.harmonic_model`  the notch's harmonic matrix from the online FIR
 :mod:`~controllers.kernel.loop`        the sample (Fig. 3); one compiled loop for the closed
                                        loop with the plant step (``gear_env.plant.plant_sample``)
                                        and for the replay of recorded observations
@@ -111,8 +112,11 @@ disturbance and the control residual in ``f`` acting as measurement noise of pow
 ``sigma_f^2``, the tap misadjustment is about ``mu_s sigma_f^2 / (2 sigma_v^2)`` per tap and
 the model converges in ~``J L_S / mu_s`` samples: the control must converge more slowly than
 the model (with a model more than 90 degrees off the control first diverges, and a
-saturated, clipped actuator hands the model a wrong ``v``). The notch filters keep their
-harmonic transfer matrix (not updated online). ``reset`` restores the initial model;
+saturated, clipped actuator hands the model a wrong ``v``). The notch's harmonic transfer matrix
+follows the FIR (``modelling_harmonic``, on by default; :mod:`~controllers.kernel.harmonic_model`):
+every ``modelling_harmonic_interval`` samples its LTI part is recomputed from the FIR's response at
+the mesh orders, ``C = C_identified + B(G(Sh)) - B(G(Sh_0))``, and the per-order power and Newton
+matrix with it. ``reset`` restores the initial model;
 ``set_adaptation(False)`` freezes the model too. A non-finite model stops the modelling
 (``info["modelling_diverged"]``).
 

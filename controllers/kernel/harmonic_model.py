@@ -35,10 +35,10 @@ import math
 import numba as nb
 import numpy as np
 
-from .records import NORM_MATRIX
+from .records import HARMONIC_PHASOR, NORM_MATRIX
 from .references import PART
 
-__all__ = ["update_harmonic_model", "lti_table", "state_path"]
+__all__ = ["update_harmonic_model", "phasor_update", "lti_table", "state_path"]
 
 
 @nb.njit(**PART)
@@ -78,7 +78,9 @@ def update_harmonic_model(cfg, st):
     w = (Phi - last) / (n - n_last)
     K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
     tbl, ident, lti0 = st.harmonic, mc.identified, mc.lti0
-    for o in range(No):
+    if mc.source == HARMONIC_PHASOR:
+        _phasor_table(cfg, st)
+    for o in range(No if mc.source != HARMONIC_PHASOR else 0):
         wo = mc.orders[o] * w
         for k in range(K):
             for j in range(J):
@@ -101,6 +103,72 @@ def update_harmonic_model(cfg, st):
         st.order_power[o] = 0.5 * pw
     if nc.normalisation == NORM_MATRIX:
         _newton(cfg, st)
+
+
+@nb.njit(**PART)
+def _phasor_table(cfg, st):
+    """The table of the direct estimate: ``C = C_identified + B(dG)`` on the diagonal blocks."""
+    K, J, No = cfg.n_err, cfg.n_act, cfg.notch.n_orders
+    tbl, ident = st.harmonic, cfg.modelling.identified
+    for o in range(No):
+        for k in range(K):
+            for j in range(J):
+                gr, gi = st.phasor[k, o, j, 0], st.phasor[k, o, j, 1]
+                q = ((k * J + j) * No + o) * 2
+                block = (gr, gi, -gi, gr)
+                for c in range(2):
+                    for ab in range(2):
+                        tbl[o, ab, q + c] = ident[o, ab, q + c] + block[2 * c + ab]
+
+
+@nb.njit(**PART)
+def phasor_update(cfg, st):
+    """One NLMS step of the direct estimate of the path's gains at the mesh orders and of the disturbance there.
+
+    The error of sensor ``k`` at the orders is modelled as the notch's response through the current
+    matrix plus a disturbance phasor per order, ``e_k = sum_jo w_jo . r'_kjo + sum_o (D_ko,s sin + D_ko,c cos)
+    + (rest)``; the residual ``r_k`` of that prediction drives the gain changes ``dG_kjo`` of the diagonal
+    blocks and the disturbance phasors ``D_ko`` jointly (Pigg & Bodson 2010), normalised over the regressor power::
+
+        dRe G_kjo += mu_h r_k (a s + b c) / P,   dIm G_kjo += mu_h r_k (a c - b s) / P,
+        D_ko,s    += mu_h r_k s / P,             D_ko,c    += mu_h r_k c / P
+
+    with ``(a, b)`` the weights of actuator ``j`` at order ``o`` and ``(s, c)`` its references. It reads the
+    weights that made the last output (before their update) and needs no auxiliary noise: the weights'
+    own motion excites it.
+    """
+    mc, nc = cfg.modelling, cfg.notch
+    K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
+    pw = 0.0
+    for o in range(No):
+        sn, cs = st.trig[o, 0], st.trig[o, 1]
+        pw += sn * sn + cs * cs
+        for j in range(J):
+            a, b = st.wn[j, o, 0], st.wn[j, o, 1]
+            ur, ui = a * sn + b * cs, a * cs - b * sn
+            pw += ur * ur + ui * ui
+    g = mc.harmonic_step / (cfg.eps + pw)
+    for k in range(K):
+        pred = 0.0
+        for j in range(J):
+            for o in range(No):
+                q = ((k * J + j) * No + o) * 2
+                pred += st.wn[j, o, 0] * st.rn[q] + st.wn[j, o, 1] * st.rn[q + 1]
+        for o in range(No):
+            pred += st.phasor[k, o, J, 0] * st.trig[o, 0] + st.phasor[k, o, J, 1] * st.trig[o, 1]
+        r = st.e[k] - pred
+        if not math.isfinite(r):  # a diverged estimate starts again from the identified matrix
+            st.phasor[k] = 0.0
+            continue
+        gr = g * r
+        for o in range(No):
+            sn, cs = st.trig[o, 0], st.trig[o, 1]
+            for j in range(J):
+                a, b = st.wn[j, o, 0], st.wn[j, o, 1]
+                st.phasor[k, o, j, 0] += gr * (a * sn + b * cs)
+                st.phasor[k, o, j, 1] += gr * (a * cs - b * sn)
+            st.phasor[k, o, J, 0] += gr * sn
+            st.phasor[k, o, J, 1] += gr * cs
 
 
 @nb.njit(**PART)
@@ -127,7 +195,44 @@ def _newton(cfg, st):
                                         h[col, (j2 * No + o2) * 2 + c2] += 0.5 * a * b
     for q in range(nW):
         h[q, q] += cfg.notch.effort + cfg.eps
-    st.newton[:] = np.linalg.inv(h)
+    _invert_into(h, st.newton)
+
+
+@nb.njit(**PART)
+def _invert_into(h, out):
+    """``out = h^-1`` by Gauss-Jordan elimination with partial pivoting; ``out`` kept when ``h`` is not finite
+    or numerically singular (a pivot below ``1e-12`` of the largest diagonal entry)."""
+    n = h.shape[0]
+    a = np.zeros((n, 2 * n))
+    big = 0.0
+    for i in range(n):
+        for j in range(n):
+            if not math.isfinite(h[i, j]):
+                return
+            a[i, j] = h[i, j]
+        a[i, n + i] = 1.0
+        big = max(big, abs(h[i, i]))
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > abs(a[p, c]):
+                p = r
+        if not (abs(a[p, c]) > 1e-12 * big):
+            return
+        if p != c:
+            for j in range(2 * n):
+                a[c, j], a[p, j] = a[p, j], a[c, j]
+        inv = 1.0 / a[c, c]
+        for j in range(2 * n):
+            a[c, j] *= inv
+        for r in range(n):
+            if r != c and a[r, c] != 0.0:
+                f = a[r, c]
+                for j in range(2 * n):
+                    a[r, j] -= f * a[c, j]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = a[i, n + j]
 
 
 def lti_table(fir: np.ndarray, orders: np.ndarray, w: float) -> np.ndarray:

@@ -22,10 +22,10 @@ from gear_env.jit import KERNEL
 from gear_env.plant import PlantState, mesh_phase, plant_sample
 from gear_env.schedule import SPEED
 
-from .harmonic_model import state_path, update_harmonic_model
+from .harmonic_model import phasor_update, state_path, update_harmonic_model
 from .parts import feedback_force, filter_outputs, modelling_error, modelling_update, stop_filters
 from .path_schedule import follow_speed
-from .records import REF_IMC
+from .records import HARMONIC_PHASOR, REF_IMC
 from .references import (
     PART,
     broadband_filtered_references,
@@ -133,6 +133,9 @@ def sample_adaptation(cfg, st, head, finite, diverged):
     n = st.n[0]
     adapt = st.adapt[0]
     bc, nc = cfg.broadband, cfg.notch
+    mc = cfg.modelling
+    if mc.harmonic and mc.source == HARMONIC_PHASOR and adapt and finite and n > 0:
+        phasor_update(cfg, st)  # with the weights that made the last output, before their update
     if adapt and not diverged and n > 0:
         energy = 0.0  # Eq. 15's weighted error energy, once for both weight sets
         if (bc.on and bc.rule.versiera) or (nc.on and nc.rule.versiera):

@@ -33,6 +33,8 @@ __all__ = [
     "NORM_NONE",
     "NORM_ORDER",
     "NORM_MATRIX",
+    "HARMONIC_FIR",
+    "HARMONIC_PHASOR",
 ]
 
 # broadband reference x_r (Eq. 10): internal-model disturbance, the error sensors, other channels
@@ -43,6 +45,9 @@ REF_CHANNELS = 2
 NORM_NONE = 0
 NORM_ORDER = 1
 NORM_MATRIX = 2
+# the source of the online harmonic matrix: the online FIR's response, or a direct estimate at the orders
+HARMONIC_FIR = 0
+HARMONIC_PHASOR = 1
 
 
 class StepRule(NamedTuple):
@@ -105,6 +110,8 @@ class ModellingConfig(NamedTuple):
     normalised: bool
     harmonic: bool  # the notch's harmonic matrix follows the online FIR (controllers.kernel.harmonic_model)
     interval: int  # samples between two recomputations of the harmonic matrix
+    source: int  # HARMONIC_FIR (from the online FIR) or HARMONIC_PHASOR (direct estimate of the order gains)
+    harmonic_step: float  # NLMS step of the direct estimate (HARMONIC_PHASOR)
     orders: np.ndarray  # (orders,) the notch's mesh orders
     identified: np.ndarray  # (orders, 2, K J orders 2): the identified notch table (NotchConfig.harmonic)
     lti0: np.ndarray  # the same layout: the LTI part of the initial FIR model at the start speed
@@ -192,6 +199,7 @@ class KernelState(NamedTuple):
     order_power: np.ndarray  # (orders,) per-order power at the speed (path over speed)
     newton: np.ndarray  # Newton matrix at the speed (path over speed; else (1, 1))
     model_phase: np.ndarray  # (2,) mesh phase Phi and sample n of the last recomputation of the harmonic matrix
+    phasor: np.ndarray  # (K, orders, J + 1, 2): the direct estimate's gain changes (re, im) and disturbance (sin, cos)
 
 
 def _line(shape: tuple[int, ...]) -> TapLine:
@@ -244,4 +252,5 @@ def new_state(cfg: KernelConfig, sh: np.ndarray) -> KernelState:
         order_power=ps.order_power[0].copy() if ps.on else nc.order_power.copy() if own else np.zeros(max(1, No)),
         newton=ps.newton[0].copy() if ps.on else nc.newton.copy() if own else np.zeros((1, 1)),
         model_phase=np.full(2, np.nan),
+        phasor=np.zeros((K, No, J + 1, 2) if own else (1, 1, 1, 2)),
     )

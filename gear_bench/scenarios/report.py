@@ -229,8 +229,8 @@ NOTES = [
     "identification seed), the active one picked by the tachometer every 5 mesh periods, the weights handed "
     "over at a switch (a filter its divergence guard stopped is restarted by the next one; `filter div.` "
     "counts the runs in which that happened). "
-    "`vsmfxlms+online` adds online path modelling (it adapts the FIR model only; the notch's harmonic "
-    "matrix stays as identified).",
+    "`vsmfxlms+online` adds online modelling of the whole path (auxiliary white noise: the FIR model, and "
+    "the notch's harmonic matrix from the FIR's response at the mesh orders, `controllers.online_modelling`).",
     "- **Velocity feedback** differentiates the displacement over the sample time at the start speed; "
     "under tachometer sampling the sample time shrinks as the speed rises, so its effective gain falls "
     "with the speed (to 0.4 / 2.6 of the nominal at the end of the run-up).",
