@@ -490,7 +490,8 @@ def test_online_modelling_bad_input(env):
 
 
 def _osm_notch(env, init, **kw):
-    """A two-order notch filter on the FIR's harmonic matrix of ``init``, with online modelling."""
+    """A two-order notch filter on the FIR's harmonic matrix of ``init``, with online modelling on noise."""
+    kw = {"modelling_noise_rms": 0.2 * default_force_unit(env), "modelling_step_size": 0.02, **kw}
     return NotchFxLMS(
         env,
         secondary_path=path_from_taps(env, init),
@@ -500,24 +501,28 @@ def _osm_notch(env, init, **kw):
         step_size=0.003,
         notch_normalised="matrix",
         online_modelling=True,
-        modelling_noise_rms=0.2 * default_force_unit(env),
-        modelling_step_size=0.02,
         **kw,
     )
 
 
-def test_online_modelling_adapts_the_harmonic_matrix_to_the_changed_plant(env):
-    # the filter starts on the matrix of another plant; its harmonic matrix converges to the one a filter
-    # identified on the plant it runs on has, and the notch then cancels the tones
+def _changed_plant():
+    """The test plant and the path a filter was identified on before its bearing changed (sensor 0's direct path)."""
     s = _osm_plant()
     init = s.copy()
-    init[0, 0] = [0.2, 0.5, 0.1, 0.0]  # a bearing that changed: another direct path on sensor 0
+    init[0, 0] = [0.2, 0.5, 0.1, 0.0]
     init[1, 1] = [0.8, 0.1, 0.0, 0.0]
+    return s, init
+
+
+def test_online_modelling_from_the_fir_converges_to_the_harmonic_matrix_of_the_changed_plant(env):
+    # source "fir": the filter starts on the matrix of the plant before the change; its harmonic matrix converges
+    # to the one a filter identified on the plant it runs on has, and the notch then cancels the tones
+    s, init = _changed_plant()
     yardstick = NotchFxLMS(
         env, secondary_path=path_from_taps(env, s), harmonic_model="fir", harmonics=2, subharmonic_denominator=1
     )
     target = yardstick.harmonic_matrix_model
-    ctrl = _osm_notch(env, init)
+    ctrl = _osm_notch(env, init, modelling_harmonic_source="fir")
     start = ctrl.harmonic_matrix_model
     scale = np.abs(target).max()
     assert np.abs(start - target).max() > 0.3 * scale  # the identified matrix of the other plant
@@ -536,6 +541,42 @@ def test_online_modelling_adapts_the_harmonic_matrix_to_the_changed_plant(env):
     assert not fir_only.info["modelling_harmonic"]
 
 
+def test_online_harmonic_estimate_without_noise_follows_a_plant_change(env):
+    # source "phasor" (the default), no auxiliary noise: the plant's direct path reverses half-way; the gains at
+    # the orders, estimated with the disturbance phasors from the notch's own weights, follow it and the notch
+    # cancels the tones again, where the identified matrix alone loses the plant
+    s = _osm_plant()
+    s2 = s.copy()
+    s2[0, 0] = -s[0, 0]
+    s2[1, 1] = -s[1, 1]
+    n, n_switch = 16000, 4000
+
+    def s_of(i):
+        return s if i < n_switch else s2
+
+    D = np.array([_osm_tone(i, 2 * np.pi * i / N) for i in range(n)])
+    q = slice(n - 2000, n)
+    ref = tone_amplitude(D[q])
+    ctrl = _osm_notch(env, s, modelling_noise_rms=0.0)
+    start = ctrl.harmonic_matrix_model
+    E = simulate_switching(ctrl, s_of, _osm_tone, n)
+    assert 20 * np.log10(tone_amplitude(E[q]) / ref) <= -20.0
+    assert not ctrl.diverged and ctrl.info["modelling_harmonic"]
+    assert not np.array_equal(ctrl.harmonic_matrix_model, start)
+    np.testing.assert_array_equal(ctrl.secondary_path_model, s)  # no noise: the FIR has nothing to learn from
+    fixed = NotchFxLMS(
+        env,
+        secondary_path=path_from_taps(env, s),
+        harmonic_model="fir",
+        harmonics=2,
+        subharmonic_denominator=1,
+        step_size=0.003,
+        notch_normalised="matrix",
+    )
+    E_fixed = simulate_switching(fixed, s_of, _osm_tone, n)
+    assert 20 * np.log10(tone_amplitude(E_fixed[q]) / ref) > -3.0 or fixed.diverged
+
+
 def test_online_harmonic_matrix_starts_as_identified_with_its_time_varying_parts(env):
     # an identified matrix with cross-order terms (the meshing gear's o -> o +- 1): they are kept, and on the
     # plant it was identified on the matrix stays within the FIR's misadjustment of the identified one
@@ -547,7 +588,12 @@ def test_online_harmonic_matrix_starts_as_identified_with_its_time_varying_parts
     kw = dict(harmonics=2, subharmonic_denominator=1, step_size=0.003, notch_normalised="matrix")
     ident = NotchFxLMS(env, secondary_path=sp, **kw).harmonic_matrix_model
     ctrl = NotchFxLMS(
-        env, secondary_path=sp, online_modelling=True, modelling_noise_rms=0.2 * default_force_unit(env), **kw
+        env,
+        secondary_path=sp,
+        online_modelling=True,
+        modelling_noise_rms=0.2 * default_force_unit(env),
+        modelling_harmonic_source="fir",
+        **kw,
     )
     np.testing.assert_array_equal(ctrl.harmonic_matrix_model, ident)
     simulate_switching(ctrl, lambda i: s, _osm_tone, 4000)
@@ -565,6 +611,9 @@ def test_online_harmonic_modelling_bad_input(env):
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="modelling_harmonic_interval = .* is invalid: it must be an integer"):
             _osm_notch(env, s, modelling_harmonic_interval=bad)
+    for key, bad in (("modelling_harmonic_source", "fourier"), ("modelling_harmonic_step", 2.0)):
+        with pytest.raises(ValueError, match=f"{key} = .* is invalid"):
+            _osm_notch(env, s, **{key: bad})
     with pytest.raises(ValueError, match="modelling_harmonic.*online_modelling=False"):
         NotchFxLMS(env, secondary_path=path_from_taps(env, s), harmonic_model="fir", modelling_harmonic=False)
 
