@@ -260,7 +260,8 @@ class ModellingSettings:
     ``harmonic``: the notch's harmonic matrix is modelled online too (its LTI part,
     :mod:`controllers.kernel.harmonic_model`), recomputed every ``harmonic_interval`` samples, from
     ``harmonic_source``: ``"phasor"``, the path's gains at the mesh orders estimated directly with the
-    disturbance's phasors (NLMS step ``harmonic_step``), or ``"fir"``, the online FIR's response there;
+    disturbance's phasors (NLMS step ``harmonic_step``; each gain's change projected onto ``|dG| <=
+    harmonic_bound`` times the largest identified gain of its order), or ``"fir"``, the online FIR's response there;
     False keeps the identified matrix and adapts the FIR only.
     """
 
@@ -273,6 +274,7 @@ class ModellingSettings:
     harmonic_interval: int = 20
     harmonic_source: str = "phasor"
     harmonic_step: float = 0.3
+    harmonic_bound: float = 2.0
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -297,6 +299,7 @@ class ModellingSettings:
                 "orders estimated directly) or 'fir' (from the online FIR's response)"
             )
         s(self, "harmonic_step", check_number("modelling_harmonic_step", self.harmonic_step, 0.0, 2.0, hi_open=True))
+        s(self, "harmonic_bound", check_number("modelling_harmonic_bound", self.harmonic_bound, 0.0, 1e3, lo_open=True))
 
 
 @dataclass(frozen=True)

@@ -105,8 +105,14 @@ def modelling_config(settings, orders: np.ndarray, notch: NotchConfig, sh0: np.n
     if harmonic:
         identified = np.ascontiguousarray(notch.harmonic, dtype=np.float64)
         lti0 = np.ascontiguousarray(lti_table(np.asarray(sh0, dtype=np.float64), orders, float(w0)))
+        # |G| of each diagonal block (k, j, o) of the identified table: sqrt(C00^2 + C01^2) (the LTI part's gain)
+        No = len(orders)
+        t = identified.reshape(No, 2, -1, No, 2)  # (m, ab, k J, o, c)
+        diag = np.stack([np.hypot(t[o, 0, :, o, 0], t[o, 1, :, o, 0]) for o in range(No)])  # (o, k J)
+        gain_bound = np.ascontiguousarray(ms.harmonic_bound * diag.max(axis=1))
     else:
         identified = lti0 = np.zeros((1, 2, 1))
+        gain_bound = np.zeros(1)
     return ModellingConfig(
         on=on,
         step_size=float(ms.step_size),
@@ -115,6 +121,7 @@ def modelling_config(settings, orders: np.ndarray, notch: NotchConfig, sh0: np.n
         interval=int(ms.harmonic_interval),
         source=kr.HARMONIC_PHASOR if ms.harmonic_source == "phasor" else kr.HARMONIC_FIR,
         harmonic_step=float(ms.harmonic_step),
+        gain_bound=gain_bound,
         orders=np.ascontiguousarray(orders if harmonic else np.zeros(1)),
         identified=identified,
         lti0=lti0,
@@ -181,6 +188,7 @@ def kernel_config(
             interval=int(ms.harmonic_interval),
             source=kr.HARMONIC_FIR,
             harmonic_step=float(ms.harmonic_step),
+            gain_bound=np.zeros(1),
             orders=np.zeros(1),
             identified=np.zeros((1, 2, 1)),
             lti0=np.zeros((1, 2, 1)),

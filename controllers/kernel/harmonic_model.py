@@ -135,7 +135,9 @@ def phasor_update(cfg, st):
 
     with ``(a, b)`` the weights of actuator ``j`` at order ``o`` and ``(s, c)`` its references. It reads the
     weights that made the last output (before their update) and needs no auxiliary noise: the weights'
-    own motion excites it.
+    own motion excites it. Each gain change is then projected onto ``|dG_kjo| <= gain_bound[o]`` (a multiple
+    of the largest identified gain of the order): where the weights hardly move the estimate is poorly
+    excited and would drift, and a matrix that grows without bound ruins the internal-model reference.
     """
     mc, nc = cfg.modelling, cfg.notch
     K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
@@ -169,6 +171,12 @@ def phasor_update(cfg, st):
                 st.phasor[k, o, j, 1] += gr * (a * cs - b * sn)
             st.phasor[k, o, J, 0] += gr * sn
             st.phasor[k, o, J, 1] += gr * cs
+            bound = mc.gain_bound[o]  # projection onto |dG| <= bound (Ioannou & Sun 1996, Sec. 4.11.3)
+            for j in range(J):
+                mag = math.hypot(st.phasor[k, o, j, 0], st.phasor[k, o, j, 1])
+                if mag > bound:
+                    st.phasor[k, o, j, 0] *= bound / mag
+                    st.phasor[k, o, j, 1] *= bound / mag
 
 
 @nb.njit(**PART)

@@ -112,6 +112,7 @@ class ModellingConfig(NamedTuple):
     interval: int  # samples between two recomputations of the harmonic matrix
     source: int  # HARMONIC_FIR (from the online FIR) or HARMONIC_PHASOR (direct estimate of the order gains)
     harmonic_step: float  # NLMS step of the direct estimate (HARMONIC_PHASOR)
+    gain_bound: np.ndarray  # (orders,): the largest |dG| of the direct estimate at each order (projection)
     orders: np.ndarray  # (orders,) the notch's mesh orders
     identified: np.ndarray  # (orders, 2, K J orders 2): the identified notch table (NotchConfig.harmonic)
     lti0: np.ndarray  # the same layout: the LTI part of the initial FIR model at the start speed
