@@ -461,7 +461,11 @@ def test_online_modelling_off_is_bit_identical_to_the_kernel_without_it(env):
     ]
     for make, g in zip(makers, golden, strict=True):
         runs = []
-        for kw in ({}, {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_step_size": 0.0}):
+        fir_only = {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_step_size": 0.0}
+        fir_only["modelling_harmonic"] = (
+            False  # the FIR's arithmetic alone (the harmonic estimate adapts without noise)
+        )
+        for kw in ({}, fir_only):
             ctrl = make(**kw)
             ctrl.reset()
             rng = np.random.default_rng(11)
@@ -611,7 +615,11 @@ def test_online_harmonic_modelling_bad_input(env):
     for bad in (0, 2.5, True):
         with pytest.raises(ValueError, match="modelling_harmonic_interval = .* is invalid: it must be an integer"):
             _osm_notch(env, s, modelling_harmonic_interval=bad)
-    for key, bad in (("modelling_harmonic_source", "fourier"), ("modelling_harmonic_step", 2.0)):
+    for key, bad in (
+        ("modelling_harmonic_source", "fourier"),
+        ("modelling_harmonic_step", 2.0),
+        ("modelling_harmonic_bound", 0.0),
+    ):
         with pytest.raises(ValueError, match=f"{key} = .* is invalid"):
             _osm_notch(env, s, **{key: bad})
     with pytest.raises(ValueError, match="modelling_harmonic.*online_modelling=False"):
