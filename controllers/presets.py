@@ -270,18 +270,25 @@ PRESETS["realistic"] = {
 
 # "vsmfxlms+online" (controllers.online_modelling): each rig's vsmfxlms settings with online modelling of the
 # whole path: the notch's harmonic matrix by the direct estimate of the path's gains at the mesh orders (the
-# default source "phasor", each gain's change projected onto twice the largest identified gain of its order).
-# No auxiliary noise: the direct estimate needs none, and the noise costs more than the FIR it trains gives back
-# (paper rig, bearing change, final quarter against vsmfxlms identified on the changed plant, seeds 0-2: 100 N of
+# default source "phasor"; each gain's change projected onto a multiple of the largest identified gain of its
+# order). No auxiliary noise: the direct estimate needs none, and the noise costs more than the FIR it trains
+# gives back (paper rig, bearing change, final quarter against vsmfxlms identified on the changed plant: 100 N of
 # noise with the FIR adapting +3.5 dB; the direct estimate alone +0.5 dB, with 30 N / 100 N of noise +1.2 /
 # +3.7 dB; the load step -0.5 dB alone, +5.3 / +8.1 dB with them; docs/controllers.md). So the FIR stays as
-# identified (its NLMS update has nothing to learn from without noise). The estimate's NLMS step: on the paper
-# rig 0.03 (of 0.03 / 0.05 / 0.1 / 0.3, seed 0: run-up y1 -18.7 / +0.7 / -3.0 / +5.7 dB, run-down -8.4 / -6.3 /
-# -4.1 / -5.1, bearing change +2.2 / +2.0 / +1.7 / +0.5 from the yardstick, load step +0.8 / -0.7 / +4.3 / +4.8);
-# on the realistic rig the default 0.3 (0.03: run-up +5.4 dB against +4.4, the rest within 0.4 dB).
+# identified (its NLMS update has nothing to learn from without noise). Step and bound: the choices of
+# `gear-bench scenarios --scenarios bearing-change,load-step,run-up,run-down --seeds 3` over steps 0.03 / 0.1 /
+# 0.3 and bounds 0.5 / 1 / 2 (error dB, bearing change / load step / run-up / run-down): on the paper rig step 0.1
+# with the default bound 2 (-14.6 / -8.0 / -12.5 / -4.5; step 0.03 -13.2 / -7.6 / -14.6 / -6.4 ends 3.3 dB from
+# the bearing change's yardstick, step 0.3 runs the run-up at the force limit, +4.5); on the realistic rig step
+# 0.03 with bound 1 (-16.3 / -13.0 / +5.1 / -0.3 on the housing; step 0.3: -15.3 / -12.3 / +5.9 / -0.2).
 ONLINE_MODELLING = {
-    "standard": {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_harmonic_step": 0.03},
-    "realistic": {"online_modelling": True, "modelling_noise_rms": 0.0},
+    "standard": {"online_modelling": True, "modelling_noise_rms": 0.0, "modelling_harmonic_step": 0.1},
+    "realistic": {
+        "online_modelling": True,
+        "modelling_noise_rms": 0.0,
+        "modelling_harmonic_step": 0.03,
+        "modelling_harmonic_bound": 1.0,
+    },
 }
 for _preset, _modelling in ONLINE_MODELLING.items():
     PRESETS[_preset]["vsmfxlms+online"] = {f: {**kw, **_modelling} for f, kw in PRESETS[_preset]["vsmfxlms"].items()}

@@ -1,14 +1,19 @@
-r"""Online modelling of the notch's harmonic transfer matrix from the online FIR model.
+r"""Online modelling of the notch's harmonic transfer matrix: a direct estimate at the orders, or the online FIR's.
+
+Two sources (``modelling_harmonic_source``). ``"phasor"`` (the default, :func:`phasor_update`): the
+path's gains at the mesh orders estimated directly, jointly with the disturbance's phasors, from the
+notch's own weights (Pigg & Bodson, "Adaptive algorithms for the rejection of sinusoidal disturbances
+acting on unknown plants", IEEE Trans. Control Syst. Technol. 18(4), 2010); it needs no auxiliary
+noise. ``"fir"``: the LTI part from the online FIR model, below.
 
 With online secondary-path modelling the FIR model ``Sh`` adapts on auxiliary white noise (Eriksson
 & Allie 1989, :func:`~controllers.kernel.parts.modelling_update`). The notch filters do not read the
 FIR: they read the harmonic transfer matrix ``C`` (:mod:`controllers.kernel`), identified offline.
 Every ``interval`` samples :func:`update_harmonic_model` recomputes ``C`` from the online FIR: the
 frequency response of the FIR at each mesh order is the linear time-invariant (LTI) part of the
-path there (the diagonal blocks ``C[o, k, j, o]``; Elliott, *Signal Processing for Active Control*,
-2001, Sec. 3.3 and 7.2: the harmonic controller needs the plant's response at the reference
-frequencies only, which the FIR's response gives), and its change since the start is added to the
-identified matrix::
+path there (the diagonal blocks ``C[o, k, j, o]``; a harmonic controller needs the plant's response
+at the reference frequencies only, Elliott, *Signal Processing for Active Control*, 2001), and its
+change since the start is added to the identified matrix::
 
     G_kj(o, n) = sum_i Sh_kj[i](n) exp(-1j o w(n) (i + 1))
     C(n)       = C_identified + B(G(o, n)) - B(G_0(o))
@@ -171,7 +176,7 @@ def phasor_update(cfg, st):
                 st.phasor[k, o, j, 1] += gr * (a * cs - b * sn)
             st.phasor[k, o, J, 0] += gr * sn
             st.phasor[k, o, J, 1] += gr * cs
-            bound = mc.gain_bound[o]  # projection onto |dG| <= bound (Ioannou & Sun 1996, Sec. 4.11.3)
+            bound = mc.gain_bound[o]  # projection onto |dG| <= bound (Ioannou & Sun, Robust Adaptive Control, 1996)
             for j in range(J):
                 mag = math.hypot(st.phasor[k, o, j, 0], st.phasor[k, o, j, 1])
                 if mag > bound:
