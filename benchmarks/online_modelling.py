@@ -16,6 +16,14 @@ per rig and level: the change (dB, final half) of the true housing acceleration 
 directions pooled; rigid ground has none) in total and at mesh orders 1-3, and of the shaft probe ``y1``.
 
     python benchmarks/online_modelling.py --noise-cost [--levels 3,10,30,100] [--seeds 2]
+
+``--changes``: the noise's cost in the loop, on the paper rig's bearing change (pinion bearing stiffness
+-20 % at mesh period 200 of 600) and load step (+50 % at 200, back at 400) at 0.52 (the scenarios'
+schedules, without their burn-in jitter): the final-quarter error RMS (``y1, y2``) of ``vsmfxlms+online``
+with each ``--variants`` setting (JSON list of keyword dicts) against ``vsmfxlms`` identified on the changed
+plant (bearing change) or plain ``vsmfxlms`` (load step), dB, seeds 0-2.
+
+    python benchmarks/online_modelling.py --changes
 """
 
 from __future__ import annotations
@@ -71,6 +79,42 @@ def noise_cost(omega: float, levels: list[float], seeds: int, periods: int) -> N
             print(f"  noise {lv:6.1f} N RMS: " + ", ".join(parts))
 
 
+CHANGE_VARIANTS = (
+    '[{"modelling_harmonic": false, "modelling_noise_rms": 100.0, "modelling_step_size": 0.005},'
+    ' {"modelling_noise_rms": 0.0, "modelling_harmonic_step": 0.3},'
+    ' {"modelling_noise_rms": 30.0, "modelling_step_size": 0.0005, "modelling_harmonic_step": 0.3},'
+    ' {"modelling_noise_rms": 100.0, "modelling_step_size": 0.005, "modelling_harmonic_step": 0.3}]'
+)
+
+
+def changes(variants: list[dict], seeds: int) -> None:
+    """Print the in-loop cost of each online-modelling variant on the bearing change and the load step."""
+    import controllers
+    from gear_bench.core.episodes import bench_env_config
+    from gear_env.env import GearVibrationEnv
+
+    def final_rms(schedule, name, kw, seed):
+        env = GearVibrationEnv(
+            config=bench_env_config(excitation_frequency=0.52, schedule=schedule, schedule_time="mesh_periods")
+        )
+        n = 600 * env.system.samples_per_mesh
+        c = controllers.make(name, env=env, **kw)
+        rec = controllers.run_episode(c, env, n, seed=seed)
+        e = rec.observations[3 * n // 4 :, :2]
+        return float(np.sqrt(np.mean((e - e.mean(0)) ** 2)))
+
+    bearing = {"bearing1_stiffness_factor": [(0.0, 1.0), (200.0, 1.0), (201.0, 0.8)]}
+    load = {"load_factor": [(0.0, 1.0), (200.0, 1.0), (201.0, 1.5), (400.0, 1.5), (401.0, 1.0)]}
+    yard = {"bearing change": {"bearing1_stiffness_factor": [(0.0, 0.8)]}, "load step": load}
+    for label, schedule in (("bearing change", bearing), ("load step", load)):
+        ref = [final_rms(yard[label], "vsmfxlms", {}, s) for s in range(seeds)]
+        print(f"{label}: vsmfxlms yardstick final-quarter RMS {np.mean(ref):.4g} b_c")
+        for kw in variants:
+            got = [final_rms(schedule, "vsmfxlms+online", kw, s) for s in range(seeds)]
+            d = np.mean([20.0 * np.log10(g / r) for g, r in zip(got, ref, strict=True)])
+            print(f"  vsmfxlms+online {kw}: {d:+.1f} dB from the yardstick")
+
+
 def main() -> None:
     import controllers
     from controllers.presets import preset_kwargs
@@ -86,17 +130,33 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--noise-cost", action="store_true", help="the noise alone on both rigs (module docstring)")
     ap.add_argument("--levels", default="3,10,30,100", help="--noise-cost: noise RMS levels, N")
-    ap.add_argument("--seeds", type=int, default=2, help="--noise-cost: seeds 0..N-1")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 (--noise-cost: 2, --changes: 3)")
     ap.add_argument("--periods", type=int, default=400, help="--noise-cost: mesh periods per episode")
+    ap.add_argument("--changes", action="store_true", help="the noise's cost in the loop (module docstring)")
+    ap.add_argument("--variants", default=CHANGE_VARIANTS, help="--changes: JSON list of keyword dicts")
     a = ap.parse_args()
+    if a.changes:
+        import json
+
+        try:
+            variants = json.loads(a.variants)
+        except json.JSONDecodeError as exc:
+            ap.error(f"--variants is not JSON: {exc}")
+        if not isinstance(variants, list) or not all(isinstance(v, dict) for v in variants):
+            ap.error("--variants must be a JSON list of keyword dicts")
+        if a.seeds is not None and a.seeds < 1:
+            ap.error("--seeds must be >= 1")
+        changes(variants, 3 if a.seeds is None else a.seeds)
+        return
     if a.noise_cost:
         try:
             levels = [float(x) for x in a.levels.split(",")]
         except ValueError:
             ap.error(f"--levels {a.levels!r}: give comma-separated numbers of N")
-        if not levels or any(not np.isfinite(x) or x <= 0 for x in levels) or a.seeds < 1 or a.periods < 2:
+        seeds = 2 if a.seeds is None else a.seeds
+        if not levels or any(not np.isfinite(x) or x <= 0 for x in levels) or seeds < 1 or a.periods < 2:
             ap.error("--levels must be positive numbers, --seeds >= 1, --periods >= 2")
-        noise_cost(a.omega, levels, a.seeds, a.periods)
+        noise_cost(a.omega, levels, seeds, a.periods)
         return
 
     env = GearVibrationEnv(excitation_frequency=a.omega)
