@@ -251,7 +251,7 @@ class KernelController(Controller):
         self._rn = self._state.rn.reshape(self._K, self._J, len(self.orders), 2)  # view: notch filtered references
         ms = self.settings.modelling
         sig = self.modelling_noise_rms / self.force_unit
-        self._noise = AuxiliaryNoise(sig, self._J, ms.seed if ms is not None else 0, self.online_modelling)
+        self._aux_noise = AuxiliaryNoise(sig, self._J, ms.seed if ms is not None else 0, self.online_modelling)
         # predict's one-sample buffers, allocated here rather than on every sample
         base = self.env_unwrapped
         self._obs_row = np.zeros((1, len(base.sensors) + 2 * base.harmonics), dtype=np.float32)
@@ -284,7 +284,7 @@ class KernelController(Controller):
         row[0] = observation  # float32, as the closed loop reads it: both paths are bit-identical
         if self._cfg.path_schedule.on:  # the closed loop reads the tachometer in the kernel
             self._state.speed[0] = tachometer_speed(self.env_unwrapped)
-        vnoise = self._noise.rows(1)
+        vnoise = self._aux_noise.rows(1)
         if self.online_modelling:  # the entry's own buffer: a fresh row per sample would need a new table
             self._vnoise_row[:] = vnoise
             vnoise = self._vnoise_row
@@ -293,7 +293,7 @@ class KernelController(Controller):
             entry = self._replay_entry = ReplayEntry(self._cfg, self._state, row, vnoise, self._act_row)
         entry()
         act = self._act_row.copy()
-        self._noise.consume(1)
+        self._aux_noise.consume(1)
         self.diverged = bool(self._state.diverged[0])
         if self.diverged:
             self._warn_diverged()
@@ -420,9 +420,9 @@ class KernelController(Controller):
         observations = np.empty((n, K))
         forces = np.empty((n, self._J))
         n_done = closed_loop(
-            plant, self._cfg, self._state, n, inj, noise, self._noise.rows(n), states, phases, observations, forces
+            plant, self._cfg, self._state, n, inj, noise, self._aux_noise.rows(n), states, phases, observations, forces
         )
-        self._noise.consume(n_done)
+        self._aux_noise.consume(n_done)
         self.diverged = bool(self._state.diverged[0])
         self._started = True
         return EpisodeRecord(
