@@ -174,6 +174,16 @@ def _tiny(monkeypatch) -> None:
     monkeypatch.setitem(S.SCENARIOS, "noisy-sensors", noisy)
 
 
+def test_online_modelling_runs_once_as_the_registered_controller_on_its_rig_preset():
+    # with vsmfxlms the bearing change runs vsmfxlms+online as an extra; named too, it runs once, not twice
+    for names in (["vsmfxlms"], ["vsmfxlms", "vsmfxlms+online"]):
+        for rig in ("paper", "realistic"):
+            _, manifest = plan_scenarios(scenarios="bearing-change", controllers=names, seeds=1, rig=rig)
+            online = [t for t in manifest["tasks"] if t["label"] == "vsmfxlms+online" and t["role"] == "main"]
+            assert len(online) == 1, (names, rig)
+            assert online[0]["controller"] == "vsmfxlms+online" and online[0]["kwargs"] == {}
+
+
 def test_plan_pairs_every_run_with_its_reference(monkeypatch):
     _tiny(monkeypatch)
     tasks, manifest = plan_scenarios(
