@@ -4,8 +4,9 @@ A filter with ``online_modelling=True`` adds zero-mean white noise to its actuat
 adapts its FIR path model on it (Eriksson & Allie 1989, "Use of random noise for on-line
 transducer modeling in an adaptive active attenuation system", J. Acoust. Soc. Am. 85(2),
 797-802); with a notch (``modelling_harmonic``, on by default) the notch's harmonic transfer
-matrix follows the FIR's frequency response at the mesh orders
-(:mod:`controllers.kernel.harmonic_model`). The equations are in :mod:`controllers.kernel`; the
+matrix is modelled online as well (:mod:`controllers.kernel.harmonic_model`): by a direct estimate of
+the path's gains at the mesh orders with the disturbance's phasors (Pigg & Bodson 2010), which needs
+no noise, or from the FIR's frequency response there. The equations are in :mod:`controllers.kernel`; the
 controller ``vsmfxlms+online`` is :class:`controllers.fxlms.VSMFxLMSOnline`.
 
 :class:`AuxiliaryNoise` is the noise stream: fixed blocks from a generator seeded by

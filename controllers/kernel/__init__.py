@@ -112,11 +112,13 @@ disturbance and the control residual in ``f`` acting as measurement noise of pow
 ``sigma_f^2``, the tap misadjustment is about ``mu_s sigma_f^2 / (2 sigma_v^2)`` per tap and
 the model converges in ~``J L_S / mu_s`` samples: the control must converge more slowly than
 the model (with a model more than 90 degrees off the control first diverges, and a
-saturated, clipped actuator hands the model a wrong ``v``). The notch's harmonic transfer matrix
-follows the FIR (``modelling_harmonic``, on by default; :mod:`~controllers.kernel.harmonic_model`):
-every ``modelling_harmonic_interval`` samples its LTI part is recomputed from the FIR's response at
-the mesh orders, ``C = C_identified + B(G(Sh)) - B(G(Sh_0))``, and the per-order power and Newton
-matrix with it. ``reset`` restores the initial model;
+saturated, clipped actuator hands the model a wrong ``v``). The notch's harmonic transfer matrix is
+modelled online too (``modelling_harmonic``, on by default; :mod:`~controllers.kernel.harmonic_model`):
+its LTI blocks change by ``dG``, estimated directly at the mesh orders jointly with the disturbance's
+phasors from the notch's own weights (``modelling_harmonic_source="phasor"``, Pigg & Bodson 2010; no
+noise needed; ``|dG|`` projected onto a bound), or recomputed from the FIR's response there
+(``"fir"``: ``C = C_identified + B(G(Sh)) - B(G(Sh_0))``); every ``modelling_harmonic_interval``
+samples the table, the per-order power and the Newton matrix are rebuilt. ``reset`` restores the initial model;
 ``set_adaptation(False)`` freezes the model too. A non-finite model stops the modelling
 (``info["modelling_diverged"]``).
 
