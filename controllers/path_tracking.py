@@ -117,7 +117,7 @@ def schedule_record(ctrl, sh: np.ndarray):
         if p.fir.shape[:2] != (K, J) or p.samples_per_mesh != over.paths[0].samples_per_mesh:
             raise ValueError("the path over speed does not match the controller's sensors, actuators or sampling")
     firs = [p.fir for p in over.paths]
-    harms = [_harmonic_at(ctrl, p, s) for p, s in zip(over.paths, over.speeds, strict=True)]
+    harms = [harmonic_at(ctrl, p, s) for p, s in zip(over.paths, over.speeds, strict=True)]
     record = path_schedule_config(ctrl.settings, ctrl.orders, over.speeds, firs, harms, K, J, notch_slew(ctrl))
     L = record.fir.shape[3]
     padded = np.zeros((K, J, L))
@@ -125,7 +125,7 @@ def schedule_record(ctrl, sh: np.ndarray):
     return record, padded
 
 
-def _harmonic_at(ctrl, path: SecondaryPath, speed: float) -> np.ndarray:
+def harmonic_at(ctrl, path: SecondaryPath, speed: float) -> np.ndarray:
     """The notch's harmonic matrix at grid speed ``speed``: the path's measured one for the controller's orders,
     else the FIR's frequency response at the orders' frequencies there (:func:`samples_per_mesh_at`)."""
     orders = ctrl.orders

@@ -268,13 +268,26 @@ class FeedbackSettings:
 
 @dataclass(frozen=True)
 class ModellingSettings:
-    """Online secondary-path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step."""
+    """Online path modelling: auxiliary noise RMS (N; None: 2 % of the force limit), NLMS step, harmonic matrix.
+
+    ``harmonic``: the notch's harmonic matrix is modelled online too (its LTI part,
+    :mod:`controllers.kernel.harmonic_model`), recomputed every ``harmonic_interval`` samples, from
+    ``harmonic_source``: ``"phasor"``, the path's gains at the mesh orders estimated directly with the
+    disturbance's phasors (NLMS step ``harmonic_step``; each gain's change projected onto ``|dG| <=
+    harmonic_bound`` times the largest identified gain of its order), or ``"fir"``, the online FIR's response there;
+    False keeps the identified matrix and adapts the FIR only.
+    """
 
     noise_rms: float | None = None
     step_size: float = 0.01
     normalised: bool = True
     length: int | None = None
     seed: int = 0
+    harmonic: bool = True
+    harmonic_interval: int = 20
+    harmonic_source: str = "phasor"
+    harmonic_step: float = 0.3
+    harmonic_bound: float = 2.0
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -291,6 +304,15 @@ class ModellingSettings:
         if self.length is not None:
             s(self, "length", check_integer("modelling_length", self.length, 1, 4096))
         s(self, "seed", check_integer("modelling_seed", self.seed, 0, 2**63 - 1))
+        s(self, "harmonic", _flag("modelling_harmonic", self.harmonic))
+        s(self, "harmonic_interval", check_integer("modelling_harmonic_interval", self.harmonic_interval, 1, 10**6))
+        if self.harmonic_source not in ("phasor", "fir"):
+            raise ValueError(
+                f"modelling_harmonic_source = {self.harmonic_source!r} is invalid: choose 'phasor' (the gains at the "
+                "orders estimated directly) or 'fir' (from the online FIR's response)"
+            )
+        s(self, "harmonic_step", check_number("modelling_harmonic_step", self.harmonic_step, 0.0, 2.0, hi_open=True))
+        s(self, "harmonic_bound", check_number("modelling_harmonic_bound", self.harmonic_bound, 0.0, 1e3, lo_open=True))
 
 
 @dataclass(frozen=True)

@@ -132,3 +132,21 @@ def test_bad_slew_settings_are_refused(ramp):
     ctrl = controllers.make("vsmfxlms-tracking", env=ideal, identification=QUICK, notch_slew_limit="actuator")
     with pytest.raises(ValueError, match="needs an env whose actuator has a slew rate"):
         ctrl.prepare(ideal, 0)
+
+
+def test_a_plain_notch_reads_the_fir_at_the_fixed_rates_samples_per_mesh():
+    """Without schedule_path, harmonic_model='fir' at 100 kHz reads the FIR at rate / f_mesh (32.03 samples per
+    mesh period at 0.52), not at the synchronous samples_per_mesh the path was stored with."""
+    env = GearVibrationEnv(realistic_rig(0.52))
+    ctrl = controllers.make("vsmfxlms", env=env, identification=QUICK, harmonic_model="fir")
+    ctrl.prepare(env, 0)
+    sp = ctrl.secondary_path
+    from controllers.kernel.build import notch_config
+
+    spm = samples_per_mesh_at(env, 0.52)
+    assert spm != env.unwrapped.system.samples_per_mesh
+    want = notch_config(ctrl.settings, ctrl.orders, lti_harmonic_matrix(sp.impulse_response, ctrl.orders, spm), 2, 2)
+    got = ctrl.kernel_records[0].notch.harmonic
+    np.testing.assert_allclose(got, want.harmonic, rtol=1e-12)
+    stale = notch_config(ctrl.settings, ctrl.orders, sp.harmonic_matrix_for(ctrl.orders), 2, 2).harmonic
+    assert not np.allclose(got, stale)

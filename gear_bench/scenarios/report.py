@@ -248,11 +248,12 @@ NOTES = [
     "over at a switch where they mean the same force (the same mesh orders; the same reference and taps), every "
     "filter with back-calculation anti-windup (a filter its divergence guard stopped is restarted by the next "
     "one; `filter div.` counts the runs in which that happened). "
-    "`vsmfxlms+online` adds online path modelling (it adapts the FIR model only; the notch's harmonic "
-    "matrix stays as identified). `vsmfxlms-tracking` and `vsmfxlms+vfb-tracking` (`controllers.path_tracking`, "
-    "docs/tracking.md) keep one filter whose path model (FIR and the notch's harmonic matrix) is identified on a "
-    "speed grid and interpolated at the tachometer speed every sample; the second runs it around collocated "
-    "velocity feedback. A controller without settings of the rig's preset runs its class settings.",
+    "`vsmfxlms+online` adapts the notch's harmonic matrix online: the path's gains at the mesh orders estimated "
+    "jointly with the disturbance phasors (Pigg & Bodson 2010; `controllers.online_modelling`, no auxiliary "
+    "noise in its presets). `vsmfxlms-tracking` and `vsmfxlms+vfb-tracking` (`controllers.path_tracking`, "
+    "docs/tracking.md) keep one filter whose path model (FIR and the notch's harmonic matrix) follows the "
+    "tachometer speed every sample; the second runs it around collocated velocity feedback. A controller "
+    "without settings of the rig's preset runs its class settings.",
     "- **Velocity feedback** differentiates the displacement over the sample time at the start speed; "
     "under tachometer sampling the sample time shrinks as the speed rises, so its effective gain falls "
     "with the speed (to 0.4 / 2.6 of the nominal at the end of the run-up).",
