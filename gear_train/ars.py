@@ -18,6 +18,12 @@ those sensors only, :class:`gear_train.envs.SensorSubsetReward`)::
     return = -mean_f 10 log10(mean cost per step over the last score_steps samples at frequency f)
 
 so each frequency counts by its dB, as the benchmark and ``--keep best`` count it. With
+``score="orders"`` the vibration term of that cost is the mesh-order content instead
+(:func:`order_power`: each vibration sensor's least-squares lines at mesh orders ``1..score_orders``
+over the scored samples, their power over that of one more row run uncontrolled), with the
+transmission-error and force terms as before: the cost then counts the gear whine the benchmark's
+``housing_acc_orders_change_db`` scores, not the broadband rest that dominates the housing's total at
+some speeds. With
 ``speed_ramps`` (``[[from, to], ...]``, e.g. the run-up 0.4 -> 2.6 and the run-down) every update also
 runs each ramp (:func:`ramp_schedule`: the speed changes linearly over the episode, read by the
 candidates live, as the deployed controller reads the tachometer) with one more row uncontrolled, and
@@ -136,8 +142,31 @@ def ramp_schedule(
     return {"excitation_frequency": [(0.0, float(a)), (t0, float(a)), (t1, float(b))]}
 
 
+SCORES = ("total", "orders")  # what a fixed-frequency candidate's vibration term measures (module docstring)
+
+
+def order_power(signals: np.ndarray, phase: np.ndarray, orders: int) -> np.ndarray:
+    """The power of the mesh-order lines ``1..orders`` of ``signals`` (rows, samples, channels).
+
+    Per row and channel a least-squares fit of ``c_0 + sum_h a_h sin(h phi) + b_h cos(h phi)`` on the
+    mesh phase ``phase`` (rows, samples), and ``sum_h (a_h^2 + b_h^2) / 2``: shape (rows, channels).
+    A fit, not a discrete Fourier sum, because a scored window is not a whole number of mesh periods.
+    """
+    phase = np.asarray(phase, dtype=np.float64)
+    h = np.arange(1, orders + 1, dtype=np.float64)
+    arg = phase[..., None] * h
+    basis = np.concatenate([np.ones((*phase.shape, 1)), np.sin(arg), np.cos(arg)], axis=-1)
+    gram = np.einsum("rtp,rtq->rpq", basis, basis)
+    rhs = np.einsum("rtp,rtc->rpc", basis, np.asarray(signals, dtype=np.float64))
+    coef = np.linalg.solve(gram, rhs)
+    return 0.5 * (coef[:, 1:] ** 2).sum(axis=1)
+
+
 class CandidateRunner:
     """One vector env per frequency, ``n_rows`` candidates each; :meth:`scores` runs one episode of each.
+
+    ``score="orders"``: the fixed-frequency envs get one more row run uncontrolled, whose mesh-order power
+    normalises the candidates' (:meth:`costs`); ``score_orders``: the highest mesh order counted.
 
     ``speed_ramps`` (``[(from, to), ...]``): one more vector env per ramp, whose speed is scheduled
     (:func:`ramp_schedule`), with one more row run uncontrolled (zero action) as the reference; the
@@ -153,11 +182,21 @@ class CandidateRunner:
         features: FeatureConfig,
         env_kwargs: dict[str, Any],
         speed_ramps: list[tuple[float, float]] | None = None,
+        score: str = "total",
+        score_orders: int = 3,
     ) -> None:
         if not 1 <= score_steps <= episode_steps:
             raise ValueError(f"score_steps = {score_steps} must be in [1, max_episode_steps = {episode_steps}]")
+        if score not in SCORES:
+            raise ValueError(f"score = {score!r} is invalid: use one of {list(SCORES)}")
+        if isinstance(score_orders, bool) or not isinstance(score_orders, int) or not 1 <= score_orders <= 20:
+            raise ValueError(f"score_orders = {score_orders!r} is invalid: give the highest mesh order, 1..20")
+        if score == "orders" and 2 * score_orders + 1 > score_steps:
+            raise ValueError(f"score = 'orders' fits {2 * score_orders + 1} coefficients: score_steps must be more")
+        self.score, self.score_orders = score, score_orders
+        rows = n_rows + int(score == "orders")  # the uncontrolled row of the orders score
         self.envs = [
-            GearVibrationVectorEnv(n_rows, excitation_frequency=float(f), max_episode_steps=None, **env_kwargs)
+            GearVibrationVectorEnv(rows, excitation_frequency=float(f), max_episode_steps=None, **env_kwargs)
             for f in frequencies
         ]
         self.features = [BatchFeatures(features, v) for v in self.envs]
@@ -189,13 +228,37 @@ class CandidateRunner:
         ``on_step()`` is called after every batched step. A diverged row keeps its last reward.
         """
         out = np.empty((self.n_rows, len(self.envs)))
+        orders = self.score == "orders"
+        if orders:
+            w = np.asarray(weights, dtype=np.float32)
+            weights = np.concatenate([w, np.zeros((1, w.shape[1]), dtype=np.float32)])  # the uncontrolled row
         for i, (venv, fb) in enumerate(zip(self.envs, self.features, strict=True)):
-            rewards = self._episode(venv, fb, weights, seed, on_step)
-            total = np.zeros(self.n_rows)
+            record = [] if orders else None
+            rewards = self._episode(venv, fb, weights, seed, on_step, uncontrolled_last=orders, record=record)
+            total = np.zeros(rewards.shape[0])
             for k in range(self.episode_steps - self.score_steps, self.episode_steps):
                 total += rewards[:, k]
-            out[:, i] = -total / self.score_steps
+            cost = -total / self.score_steps
+            out[:, i] = self._order_cost(venv, cost, np.stack(record, axis=1))[:-1] if orders else cost
         return out
+
+    def _order_cost(self, venv, cost: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """``cost`` (rows) with its vibration term replaced by the mesh-order power over the uncontrolled
+        (last) row's; ``obs`` (rows, score_steps, n_obs): the scored raw observations."""
+        env = venv.envs[0]
+        k = len(env.sensors)
+        subset = self.sensor_rewards.get(id(venv))
+        index = np.arange(k) if subset is None else subset.index
+        levels = env.reward_levels
+        mean, square = levels[:k][index], levels[k : 2 * k][index]
+        weight = float(env.config.normalised_reward_weights[0])
+        e = obs[:, :, index]
+        vibration = weight * ((e - mean) ** 2 / square).mean(axis=(1, 2))
+        rest = np.maximum(cost - vibration, 0.0)  # the transmission-error and force terms
+        phase = np.arctan2(obs[:, :, k], obs[:, :, k + 1])
+        power = order_power(e, phase, self.score_orders)
+        ratio = power / np.maximum(power[-1], 1e-300)
+        return weight * ratio.mean(axis=1) + rest
 
     def ramp_db(self, weights: np.ndarray, seed: int, on_step=None, which=None) -> np.ndarray:
         """Per ramp (of ``which``, indices; None: all), the mean over its scored segments of
@@ -212,8 +275,10 @@ class CandidateRunner:
             out[:, i] = (10.0 * np.log10(seg[:-1] / seg[-1])).mean(axis=1)
         return out
 
-    def _episode(self, venv, fb, weights, seed, on_step, uncontrolled_last: bool = False) -> np.ndarray:
-        """The shaped rewards (rows, episode_steps) of one episode of every row's linear policy."""
+    def _episode(self, venv, fb, weights, seed, on_step, uncontrolled_last: bool = False, record=None) -> np.ndarray:
+        """The shaped rewards (rows, episode_steps) of one episode of every row's linear policy.
+
+        ``record`` (a list): gets the raw observations (rows, n_obs) of the last ``score_steps`` samples."""
         n = venv.num_envs
         w = np.asarray(weights, dtype=np.float32).reshape(n, fb.j, -1)
         live = venv.envs[0].config.schedule is not None
@@ -237,6 +302,8 @@ class CandidateRunner:
             r = np.where(alive, shaped_reward(self.config, r, a), last)
             last, alive = r, alive & ~terminated
             rewards[:, k] = r
+            if record is not None and k >= self.episode_steps - self.score_steps:
+                record.append(np.asarray(obs, dtype=np.float64))
             if live:
                 fb.set_speed(info["excitation_frequency"], info["sample_time"])
             x = fb.step(obs, a)
@@ -261,7 +328,9 @@ class GearARS(ARS):
     so the transient of switching the candidate on is not scored. ``learning_rate_final`` and
     ``delta_std_final`` (None: constant): the step size and the exploration noise fall linearly
     from ``learning_rate`` / ``delta_std`` to these over the training steps, so that the search
-    can settle on a cancellation that needs its weights to a per cent. Call :meth:`attach` before
+    can settle on a cancellation that needs its weights to a per cent. ``score`` / ``score_orders``:
+    :class:`CandidateRunner`'s (``"orders"``: the fixed-frequency costs count the vibration sensors'
+    mesh orders ``1..score_orders``). Call :meth:`attach` before
     ``learn``; without it ARS evaluates one candidate after another on its own env.
     """
 
@@ -274,6 +343,8 @@ class GearARS(ARS):
         ramps_per_update: int | None = None,
         learning_rate_final: float | None = None,
         delta_std_final: float | None = None,
+        score: str = "total",
+        score_orders: int = 3,
         **kwargs: Any,
     ) -> None:
         from stable_baselines3.common.utils import LinearSchedule
@@ -285,6 +356,7 @@ class GearARS(ARS):
         self.score_steps = score_steps
         self.speed_ramps = [tuple(float(v) for v in r) for r in speed_ramps or ()]
         self.ramps_per_update = ramps_per_update
+        self.score, self.score_orders = score, score_orders
         self.runner: CandidateRunner | None = None
         self._stopped = False
         super().__init__(policy, env, **kwargs)
@@ -298,7 +370,15 @@ class GearARS(ARS):
             raise ValueError("the batched ARS runs a linear policy: use policy LinearPolicy")
         score = episode_steps if self.score_steps is None else int(self.score_steps)
         self.runner = CandidateRunner(
-            list(frequencies), self.pop_size, episode_steps, score, features, env_kwargs, self.speed_ramps
+            list(frequencies),
+            self.pop_size,
+            episode_steps,
+            score,
+            features,
+            env_kwargs,
+            self.speed_ramps,
+            self.score,
+            self.score_orders,
         )
 
     def evaluate_candidates(self, candidate_weights: th.Tensor, callback, async_eval) -> th.Tensor:

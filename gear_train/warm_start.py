@@ -5,11 +5,12 @@ or its ``model.zip`` with ``metadata.json`` beside it) starts ``gear-train --alg
 that model's weights ``W`` instead of zero. Only the policy's weights are read
 (``policy.pth``, not the pickled ``data``). The model must have been trained with ARS on the
 same sensors and actuators and the same features, so that every column of ``W`` means the
-same input; the one difference allowed is more speed bands (``features.speed_bands`` a
-superset of the model's, same width): the new bands' reference columns start at zero
-(:func:`padded_weights`), which is the same policy, since a band's weight does not depend on
-the other bands (:func:`controllers.rl.features.band_weights`). Anything else raises a
-``ValueError`` naming the mismatch.
+same input; the differences allowed are more speed bands (``features.speed_bands`` a
+superset of the model's, same width) and a longer memory (``features.error_history`` /
+``action_history`` at least the model's): the new bands' reference columns and the new lags'
+columns start at zero (:func:`padded_weights`), which is the same policy, since a band's weight
+does not depend on the other bands (:func:`controllers.rl.features.band_weights`) and a lag
+with zero weight adds nothing. Anything else raises a ``ValueError`` naming the mismatch.
 
 :func:`chain_record` gives ``metadata.json``'s ``init_model`` entry: the start model's path,
 commands and training wall time, and the wall time of the whole chain.
@@ -25,6 +26,8 @@ import numpy as np
 from controllers.rl.features import FeatureConfig
 
 __all__ = ["init_model_files", "padded_weights", "warm_start", "chain_record"]
+
+MEMORY = ("error_history", "action_history")  # feature options a warm start may lengthen (zero columns)
 
 
 def init_model_files(init_model: str | Path) -> tuple[Path, dict[str, Any]]:
@@ -46,7 +49,12 @@ def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[in
     """Per old band, the index of the same band in ``new``'s (``ValueError`` if any other feature differs)."""
     a, b = old.to_dict(), new.to_dict()
     for key in a:
-        if key != "speed_bands" and a[key] != b[key]:
+        if key in MEMORY:
+            if b[key] < a[key]:
+                raise ValueError(
+                    f"{where}: features.{key} = {b[key]!r} in this run, shorter than the model's {a[key]!r}"
+                )
+        elif key != "speed_bands" and a[key] != b[key]:
             raise ValueError(f"{where}: features.{key} = {a[key]!r} in the model, {b[key]!r} in this run")
     index = []
     for c in old.speed_bands:
@@ -62,20 +70,44 @@ def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[in
     return index
 
 
-def padded_weights(w: np.ndarray, old: FeatureConfig, new: FeatureConfig, where: str = "init_model") -> np.ndarray:
+def padded_weights(
+    w: np.ndarray, old: FeatureConfig, new: FeatureConfig, where: str = "init_model", n_sensors: int | None = None
+) -> np.ndarray:
     """The model's weights ``w`` (actions, features of ``old``) laid out for the features of ``new``.
 
-    The reference columns of a band that ``old`` lacks are zero; every other column is copied.
+    The reference columns of a band that ``old`` lacks are zero, and so are the columns of the lags
+    ``new`` adds to the error and action histories (the features' lag-major layout,
+    :class:`controllers.rl.features.FeatureBuilder`); every other column is copied. ``n_sensors``
+    (the sensors K of the error history) is needed when the error history grows from none; else it
+    is read from ``w``'s width.
     """
     w = np.asarray(w)
     index = _band_columns(old, new, where)
     per_band = 2 * old.harmonics
     n_old = per_band * max(1, len(old.speed_bands))
     n_new = per_band * max(1, len(new.speed_bands))
-    out = np.zeros((w.shape[0], w.shape[1] - n_old + n_new), dtype=w.dtype)
-    for i, j in enumerate(index or [0]):
-        out[:, j * per_band : (j + 1) * per_band] = w[:, i * per_band : (i + 1) * per_band]
-    out[:, n_new:] = w[:, n_old:]
+    n_actions, speed = w.shape[0], int(old.speed)
+    rest = w.shape[1] - n_old - speed - n_actions * old.action_history
+    if n_sensors is None:
+        n_sensors = rest // old.error_history if old.error_history else 0
+    if new.error_history and not n_sensors:
+        raise ValueError(f"{where}: give n_sensors to lengthen an error history from 0")
+    if rest != n_sensors * old.error_history:
+        raise ValueError(f"{where}: the model's weights have {w.shape[1]} columns, its features another number")
+    k, j = n_sensors, n_actions
+    width = n_new + k * new.error_history + j * new.action_history + speed
+    out = np.zeros((w.shape[0], width), dtype=w.dtype)
+    for i, b in enumerate(index or [0]):
+        out[:, b * per_band : (b + 1) * per_band] = w[:, i * per_band : (i + 1) * per_band]
+    src, dst = n_old, n_new
+    for size, old_lags, new_lags in (
+        (k, old.error_history, new.error_history),
+        (j, old.action_history, new.action_history),
+    ):
+        out[:, dst : dst + size * old_lags] = w[:, src : src + size * old_lags]
+        src, dst = src + size * old_lags, dst + size * new_lags
+    if speed:
+        out[:, -1] = w[:, -1]
     return out
 
 
@@ -102,7 +134,7 @@ def warm_start(model, init_model: str | Path, features: dict[str, Any], sensors,
     for name, tensor in saved.items():
         value = tensor.detach().cpu().numpy()
         if name.endswith("weight") and value.ndim == 2:
-            value = padded_weights(value, old, new, where)
+            value = padded_weights(value, old, new, where, n_sensors=len(sensors))
         if tuple(value.shape) != tuple(target[name].shape):
             raise ValueError(
                 f"{where}: {name} has shape {tuple(value.shape)}, this run's policy {tuple(target[name].shape)}"
