@@ -11,7 +11,9 @@ standard start), the evaluation return per frequency as dB: ``10 log10(-return /
 the normalised reward (uncontrolled = -1 per step, :mod:`gear_env.reward`) that is the
 all-sensors RMS change of the episode on the dB scale, plus the transmission-error penalty and
 the force cost (0 dB = uncontrolled). Curves at the evaluations every run reached; mean over the
-seeds and their min-max band, one panel per frequency; PNG + CSV into ``--out``.
+seeds and their min-max band, one panel per frequency; PNG + CSV into ``--out``. ``--each``: one line
+per run at its own evaluations (runs evaluated at different steps, e.g. a run and its warm-started
+continuation, drawn after it), no band; ``--labels`` names the lines.
 """
 
 from __future__ import annotations
@@ -122,6 +124,34 @@ def write(steps: np.ndarray, db: dict[float, np.ndarray], seeds: list[int], out:
     fig.savefig(out / "learning_curves.png", dpi=110)
 
 
+def write_each(runs: list[Path], labels: list[str], out: Path, title: str) -> None:
+    """One line per run at its own evaluation steps (``--each``); PNG + CSV."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = [read_run(r) for r in runs]
+    freqs = list(data[0][1])
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "learning_curves.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "timesteps", *[f"omega_{f:g}_db" for f in freqs]])
+        for label, (steps, db, _) in zip(labels, data, strict=True):
+            for j, t in enumerate(steps):
+                w.writerow([label, int(t), *[f"{db[f][j]:.3f}" for f in freqs]])
+    fig, axes = plt.subplots(1, len(freqs), figsize=(3.4 * len(freqs), 3.2), squeeze=False)
+    for ax, f in zip(axes[0], freqs, strict=True):
+        for label, (steps, db, _) in zip(labels, data, strict=True):
+            ax.plot(steps, db[f], marker="o", ms=3, lw=1.5, label=label)
+        ax.set(title=f"Omega = {f:g}", xlabel="environment steps", ylabel="evaluation return (dB)")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "learning_curves.png", dpi=90)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--train", action="store_true", help="train the seeds first")
@@ -131,10 +161,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out-runs", type=Path, default=Path("runs/curves"))
     p.add_argument("--runs", type=Path, nargs="+", help="finished runs to read (default: out-runs/seed<s>)")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/rl"))
+    p.add_argument("--each", action="store_true", help="one line per run at its own evaluations (no band)")
+    p.add_argument("--labels", nargs="+", help="with --each: the runs' names in the legend (default: folders)")
     args = p.parse_args(argv)
+    if args.labels and (not args.each or not args.runs or len(args.labels) != len(args.runs)):
+        print("rl_learning_curves.py: --labels needs --each and one label per --runs folder", file=sys.stderr)
+        return 2
     if args.train:
         train(args.command, args.seeds, args.out_runs, args.parallel)
     runs = args.runs or [args.out_runs / f"seed{s}" for s in args.seeds]
+    if args.each:
+        labels = args.labels or [r.name for r in runs]
+        write_each(runs, labels, args.out, read_run(runs[0])[2]["commands"][0].split(" --seed")[0])
+        return 0
     steps, db = curves(runs)
     meta = read_run(runs[0])[2]
     write(steps, db, args.seeds, args.out, meta["commands"][0].split(" --seed")[0])

@@ -107,3 +107,23 @@ def test_a_memory_lengthened_again_keeps_its_lags_and_a_shorter_one_raises():
         padded_weights(out, new, FeatureConfig.from_dict({**PLAIN, "error_history": 1, "action_history": 2}))
     with pytest.raises(ValueError, match="give n_sensors"):
         padded_weights(np.zeros((2, 4)), FeatureConfig.from_dict(PLAIN), old)
+
+
+def test_the_memory_model_runs_its_history_on_the_realistic_rig():
+    import controllers
+    from gear_env.env import GearVibrationEnv
+    from gear_env.rig import realistic_rig
+
+    path = MODELS_DIR / "ars_realistic_memory"
+    meta = json.loads((path / "metadata.json").read_text())
+    assert meta["features"]["error_history"] == 3 and meta["features"]["action_history"] == 2
+    env = GearVibrationEnv(realistic_rig(0.52))
+    ctrl = controllers.make("rl", env=env, model_path=path)
+    w = ctrl.model.policy.action_net[0].weight.detach().numpy()
+    n_ref = 2 * 4 * 5
+    assert np.any(w[:, n_ref : n_ref + 4 * 3 + 2 * 2])  # the trained memory is used
+    obs = env.reset(seed=0)[0]
+    for _ in range(5):
+        action, _ = ctrl.predict(obs)
+        assert action.shape == (2,) and np.all(np.isfinite(action))
+        obs = env.step(action)[0]
