@@ -127,3 +127,38 @@ def test_the_memory_model_runs_its_history_on_the_realistic_rig():
         action, _ = ctrl.predict(obs)
         assert action.shape == (2,) and np.all(np.isfinite(action))
         obs = env.step(action)[0]
+
+
+def test_rl_notch_band_fills_one_band_with_a_controller_s_lines_and_refuses_bad_input(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "rl_notch_band", Path(__file__).parents[1] / "benchmarks" / "rl_notch_band.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "m"
+    base = ["--model", str(START), "--out", str(out)]
+    for extra, message in (
+        (["--band", "1.5"], "not among the model's speed_bands"),
+        (["--band", "2.49", "--window", "5"], "--window 5"),
+        (["--band", "2.49", "--controller", "nope"], "not a registered controller"),
+    ):
+        assert module.main([*base, *extra]) == 2
+        assert message in capsys.readouterr().err and not out.exists()
+    args = ["--band", "2.49", "--controller", "velocity-feedback", "--samples", "300", "--window", "200"]
+    assert module.main([*base, *args]) == 0
+    w_old = RLController(model_path=START).model.policy.action_net[0].weight.detach().numpy()
+    w_new = RLController(model_path=out).model.policy.action_net[0].weight.detach().numpy()
+    band = np.arange(4 * 8, 5 * 8)  # the 2.49 band: the fifth of [0.4, 0.52, 1.05, 2.0, 2.49], 2 x 4 harmonics
+    np.testing.assert_array_equal(np.delete(w_new, band, axis=1), np.delete(w_old, band, axis=1))
+    lines = np.hypot(w_new[:, band][:, 0::2], w_new[:, band][:, 1::2])
+    meta = json.loads((out / "metadata.json").read_text())
+    np.testing.assert_allclose(lines, meta["notch_band"]["line_amplitudes"], atol=1e-4)
+    assert np.any(lines > 1e-4)
+    assert module.main([*base, *args]) == 2  # --out exists now
+    t = np.linspace(0, 30, 400)
+    np.testing.assert_allclose(
+        module.fit_lines(np.c_[0.5 + 0.2 * np.cos(t)], t, 2)[:, 0], [0.5, 0.0, 0.0, 0.2, 0.0], atol=1e-12
+    )
