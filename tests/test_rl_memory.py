@@ -64,6 +64,8 @@ def test_the_orders_score_settings_are_checked():
         split_config({"policy": "LinearPolicy", "score": "lines"}, "ars", "x")
     trainer, kw = split_config(load_config("ars", "ars_realistic_memory.yaml"), "ars", "ars_realistic_memory.yaml")
     assert kw["score"] == "orders" and kw["score_orders"] == 3 and trainer["features"]["error_history"] == 3
+    trainer, kw = split_config(load_config("ars", "ars_realistic_orders.yaml"), "ars", "ars_realistic_orders.yaml")
+    assert kw["score"] == "orders" and trainer["features"]["error_history"] == 0
 
 
 def _ars(features: dict) -> GearARS:
