@@ -141,14 +141,16 @@ def test_reconvergence_names_the_best_filter_and_vsmfxlms():
         "notch-fxlms", "notch-fxlms", -13.0, [45.0, 40.0, 40.0]
     )
     rows += runs("fxlms", "fxlms", 1.0, [0.0, 0.0, 0.0])  # raises the error: not a candidate
+    # quieter than uncontrolled, louder than velocity feedback: not a candidate either
+    rows += runs("vsmfxlms+vfb-tracking", "vsmfxlms+vfb-tracking", -0.5, [10.0, 10.0, 0.0])
     rows += runs("velocity-feedback", "velocity-feedback", -1.0, [0.0, 0.0, 0.0])
     ((_, text, verdict),) = [r for r in target_rows(aggregate_scenarios(rows), manifest) if r[0].startswith("re-conv")]
     assert verdict == "met"
     assert "best `notch-fxlms`: load-step 1 45, load-step 2 40, bearing-change 1 40" in text
     assert "`vsmfxlms`: load-step 1 45, load-step 2 90, bearing-change 1 399" in text
-    only_fb = [r for r in rows if r["controller"] in ("fxlms", "velocity-feedback")]
+    only_fb = [r for r in rows if r["controller"] in ("fxlms", "vsmfxlms+vfb-tracking", "velocity-feedback")]
     ((_, text, verdict),) = [r for r in target_rows(aggregate_scenarios(only_fb), manifest) if r[0].startswith("re-c")]
-    assert verdict == "MISSED" and text.startswith("no adaptive filter lowers the error in both scenarios")
+    assert verdict == "MISSED" and text.startswith("no adaptive filter is quieter than velocity feedback in both")
     only_vfb = [r for r in rows if r["controller"] == "velocity-feedback"]
     ((_, text, verdict),) = [r for r in target_rows(aggregate_scenarios(only_vfb), manifest) if r[0].startswith("re-c")]
     assert verdict == "not measured" and text.startswith("no adaptive filter ran both")

@@ -15,7 +15,7 @@ The targets ask for non-stationary operation what a practitioner asks of an adap
   does not learn (the mesh orders over all 40 groups);
 - **ramps, paper rig**: the best adaptive filter beats velocity feedback (``error dB``, ``y1``);
 - **load step and bearing change** (both rigs): re-convergence within :data:`RECONVERGENCE_PERIODS` mesh periods
-  for the best adaptive filter (of those that lower the error in both scenarios; VSMFxLMS's beside it); online
+  for the best adaptive filter (of those quieter than velocity feedback in both scenarios; VSMFxLMS's beside it); online
   modelling ends within :data:`YARDSTICK_DB` of a filter identified on the changed plant; VSMFxLMS at least
   as good as FxLMS in every case;
 - **both rigs** (:func:`overall_rows`): no adaptive filter stopped by its divergence guard and no plant
@@ -174,21 +174,19 @@ def _reconvergence_of(agg, manifest, label: str) -> list[tuple[str, float]]:
 def _reconvergence(agg, manifest) -> tuple[str, str, bool | None]:
     target = (
         f"re-convergence <= {RECONVERGENCE_PERIODS:g} mesh periods after load-step and bearing-change: the best "
-        "adaptive filter (of those lowering the error in both; VSMFxLMS named beside it)"
+        "adaptive filter (of those quieter than velocity feedback in both; VSMFxLMS named beside it)"
     )
     why = _missing(manifest, ("load-step", "bearing-change"))
     if why:
         return target, why, None
     steps, bearing = _main(agg, "load-step"), _main(agg, "bearing-change")
-    lowering = [
-        lab
-        for lab, a in _adaptive(steps).items()
-        if lab in bearing
-        and _ok(a.get("error_change_db"))
-        and a["error_change_db"] < 0
-        and _ok(bearing[lab].get("error_change_db"))
-        and bearing[lab]["error_change_db"] < 0
-    ]
+
+    def quieter(runs: dict[str, dict[str, Any]], lab: str) -> bool:
+        """``lab``'s error below velocity feedback's (below the uncontrolled run's without a VFB row)."""
+        v, ref = runs.get(lab, {}).get("error_change_db"), runs.get(_VFB, {}).get("error_change_db", 0.0)
+        return _ok(v) and v < (ref if _ok(ref) else 0.0)
+
+    lowering = [lab for lab in _adaptive(steps) if lab in bearing and quieter(steps, lab) and quieter(bearing, lab)]
     times = {lab: _reconvergence_of(agg, manifest, lab) for lab in lowering}
     times = {lab: t for lab, t in times.items() if t and all(_ok(v) for _, v in t)}
 
@@ -204,7 +202,11 @@ def _reconvergence(agg, manifest) -> tuple[str, str, bool | None]:
     parts.append(f"velocity feedback: {listed(_reconvergence_of(agg, manifest, _VFB))}")
     if best is None:
         measured = [lab for lab in _adaptive(steps) if lab in bearing]
-        why = "no adaptive filter lowers the error in both scenarios" if measured else "no adaptive filter ran both"
+        why = (
+            "no adaptive filter is quieter than velocity feedback in both scenarios"
+            if measured
+            else "no adaptive filter ran both"
+        )
         return target, "; ".join([why, *parts[-2:]]), False if measured else None
     return target, "; ".join(parts), max(v for _, v in times[best]) <= RECONVERGENCE_PERIODS
 
