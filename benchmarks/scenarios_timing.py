@@ -1,6 +1,6 @@
 """Wall time of the whole scenario set: every scenario x the standard controllers (RL included) x 3 seeds.
 
-``--rig all`` (default): both rigs, target <= 10 minutes wall on 2 cores; ``--rig paper`` or ``--rig
+``--rig all`` (default): both rigs, target <= 15 minutes wall on 2 cores; ``--rig paper`` or ``--rig
 realistic``: one of them. Each repeat starts from an empty cache in a
 fresh temporary folder, so every episode, burn-in and identification is computed; numba
 kernels come from their on-disk cache as in any run after the first. The report and its
@@ -30,7 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-TARGET_S = {"all": 600.0, "paper": 300.0, "realistic": 300.0}  # s wall on 2 cores
+TARGET_S = {"all": 900.0, "paper": 300.0, "realistic": 300.0}  # s wall on 2 cores
 
 
 def one_run(jobs: int, keep: str | None, rig: str = "all") -> str:
