@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from gear_bench.core.cache import load_arrays
+from gear_bench.scenarios.metrics import AUTHORITY_OMEGA, mesh_periods, speed_profile
 from gear_bench.standard.figures import pyplot
 
 __all__ = ["scenario_figures", "speed_profile", "order_map", "order_resample", "figure_prefix", "speed_figure"]
@@ -51,36 +52,6 @@ def order_resample(x: np.ndarray, periods: np.ndarray, per_mesh: int = TRACKED_S
     periods elapsed at each sample, increasing): order tracking, so that a spectrum's axis is in mesh orders."""
     grid = np.arange(math.ceil(periods[0] * per_mesh), math.floor(periods[-1] * per_mesh) + 1) / per_mesh
     return np.interp(grid, periods, x)
-
-
-def _table(schedule: Any, name: str) -> list[tuple[float, float]] | None:
-    """The table of ``name`` in a stored schedule (a mapping, or pairs ``(name, table)``)."""
-    if not schedule:
-        return None
-    items = schedule.items() if isinstance(schedule, dict) else schedule
-    for key, table in items:
-        if key == name:
-            return [(float(t), float(v)) for t, v in table]
-    return None
-
-
-def speed_profile(episode: dict[str, Any], mesh_periods: np.ndarray) -> np.ndarray:
-    """``Omega`` at the given mesh periods of an episode (its flat settings; constant without a schedule).
-
-    A table in seconds is read against the mesh periods elapsed (``gear_env.schedule.speed_against_mesh_periods``).
-    """
-    from gear_env.config import EnvConfig
-    from gear_env.params import GearParams
-    from gear_env.schedule import speed_against_mesh_periods
-
-    table = _table(episode.get("schedule"), "excitation_frequency")
-    if table is None:
-        return np.full(np.shape(mesh_periods), float(episode["frequency"]))
-    if episode.get("schedule_time", EnvConfig().schedule_time) == "mesh_periods":
-        t, v = zip(*table, strict=True)
-    else:
-        t, v = speed_against_mesh_periods(table, GearParams.from_dict(episode.get("params") or {}).natural_frequency)
-    return np.interp(mesh_periods, t, v)  # piecewise linear, constant outside: the schedule's rule
 
 
 def order_map(e: np.ndarray, samples_per_mesh: int, window_periods: int = ORDER_WINDOW_PERIODS):
@@ -153,7 +124,6 @@ def _order_figure(plt, path: Path, name: str, maps: list[tuple[str, Any]], what:
 
 def _order_maps(out: Path, rows: list[dict[str, Any]], name: str, rig: str = "paper") -> list[tuple[str, Any]]:
     from gear_bench.core.cache import check_entry
-    from gear_bench.scenarios.metrics import mesh_periods
 
     main = [r for r in rows if r["scenario"] == name and r["role"] == "main" and r["status"] == "ok"]
     if not main:
@@ -197,7 +167,6 @@ def speed_figure(
     ``series``: ``{label: aggregate}`` (the seed means of :func:`gear_bench.scenarios.report.aggregate_scenarios`);
     ``params``: the gear's :class:`gear_env.params.GearParams` (the defaults if None), for the rpm.
     """
-    from gear_bench.scenarios.metrics import AUTHORITY_OMEGA
     from gear_env.rig import operating_point
 
     key, what = SPEED_SERIES[rig]

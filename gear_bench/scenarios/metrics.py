@@ -73,6 +73,7 @@ __all__ = [
     "ORDERS",
     "AUTHORITY_OMEGA",
     "order_group_rms",
+    "speed_profile",
     "group_speeds",
     "authority_summary",
 ]
@@ -167,12 +168,40 @@ def order_group_rms(
     return out
 
 
+def _table(schedule: Any, name: str) -> list[tuple[float, float]] | None:
+    """The table of ``name`` in a stored schedule (a mapping, or pairs ``(name, table)``)."""
+    if not schedule:
+        return None
+    items = schedule.items() if isinstance(schedule, dict) else schedule
+    for key, table in items:
+        if key == name:
+            return [(float(t), float(v)) for t, v in table]
+    return None
+
+
+def speed_profile(episode: dict[str, Any], mesh_periods: np.ndarray) -> np.ndarray:
+    """``Omega`` at the given mesh periods of an episode (its flat settings; constant without a schedule).
+
+    A table in seconds is read against the mesh periods elapsed (``gear_env.schedule.speed_against_mesh_periods``).
+    """
+    from gear_env.config import EnvConfig
+    from gear_env.params import GearParams
+    from gear_env.schedule import speed_against_mesh_periods
+
+    table = _table(episode.get("schedule"), "excitation_frequency")
+    if table is None:
+        return np.full(np.shape(mesh_periods), float(episode["frequency"]))
+    if episode.get("schedule_time", EnvConfig().schedule_time) == "mesh_periods":
+        t, v = zip(*table, strict=True)
+    else:
+        t, v = speed_against_mesh_periods(table, GearParams.from_dict(episode.get("params") or {}).natural_frequency)
+    return np.interp(mesh_periods, t, v)  # piecewise linear, constant outside: the schedule's rule
+
+
 def group_speeds(episode: dict[str, Any], periods: np.ndarray, n_groups: int, n_requested: int) -> np.ndarray:
     """The mean speed ``Omega`` of each group of an episode (its flat settings): the schedule's speed at each
     sample's elapsed mesh periods (``periods``), averaged over the group's samples (constant without a speed
     schedule; NaN for a group not reached)."""
-    from gear_bench.scenarios.figures import speed_profile
-
     omega = speed_profile(episode, periods)
     out = np.full(n_groups, np.nan)
     for g, (lo, hi) in enumerate(_group_bounds(n_groups, n_requested, periods.shape[0])):
