@@ -36,6 +36,8 @@ an ordinary ``sb3_contrib.ARS`` model (``model.zip``), loaded for deployment by
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -358,6 +360,8 @@ class GearARS(ARS):
         self.ramps_per_update = ramps_per_update
         self.score, self.score_orders = score, score_orders
         self.runner: CandidateRunner | None = None
+        self.progress_path: Path | None = None  # training_progress's CSV (gear-train sets it), one row per update
+        self._clock_start = time.perf_counter()
         self._stopped = False
         super().__init__(policy, env, **kwargs)
 
@@ -403,6 +407,8 @@ class GearARS(ARS):
         self.ep_info_buffer = []
         self._mimic_monitor_wrapper(returns, np.full(self.pop_size, self.runner.episode_steps))
         self.logger.record("rollout/best_db", float(-returns.max()))
+        if self.progress_path is not None:
+            training_progress(self.progress_path, self, returns, ramp_db if self.runner.ramps else None)
         callback.on_rollout_end()
         return th.as_tensor(returns, dtype=th.float32, device=self.device)
 
@@ -418,6 +424,7 @@ class GearARS(ARS):
         total, callback = self._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         callback.on_training_start(locals(), globals())
         self._stopped = False
+        self._clock_start = time.perf_counter()
         while self.num_timesteps < total and not self._stopped:
             self._update_current_progress_remaining(self.num_timesteps, total)
             self._do_one_update(callback, async_eval)
@@ -425,3 +432,38 @@ class GearARS(ARS):
                 self.dump_logs()
         callback.on_training_end()
         return self
+
+
+PROGRESS_COLUMNS = ("update", "timesteps", "wall_s", "mean_db", "best_db", "ramp_db")
+
+
+def training_progress(path: Path, model, returns: np.ndarray, ramp_db: np.ndarray | None) -> None:
+    """Append one update's row to the training curve ``path`` (CSV, :data:`PROGRESS_COLUMNS`).
+
+    ``mean_db`` / ``best_db``: the candidates' mean and best cost in dB (minus their return: the training
+    score, 0 dB = uncontrolled, lower is better), so the curve is the score ARS climbs, on its own
+    rollouts; ``ramp_db`` the ramps' mean dB (empty without ramps); ``wall_s`` since this ``learn`` call.
+    """
+    new = not path.is_file()
+    row = (
+        model._n_updates + 1,
+        int(model.num_timesteps),
+        f"{time.perf_counter() - model._clock_start:.1f}",
+        f"{float(-np.mean(returns)):.4f}",
+        f"{float(-np.max(returns)):.4f}",
+        "" if ramp_db is None else f"{float(np.mean(ramp_db)):.4f}",
+    )
+    with open(path, "a", encoding="utf-8") as f:
+        if new:
+            f.write(",".join(PROGRESS_COLUMNS) + "\n")
+        f.write(",".join(str(v) for v in row) + "\n")
+
+
+def trim_progress(path: Path, timesteps: int) -> None:
+    """Drop the rows of the training curve ``path`` past ``timesteps`` (a run resumed from its checkpoint
+    repeats those updates; the curve keeps one row per update)."""
+    if not path.is_file():
+        return
+    lines = path.read_text(encoding="utf-8").splitlines()
+    kept = lines[:1] + [ln for ln in lines[1:] if ln and int(ln.split(",")[1]) <= timesteps]
+    path.write_text("\n".join(kept) + "\n", encoding="utf-8")

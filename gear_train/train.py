@@ -228,6 +228,11 @@ def _learn(run: Run, model, eval_venv, clock: Clock) -> bool:
     evalcb, callbacks = make_callbacks(run.out, a, eval_venv, clock, budget_s, run.off_policy, per_call)
     if run.resuming:
         restore_evaluations(evalcb, run.out / "eval" / "evaluations.npz")
+    if a.algo == "ars":  # the training curve, one row per update (gear_train.ars.training_progress)
+        from .ars import trim_progress
+
+        model.progress_path = run.out / "progress.csv"
+        trim_progress(model.progress_path, model.num_timesteps)
     unc = uncontrolled_cost(eval_venv)
     remaining = run.trainer["n_timesteps"] - model.num_timesteps
     interrupted = False

@@ -16,7 +16,7 @@ pytest.importorskip("sb3_contrib")
 
 from gear_env.env import GearVibrationEnv  # noqa: E402
 from gear_env.vector import GearVibrationVectorEnv  # noqa: E402
-from gear_train.ars import BatchFeatures, CandidateRunner, db_return  # noqa: E402
+from gear_train.ars import PROGRESS_COLUMNS, BatchFeatures, CandidateRunner, db_return, trim_progress  # noqa: E402
 from gear_train.settings import ConfigError, load_config, split_config  # noqa: E402
 from gear_train.train import main  # noqa: E402
 
@@ -119,6 +119,12 @@ def test_ars_training_improves_and_deploys_as_the_rl_controller(tmp_path):
     assert main(argv) == 0
     meta = json.loads((out / "final" / "metadata.json").read_text())
     assert meta["algorithm"] == "ars" and meta["features"]["speed_bands"] == [0.52]
+    curve = np.genfromtxt(out / "progress.csv", delimiter=",", names=True)  # one row per update
+    assert curve.dtype.names == PROGRESS_COLUMNS and curve.size == 96000 // (2 * 4 * 600)
+    assert np.all(np.diff(curve["timesteps"]) == 2 * 4 * 600) and np.all(np.isfinite(curve["mean_db"]))
+    assert np.all(curve["best_db"] <= curve["mean_db"]) and curve["mean_db"][-1] < curve["mean_db"][0]
+    trim_progress(out / "progress.csv", int(curve["timesteps"][4]))  # a resume from the fifth update's step
+    assert np.genfromtxt(out / "progress.csv", delimiter=",", names=True).size == 5
     with np.load(out / "eval" / "evaluations.npz") as d:
         assert len(d["timesteps"]) == 3  # steps 0, 48000, 96000
     kept = meta["kept"]
