@@ -13,7 +13,9 @@ all-sensors RMS change of the episode on the dB scale, plus the transmission-err
 the force cost (0 dB = uncontrolled). Curves at the evaluations every run reached; mean over the
 seeds and their min-max band, one panel per frequency; PNG + CSV into ``--out``. ``--each``: one line
 per run at its own evaluations (runs evaluated at different steps, e.g. a run and its warm-started
-continuation, drawn after it), no band; ``--labels`` names the lines.
+continuation, drawn after it), no band; ``--labels`` names the lines. ARS runs also get their training
+curves (``training_curves.png`` / ``.csv``: each run's ``progress.csv``, the candidates' mean score per
+update against the steps and the wall time).
 """
 
 from __future__ import annotations
@@ -152,6 +154,50 @@ def write_each(runs: list[Path], labels: list[str], out: Path, title: str) -> No
     fig.savefig(out / "learning_curves.png", dpi=90)
 
 
+def write_training(runs: list[Path], labels: list[str], out: Path, title: str) -> list[str]:
+    """ARS's training curves (each run's ``progress.csv``: the candidates' mean score in dB per update, and the
+    ramps' where it trained on ramps) against the environment steps and the wall time: PNG + CSV; the lines
+    printed. Runs without a ``progress.csv`` are left out."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    have = [
+        (lab, np.genfromtxt(r / "progress.csv", delimiter=",", names=True))
+        for lab, r in zip(labels, runs, strict=True)
+        if (r / "progress.csv").is_file()
+    ]
+    if not have:
+        return []
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.3), squeeze=False)
+    lines = []
+    with open(out / "training_curves.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "update", "timesteps", "wall_s", "mean_db", "best_db", "ramp_db"])
+        for lab, c in have:
+            c = np.atleast_1d(c)
+            for r in c:
+                w.writerow([lab, *(r[k] for k in ("update", "timesteps", "wall_s", "mean_db", "best_db", "ramp_db"))])
+            axes[0][0].plot(c["timesteps"], c["mean_db"], lw=1.5, label=lab)
+            axes[0][1].plot(c["wall_s"] / 60.0, c["mean_db"], lw=1.5, label=lab)
+            lines.append(
+                f"{lab}: {c.size} updates, {int(c['timesteps'][-1])} steps in {c['wall_s'][-1]:.0f} s; "
+                f"score {c['mean_db'][0]:+.2f} -> {c['mean_db'][-1]:+.2f} dB "
+                f"(best of the last update {c['best_db'][-1]:+.2f})"
+            )
+    axes[0][0].set(xlabel="environment steps", ylabel="candidates' mean score (dB)")
+    axes[0][1].set(xlabel="wall time (min)", ylabel="candidates' mean score (dB)")
+    for ax in axes[0]:
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "training_curves.png", dpi=90)
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--train", action="store_true", help="train the seeds first")
@@ -170,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.train:
         train(args.command, args.seeds, args.out_runs, args.parallel)
     runs = args.runs or [args.out_runs / f"seed{s}" for s in args.seeds]
+    names = args.labels or [r.name for r in runs]
+    for line in write_training(runs, names, args.out, read_run(runs[0])[2]["commands"][0].split(" --seed")[0]):
+        print(line)
     if args.each:
         labels = args.labels or [r.name for r in runs]
         write_each(runs, labels, args.out, read_run(runs[0])[2]["commands"][0].split(" --seed")[0])

@@ -135,3 +135,28 @@ def test_ars_training_improves_and_deploys_as_the_rl_controller(tmp_path):
     np.testing.assert_allclose(ctrl.fast_actor(x), ctrl.model.predict(x, deterministic=True)[0], atol=1e-6)
     r = meta["evaluation"]["results"][0]
     assert r["reduction_db"] < -5.9  # better than velocity feedback alone at 0.52 (-5.9 to -6.0 dB)
+
+
+def test_the_learning_curve_script_draws_each_runs_training_curve(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "rl_learning_curves", Path(__file__).parents[1] / "benchmarks" / "rl_learning_curves.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    runs = []
+    for s, scores in ((0, (-1.0, -2.0, -2.5)), (1, (-0.5, -1.5))):
+        run = tmp_path / f"seed{s}"
+        run.mkdir()
+        rows = [",".join(PROGRESS_COLUMNS)]
+        rows += [f"{u + 1},{(u + 1) * 100},{u * 10.0},{v},{v - 0.5}," for u, v in enumerate(scores)]
+        (run / "progress.csv").write_text("\n".join(rows) + "\n")
+        runs.append(run)
+    runs.append(tmp_path / "no_curve")  # a run without progress.csv is left out
+    lines = module.write_training(runs, ["a", "b", "c"], tmp_path / "out", "title")
+    assert lines[0].startswith("a: 3 updates, 300 steps") and "-1.00 -> -2.50 dB" in lines[0] and len(lines) == 2
+    assert (tmp_path / "out" / "training_curves.png").stat().st_size > 0
+    table = (tmp_path / "out" / "training_curves.csv").read_text().splitlines()
+    assert table[0] == "run,update,timesteps,wall_s,mean_db,best_db,ramp_db" and len(table) == 6
