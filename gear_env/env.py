@@ -1,7 +1,4 @@
-"""The ``GearVibration-v0`` Gymnasium environment: active control of a spur gear pair.
-
-The sample step itself is :func:`gear_env.plant.plant_step` on the record ``env.plant``.
-"""
+"""The ``GearVibration-v0`` Gymnasium environment; its sample step is :func:`gear_env.plant.plant_step`."""
 
 from __future__ import annotations
 
