@@ -36,12 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=Path, help="output model directory (must not exist)")
     args = p.parse_args(argv)
 
-    meta_path, zip_path = args.model / "metadata.json", args.model / "model.zip"
-    if not meta_path.is_file() or not zip_path.is_file():
-        return _usage(f"--model {args.model}: no metadata.json and model.zip there (a gear-train model directory)")
-    meta = json.loads(meta_path.read_text())
-    if meta.get("algorithm") != "ars":
-        return _usage(f"--model {args.model}: algorithm {meta.get('algorithm')!r}, this needs an ars model")
+    from controllers.rl.policy import ModelFileError, ars_model_files
+
+    try:
+        zip_path, meta = ars_model_files(args.model)
+    except ModelFileError as exc:
+        return _usage(str(exc))
     centres = [float(c) for c in meta["features"].get("speed_bands") or []]
     hits = [i for i, c in enumerate(centres) if abs(c - args.band) < 1e-9]
     if not hits:

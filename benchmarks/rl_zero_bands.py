@@ -33,12 +33,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=Path, help="output model directory (must not exist)")
     args = p.parse_args(argv)
 
-    meta_path, zip_path = args.model / "metadata.json", args.model / "model.zip"
-    if not meta_path.is_file() or not zip_path.is_file():
-        return _usage(f"--model {args.model}: no metadata.json and model.zip there (a gear-train model directory)")
-    meta = json.loads(meta_path.read_text())
-    if meta.get("algorithm") != "ars":
-        return _usage(f"--model {args.model}: algorithm {meta.get('algorithm')!r}, this needs an ars model")
+    from controllers.rl.policy import ModelFileError, ars_model_files
+
+    try:
+        zip_path, meta = ars_model_files(args.model)
+    except ModelFileError as exc:
+        return _usage(str(exc))
     centres = [float(c) for c in meta["features"].get("speed_bands") or []]
     missing = [b for b in args.bands if not any(abs(b - c) < 1e-9 for c in centres)]
     if missing:
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True)
     model.save(str(args.out / "model.zip"))
     (args.out / "metadata.json").write_text(json.dumps(meta, indent=2) + "\n")
-    shutil.copystat(meta_path, args.out / "metadata.json")
+    shutil.copystat(zip_path.parent / "metadata.json", args.out / "metadata.json")
     print(f"{args.out}: bands {args.bands} zeroed{' and the speed weight' if args.speed else ''}")
     return 0
 

@@ -67,6 +67,7 @@ __all__ = [
     "default_model",
     "REALISTIC_MODEL",
     "model_directory",
+    "ars_model_files",
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -249,6 +250,18 @@ def model_directory(model_path: str | Path | None, what: str = "model_path") -> 
             f"(no model.zip{also}: give a model directory written by gear-train)"
         )
     return path, read_metadata(meta_file)
+
+
+def ars_model_files(model_dir: Path, what: str = "--model") -> tuple[Path, dict[str, Any]]:
+    """``(model.zip, checked metadata)`` of an ARS model directory written by ``gear-train``, for tools that edit
+    its weights; a :class:`ModelFileError` naming ``what`` otherwise."""
+    meta_file, zip_file = model_dir / "metadata.json", model_dir / "model.zip"
+    if not meta_file.is_file() or not zip_file.is_file():
+        raise ModelFileError(f"{what} {model_dir}: no metadata.json and model.zip there (a gear-train model directory)")
+    meta = read_metadata(meta_file)
+    if meta["algorithm"] != "ars":
+        raise ModelFileError(f"{what} {model_dir}: algorithm {meta['algorithm']!r}, this needs an ars model")
+    return zip_file, meta
 
 
 def read_metadata(meta_file: Path) -> dict[str, Any]:
