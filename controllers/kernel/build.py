@@ -7,6 +7,8 @@ source of defaults is :mod:`controllers.settings`. Records are built by field na
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..settings import BroadbandSettings, ModellingSettings, NotchSettings, StepRuleSettings
@@ -44,6 +46,13 @@ def _rule(step, notch: bool) -> StepRule:
     return StepRule(versiera=step.rule == "versiera", mu=float(mu), beta=float(beta), alpha=float(step.alpha))
 
 
+def harmonic_table(harm: np.ndarray, K: int, J: int) -> np.ndarray:
+    """The notch table ``[m, ab, ((k J + j) No + o) 2 + c] = harm[m, k, j, o, c, ab]`` (``NotchConfig.harmonic``)."""
+    No = harm.shape[3]
+    table = harm.transpose(0, 5, 1, 2, 3, 4).reshape(harm.shape[0], 2, K * J * No * 2)
+    return np.ascontiguousarray(table, dtype=np.float64)
+
+
 def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int) -> NotchConfig:
     """The notch record: harmonic table (dense; below the tolerance 0), per-order power, Newton matrix of ``harm``.
 
@@ -58,8 +67,7 @@ def notch_config(settings, orders: np.ndarray, harm: np.ndarray, K: int, J: int)
     # laid out (m, ab, rn index) so that the kernel adds each (m, ab) to all of rn in one contiguous pass
     Cabs = np.abs(harm)
     keep = Cabs > tol * (Cabs.max() if Cabs.size else 0.0)
-    table = np.where(keep, harm, 0.0).transpose(0, 5, 1, 2, 3, 4).reshape(harm.shape[0], 2, K * J * No * 2)
-    table = np.ascontiguousarray(table, dtype=np.float64)
+    table = harmonic_table(np.where(keep, harm, 0.0), K, J)
     order_power = np.ascontiguousarray(0.5 * (harm**2).sum(axis=(0, 1, 2, 4, 5)))
     nn = step.normalised if ns.normalisation is None else ns.normalisation
     mode = kr.NORM_MATRIX if nn == "matrix" else kr.NORM_ORDER if nn in (True, "order") else kr.NORM_NONE
@@ -93,10 +101,11 @@ def modelling_config(settings, orders: np.ndarray, notch: NotchConfig, sh0: np.n
     """The online-modelling record: the FIR's NLMS step and, with a notch, its harmonic matrix from the FIR.
 
     ``sh0`` (K, J, L) is the initial FIR model and ``w0`` the mesh phase advance per sample at the
-    start speed: the LTI table of ``sh0`` at ``w0`` (:func:`~controllers.kernel.harmonic_model.lti_table`) is
-    what the online matrix subtracts, so it starts as the identified one.
+    start speed: the table of its LTI harmonic matrix there
+    (:func:`~controllers.kernel.path_schedule.lti_harmonic_matrix`) is what the online matrix subtracts, so it
+    starts as the identified one.
     """
-    from .harmonic_model import lti_table
+    from .path_schedule import lti_harmonic_matrix  # path_schedule builds on notch_config
 
     ms = settings.modelling or ModellingSettings()
     on = settings.modelling is not None
@@ -104,7 +113,8 @@ def modelling_config(settings, orders: np.ndarray, notch: NotchConfig, sh0: np.n
     orders = np.asarray(orders, dtype=np.float64)
     if harmonic:
         identified = np.ascontiguousarray(notch.harmonic, dtype=np.float64)
-        lti0 = np.ascontiguousarray(lti_table(np.asarray(sh0, dtype=np.float64), orders, float(w0)))
+        K, J = sh0.shape[:2]
+        lti0 = harmonic_table(lti_harmonic_matrix(sh0, orders, 2.0 * math.pi / float(w0)), K, J)
         # |G| of each diagonal block (k, j, o) of the identified table: sqrt(C00^2 + C01^2) (the LTI part's gain)
         No = len(orders)
         t = identified.reshape(No, 2, -1, No, 2)  # (m, ab, k J, o, c)

@@ -43,7 +43,7 @@ import numpy as np
 from .records import HARMONIC_PHASOR, NORM_MATRIX
 from .references import PART
 
-__all__ = ["update_harmonic_model", "phasor_update", "lti_table", "state_path"]
+__all__ = ["update_harmonic_model", "phasor_update", "state_path"]
 
 
 @nb.njit(**PART)
@@ -80,23 +80,12 @@ def update_harmonic_model(cfg, st):
     st.model_phase[1] = n
     if math.isnan(last) or not (Phi > last and n > n_last):
         return
-    w = (Phi - last) / (n - n_last)
-    K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
-    tbl, ident, lti0 = st.harmonic, mc.identified, mc.lti0
     if mc.source == HARMONIC_PHASOR:
         _phasor_table(cfg, st)
-    for o in range(No if mc.source != HARMONIC_PHASOR else 0):
-        wo = mc.orders[o] * w
-        for k in range(K):
-            for j in range(J):
-                g = _lti_gain(st.sh[k, j], wo)
-                if not (math.isfinite(g.real) and math.isfinite(g.imag)):
-                    return
-                q = ((k * J + j) * No + o) * 2
-                block = (g.real, g.imag, -g.imag, g.real)  # [c][ab]: input sin / cos -> output sin / cos
-                for c in range(2):
-                    for ab in range(2):
-                        tbl[o, ab, q + c] = ident[o, ab, q + c] + block[2 * c + ab] - lti0[o, ab, q + c]
+    elif not _fir_table(cfg, st, (Phi - last) / (n - n_last)):
+        return
+    K, J, No = cfg.n_err, cfg.n_act, nc.n_orders
+    tbl = st.harmonic
     for o in range(No):
         pw = 0.0
         for m in range(No):
@@ -108,6 +97,28 @@ def update_harmonic_model(cfg, st):
         st.order_power[o] = 0.5 * pw
     if nc.normalisation == NORM_MATRIX:
         _newton(cfg, st)
+
+
+@nb.njit(**PART)
+def _fir_table(cfg, st, w):
+    """The table from the online FIR at ``w`` rad per sample of mesh phase: ``C = C_identified + B(G) - B(G_0)``
+    on the diagonal blocks; False (the table as it was) when a gain is not finite."""
+    mc = cfg.modelling
+    K, J, No = cfg.n_err, cfg.n_act, cfg.notch.n_orders
+    tbl, ident, lti0 = st.harmonic, mc.identified, mc.lti0
+    for o in range(No):
+        wo = mc.orders[o] * w
+        for k in range(K):
+            for j in range(J):
+                g = _lti_gain(st.sh[k, j], wo)
+                if not (math.isfinite(g.real) and math.isfinite(g.imag)):
+                    return False
+                q = ((k * J + j) * No + o) * 2
+                block = (g.real, g.imag, -g.imag, g.real)  # [c][ab]: input sin / cos -> output sin / cos
+                for c in range(2):
+                    for ab in range(2):
+                        tbl[o, ab, q + c] = ident[o, ab, q + c] + block[2 * c + ab] - lti0[o, ab, q + c]
+    return True
 
 
 @nb.njit(**PART)
@@ -246,22 +257,3 @@ def _invert_into(h, out):
     for i in range(n):
         for j in range(n):
             out[i, j] = a[i, n + j]
-
-
-def lti_table(fir: np.ndarray, orders: np.ndarray, w: float) -> np.ndarray:
-    """The notch table (``NotchConfig.harmonic`` layout) of the LTI blocks of ``fir`` (K, J, L) at ``w`` rad/sample.
-
-    Only the diagonal blocks ``C[o, k, j, o]`` are non-zero; the same blocks :func:`update_harmonic_model` builds.
-    """
-    K, J, L = fir.shape
-    No = len(orders)
-    table = np.zeros((No, 2, K * J * No * 2))
-    delays = np.arange(1, L + 1)
-    for o in range(No):
-        G = np.einsum("kjl,l->kj", fir, np.exp(-1j * orders[o] * w * delays))
-        for k in range(K):
-            for j in range(J):
-                q = ((k * J + j) * No + o) * 2
-                g = G[k, j]
-                table[o, :, q : q + 2] = np.array([[g.real, -g.imag], [g.imag, g.real]])  # [ab, c]
-    return table

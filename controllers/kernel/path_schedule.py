@@ -59,6 +59,7 @@ __all__ = [
     "no_path_schedule",
     "harmonic_gains",
     "harmonic_blocks",
+    "lti_harmonic_matrix",
 ]
 
 
@@ -191,6 +192,28 @@ def harmonic_blocks(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     C = np.empty((*P.shape, 2, 2))
     C[..., 0, 0], C[..., 0, 1], C[..., 1, 0], C[..., 1, 1] = d.real, d.imag, -s.imag, s.real
     return C
+
+
+def lti_harmonic_matrix(impulse_response: np.ndarray, orders, samples_per_mesh: float) -> np.ndarray:
+    """The harmonic matrix ``C[m, k, j, o, c, ab]`` of a linear time-invariant path at mesh orders ``orders``.
+
+    ``impulse_response`` (K, J, L) holds the taps at delays 1..L samples; a sample lasts
+    ``1 / samples_per_mesh`` mesh periods (fractional at a fixed sample rate: ``rate / f_mesh``), so
+    order ``o`` is the normalised frequency ``w_o = 2 pi o / samples_per_mesh`` and its gain
+    ``G_o = sum_i h[i] exp(-1j w_o (i + 1))``. The blocks are diagonal in the order (``P = G``, ``Q = 0``):
+    an LTI path answers a force at order ``o`` at order ``o`` only.
+    """
+    orders = np.asarray(orders, dtype=np.float64).reshape(-1)
+    h = np.asarray(impulse_response, dtype=np.float64)
+    if not (math.isfinite(samples_per_mesh) and samples_per_mesh > 0):
+        raise ValueError(f"samples_per_mesh = {samples_per_mesh!r} is invalid: give a positive number")
+    delays = np.arange(1, h.shape[2] + 1)
+    w = 2.0 * math.pi * orders / float(samples_per_mesh)
+    G = np.einsum("ol,kjl->okj", np.exp(-1j * w[:, None] * delays[None, :]), h)  # (O, K, J)
+    P = np.zeros((orders.size, h.shape[0], h.shape[1], orders.size), dtype=complex)
+    for o in range(orders.size):
+        P[o, :, :, o] = G[o]
+    return harmonic_blocks(P, np.zeros_like(P))
 
 
 def no_path_schedule() -> PathScheduleConfig:
