@@ -48,9 +48,11 @@ from controllers.rl.features import SPEED_CENTRE, SPEED_HALF_RANGE, FeatureConfi
 from gear_env.config import EnvConfig
 from gear_env.vector import GearVibrationVectorEnv
 
+from .ars_progress import PROGRESS_COLUMNS, training_progress, trim_progress
+from .band_credit import CREDITS, band_credit_step, column_groups, task_weights
 from .envs import SensorSubsetReward, shaped_reward
 
-__all__ = ["GearARS", "BatchFeatures", "CandidateRunner"]
+__all__ = ["GearARS", "BatchFeatures", "CandidateRunner", "PROGRESS_COLUMNS", "training_progress", "trim_progress"]
 
 
 class BatchFeatures:
@@ -221,7 +223,7 @@ class CandidateRunner:
             id(v): SensorSubsetReward(v.envs[0], names) for v in (*self.envs, *self.ramps) if names is not None
         }
         self.n_rows, self.episode_steps, self.score_steps = n_rows, episode_steps, score_steps
-        self.config = features
+        self.config, self.frequencies = features, [float(f) for f in frequencies]
 
     def costs(self, weights: np.ndarray, seed: int, on_step=None) -> np.ndarray:
         """Mean cost per step (-reward) over the last ``score_steps`` samples, shape (n_rows, n_frequencies).
@@ -347,9 +349,13 @@ class GearARS(ARS):
         delta_std_final: float | None = None,
         score: str = "total",
         score_orders: int = 3,
+        credit: str = "joint",
         **kwargs: Any,
     ) -> None:
         from stable_baselines3.common.utils import LinearSchedule
+
+        if credit not in CREDITS:
+            raise ValueError(f"credit = {credit!r} is invalid: use one of {list(CREDITS)}")
 
         for key, final in (("learning_rate", learning_rate_final), ("delta_std", delta_std_final)):
             if final is not None:
@@ -359,6 +365,8 @@ class GearARS(ARS):
         self.speed_ramps = [tuple(float(v) for v in r) for r in speed_ramps or ()]
         self.ramps_per_update = ramps_per_update
         self.score, self.score_orders = score, score_orders
+        self.credit = credit
+        self._task_returns: np.ndarray | None = None  # the last update's returns per task (band_credit)
         self.runner: CandidateRunner | None = None
         self.progress_path: Path | None = None  # training_progress's CSV (gear-train sets it), one row per update
         self._clock_start = time.perf_counter()
@@ -372,6 +380,8 @@ class GearARS(ARS):
         """Run the candidates at ``frequencies``, episodes of ``episode_steps`` samples (batched)."""
         if self.policy.net_arch:
             raise ValueError("the batched ARS runs a linear policy: use policy LinearPolicy")
+        if self.credit == "bands" and not features.speed_bands:
+            raise ValueError("credit = 'bands' needs features.speed_bands: without bands every column is shared")
         score = episode_steps if self.score_steps is None else int(self.score_steps)
         self.runner = CandidateRunner(
             list(frequencies),
@@ -399,11 +409,14 @@ class GearARS(ARS):
         weights = candidate_weights.cpu().numpy()
         costs = self.runner.costs(weights, seed, on_step)
         returns = db_return(costs)
+        task_returns = -10.0 * np.log10(np.maximum(costs, 1e-12))
         if self.runner.ramps:  # each ramp counts as a frequency does: by its dB
             ramp_db = self.runner.ramp_db(weights, seed, on_step, self._ramps_now())
             n_f, n_r = costs.shape[1], ramp_db.shape[1]
             returns = (n_f * returns - ramp_db.sum(axis=1)) / (n_f + n_r)
+            task_returns = np.concatenate([task_returns, -ramp_db], axis=1)
             self.logger.record("rollout/ramp_db", float(ramp_db.mean()))
+        self._task_returns = task_returns
         self.ep_info_buffer = []
         self._mimic_monitor_wrapper(returns, np.full(self.pop_size, self.runner.episode_steps))
         self.logger.record("rollout/best_db", float(-returns.max()))
@@ -427,43 +440,34 @@ class GearARS(ARS):
         self._clock_start = time.perf_counter()
         while self.num_timesteps < total and not self._stopped:
             self._update_current_progress_remaining(self.num_timesteps, total)
-            self._do_one_update(callback, async_eval)
+            if self.credit == "bands" and self.runner is not None:
+                self._band_credit_update(callback)
+            else:
+                self._do_one_update(callback, async_eval)
             if log_interval is not None and self._n_updates % log_interval == 0:
                 self.dump_logs()
         callback.on_training_end()
         return self
 
-
-PROGRESS_COLUMNS = ("update", "timesteps", "wall_s", "mean_db", "best_db", "ramp_db")
-
-
-def training_progress(path: Path, model, returns: np.ndarray, ramp_db: np.ndarray | None) -> None:
-    """Append one update's row to the training curve ``path`` (CSV, :data:`PROGRESS_COLUMNS`).
-
-    ``mean_db`` / ``best_db``: the candidates' mean and best cost in dB (minus their return: the training
-    score, 0 dB = uncontrolled, lower is better), so the curve is the score ARS climbs, on its own
-    rollouts; ``ramp_db`` the ramps' mean dB (empty without ramps); ``wall_s`` since this ``learn`` call.
-    """
-    new = not path.is_file()
-    row = (
-        model._n_updates + 1,
-        int(model.num_timesteps),
-        f"{time.perf_counter() - model._clock_start:.1f}",
-        f"{float(-np.mean(returns)):.4f}",
-        f"{float(-np.max(returns)):.4f}",
-        "" if ramp_db is None else f"{float(np.mean(ramp_db)):.4f}",
-    )
-    with open(path, "a", encoding="utf-8") as f:
-        if new:
-            f.write(",".join(PROGRESS_COLUMNS) + "\n")
-        f.write(",".join(str(v) for v in row) + "\n")
-
-
-def trim_progress(path: Path, timesteps: int) -> None:
-    """Drop the rows of the training curve ``path`` past ``timesteps`` (a run resumed from its checkpoint
-    repeats those updates; the curve keeps one row per update)."""
-    if not path.is_file():
-        return
-    lines = path.read_text(encoding="utf-8").splitlines()
-    kept = lines[:1] + [ln for ln in lines[1:] if ln and int(ln.split(",")[1]) <= timesteps]
-    path.write_text("\n".join(kept) + "\n", encoding="utf-8")
+    def _band_credit_update(self, callback) -> None:
+        """One ARS update (the same directions, candidates and rollouts) stepped with per-band credit
+        (:mod:`gear_train.band_credit`)."""
+        delta_std = self.delta_std_schedule(self._current_progress_remaining)
+        learning_rate = self.lr_schedule(self._current_progress_remaining)
+        deltas = th.normal(mean=0.0, std=1.0, size=(self.n_delta, self.n_params), device=self.device)
+        candidates = th.cat([self.weights + deltas * delta_std, self.weights - deltas * delta_std])
+        ramps = [self.speed_ramps[i] for i in self._ramps_now()] if self.runner.ramps else []
+        with th.no_grad():
+            self.evaluate_candidates(candidates, callback, None)
+        n_actions = int(np.prod(self.action_space.shape))
+        groups = column_groups(self.runner.config, self.n_params // n_actions)
+        m = task_weights(self.runner.config, self.runner.frequencies, ramps)
+        self.weights, size = band_credit_step(
+            self.weights, deltas, self._task_returns, m, groups, n_actions, self.n_top, learning_rate
+        )
+        self.policy.load_from_vector(self.weights.cpu())
+        self.logger.record("train/iterations", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/delta_std", delta_std)
+        self.logger.record("train/learning_rate", learning_rate)
+        self.logger.record("train/step_size", size)
+        self._n_updates += 1

@@ -355,6 +355,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "ramps_per_update": _optional(_integer(1, 1000)),
     "score": _choice("total", "orders"),
     "score_orders": _integer(1, 20),
+    "credit": _choice("joint", "bands"),
     "learning_rate_final": _optional(_number(0.0, 10.0)),
     "delta_std_final": _optional(_number(0.0, 10.0, lo_open=True)),
 }
