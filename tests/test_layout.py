@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("gear_env", "controllers", "gear_bench")
+PACKAGES = ("gear_env", "controllers", "gear_bench", "gear_train")
 MAX_FUNCTION, MAX_MODULE = 100, 500
 
 
