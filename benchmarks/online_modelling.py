@@ -37,14 +37,14 @@ def _noise_stats(env, ctrl, n: int, rms_n: float, seed: int) -> dict[str, float]
     """True housing acceleration (total, orders 1-3) and ``y1`` RMS over the final half of a no-control
     episode of ``n`` samples with auxiliary noise of ``rms_n`` N RMS per actuator (0: none)."""
     from controllers.online_modelling import AuxiliaryNoise
-    from gear_bench.core.metrics import _support_signals
+    from gear_bench.core.metrics import support_signals
     from gear_env.demand import mesh_order_rms
 
     inj = AuxiliaryNoise(rms_n / env.force_limit, len(env.actuators), seed, True).rows(n) if rms_n > 0 else None
     obs, _ = env.reset(seed=seed)
     ctrl.reset()
     rec = ctrl.rollout_compiled(env, n, obs, inject=inj)
-    sig = _support_signals(rec, env)
+    sig = support_signals(rec, env)
     h = n // 2
     acc, probes, ph = sig["housing_acc"][h:], sig["probes"][h:], rec.phases[h:]
     y1 = probes[:, 0] - probes[:, 0].mean()

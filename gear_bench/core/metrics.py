@@ -60,6 +60,7 @@ __all__ = [
     "METRICS",
     "episode_stats",
     "episode_arrays",
+    "support_signals",
     "compare",
     "group_rms",
     "convergence_index",
@@ -215,13 +216,23 @@ def _signals(rec, env) -> dict[str, np.ndarray]:
         "dte": np.asarray(dte),
         "mesh_force": np.asarray(mf),
         "forces": np.asarray(rec.forces, dtype=np.float64),
-        **_support_signals(rec, env),
+        **support_signals(rec, env),
     }
 
 
-def _support_signals(rec, env) -> dict[str, np.ndarray]:
-    """The housing acceleration and mount force (n, 4) and the shaft probes ``y1, y2`` relative to their
-    bearing seats (n, 2, m) of an episode, from its states and applied forces (true signals, no noise)."""
+def support_signals(rec, env) -> dict[str, np.ndarray]:
+    """The housing and bearing signals of an episode, from its recorded states, phases and applied forces.
+
+    ``rec`` is the episode's record (:func:`controllers.run_episode`, or a compiled rollout) on ``env``.
+    Returns the true signals (no sensor noise), one row per sample (``rec.n_done`` rows; none when
+    the episode did not start), the bearings' columns in the order ``x1, y1, x2, y2``:
+
+    - ``housing_acc`` (n, 4): the housing acceleration at the bearings (m/s^2; zero on rigid ground),
+    - ``mount`` (n, 4): the mount force into the ground (N),
+    - ``gap`` (n, 4): the shaft at each bearing relative to its seat, about the loaded rest position (m),
+    - ``probes`` (n, 2): the shaft probes ``y1, y2``, the ``y`` columns of ``gap`` (m),
+    - ``u4`` (n, 4): the applied actuator forces on the bearings (N, zero where no actuator acts).
+    """
     from gear_env.dynamics import N_STATE, P
     from gear_env.system import bearing_forces, housing_outputs
 
