@@ -228,11 +228,14 @@ def reconvergence_windows(
     return _settled_after(seg, float(np.sqrt(np.mean(tail * tail))), band_db)
 
 
-def amplitude_spectrum(x: np.ndarray, samples_per_mesh: int) -> tuple[np.ndarray, np.ndarray]:
+def amplitude_spectrum(x: np.ndarray, samples_per_mesh: float) -> tuple[np.ndarray, np.ndarray]:
     """``(orders, amplitude)`` of ``x`` (mean removed, Hann window, amplitude-corrected).
 
-    Sampling is tachometer-synchronous, so the axis is in mesh orders (cycles per mesh period)
-    and, for a window of whole mesh periods, order ``h`` sits on bin ``h * periods``.
+    ``samples_per_mesh``: the samples per mesh period of ``x``'s sampling, the tachometer-synchronous
+    count or, at a fixed sample rate, ``sample_rate / f_mesh`` (fractional;
+    ``gear_bench.core.episodes.EpisodeSpec.samples_per_mesh_period`` gives either). The axis is in
+    mesh orders (cycles per mesh period); for a window of whole mesh periods, order ``h`` sits on bin
+    ``h * periods``.
     """
     x = np.asarray(x, dtype=np.float64)
     n = x.shape[0]
@@ -242,7 +245,7 @@ def amplitude_spectrum(x: np.ndarray, samples_per_mesh: int) -> tuple[np.ndarray
     return orders, spec
 
 
-def mesh_spectrum_stats(x: np.ndarray, samples_per_mesh: int, n_harmonics: int) -> dict[str, float]:
+def mesh_spectrum_stats(x: np.ndarray, samples_per_mesh: float, n_harmonics: int) -> dict[str, float]:
     """Amplitudes at mesh orders ``1..n_harmonics``, the largest peak, and the off-harmonic RMS.
 
     Off-harmonic content is the spectrum without the DC and mesh-harmonic bins (each with

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gear_bench.core.episodes import EpisodeSpec
 from gear_bench.standard import figures
@@ -61,4 +62,35 @@ def test_fft_panels_share_one_y_range(tmp_path):
     figures._fig_fft(kept, tmp_path / "f.png", "t", series, np.sin(2 * np.pi * t / 20) * 2, spec)
     limits = {ax.get_ylim() for ax in kept.fig.axes}
     assert len(limits) == 1
+    kept.plt.close(kept.fig)
+
+
+def test_realistic_rig_spectrum_and_time_axis_are_in_mesh_orders_and_periods_of_its_fixed_rate(tmp_path):
+    """The realistic rig samples at a fixed 100 kHz: at Omega 0.52 a mesh period is sample_rate / f_mesh
+    = 32.03 samples, not the env's tachometer count samples_per_mesh = 20. Its uncontrolled housing
+    acceleration is dominated by the mesh line: its spectrum (final_spectrum, the FFT figure and the
+    comparison figure) peaks at mesh order 1 (at 20 samples per mesh period: at order 0.62), and the
+    comparison figure's time axis ends after the episode's 400 mesh periods (not 641)."""
+    from gear_bench.core.episodes import STANDARD, rig_spec
+    from gear_bench.core.plan import reference_task
+    from gear_bench.core.runner import run_task
+
+    spec = rig_spec(STANDARD.spec, "realistic").with_(frequency=0.52)
+    assert abs(spec.samples_per_mesh_period - spec.env.samples_per_mesh) > 10  # the two counts differ here
+    result, arrays = run_task(reference_task(spec, 0, "none", ()).config())
+    assert result["status"] == "ok", result["message"]
+    e = arrays["e"]
+    bin_width = spec.samples_per_mesh_period / spec.final_window_samples  # mesh orders per FFT bin
+    orders, amplitude = figures.final_spectrum(e, spec)
+    assert abs(orders[1 + np.argmax(amplitude[1:])] - 1.0) < bin_width
+    kept = _Kept()
+    figures._fig_fft(kept, tmp_path / "f.png", "t", [("none", e)], e, spec)
+    line = kept.fig.axes[0].lines[-1]
+    assert abs(line.get_xdata()[np.argmax(line.get_ydata())] - 1.0) < bin_width
+    kept.plt.close(kept.fig)
+    figures._fig_compare(kept, tmp_path / "c.png", "t", [("step size 1e-3", [("uncontrolled", e)])], spec)
+    ax_t, ax_f = kept.fig.axes[:2]
+    assert ax_t.lines[0].get_xdata()[-1] == pytest.approx(spec.n_mesh_periods, abs=0.05)
+    line = ax_f.lines[0]
+    assert abs(line.get_xdata()[np.argmax(line.get_ydata())] - 1.0) < bin_width
     kept.plt.close(kept.fig)

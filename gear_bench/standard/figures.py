@@ -19,7 +19,7 @@ from gear_bench.core.runner import load_arrays
 from gear_bench.standard.tables import aggregate
 from gear_env.metrics import amplitude_spectrum, final_window
 
-__all__ = ["pyplot", "fig_groups", "fig_front", "make_figures"]
+__all__ = ["pyplot", "fig_groups", "fig_front", "final_spectrum", "make_figures"]
 
 
 def pyplot():
@@ -35,7 +35,7 @@ def pyplot():
 REF_STYLE = {"color": "0.6", "lw": 0.8, "label": "uncontrolled"}
 
 
-def _time_axis(n: int, spm: int) -> np.ndarray:
+def _time_axis(n: int, spm: float) -> np.ndarray:
     return np.arange(1, n + 1) / spm
 
 
@@ -72,17 +72,26 @@ def _final(arr: np.ndarray, spec: EpisodeSpec) -> np.ndarray | None:
     return final_window(arr, spec.final_window_samples, spec.n_samples)
 
 
+def final_spectrum(arr: np.ndarray, spec: EpisodeSpec) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(mesh orders, amplitude)`` of the final window of a time history of an episode of ``spec``
+    (:func:`gear_env.metrics.amplitude_spectrum`), or None when the episode stopped early.
+
+    The orders are at the episode's own sampling: ``spec.samples_per_mesh_period`` samples per mesh
+    period (``samples_per_mesh`` when tachometer-synchronous, ``sample_rate / f_mesh`` at a fixed rate).
+    """
+    x = _final(arr, spec)
+    return None if x is None else amplitude_spectrum(x, spec.samples_per_mesh_period)
+
+
 def _fig_fft(plt, path, title, series, ref, spec):
-    r = _final(ref, spec)
+    r = final_spectrum(ref, spec)
 
     def panel(ax, lab, arr):
         if r is not None:
-            o, a = amplitude_spectrum(r, spec.env.samples_per_mesh)
-            ax.semilogy(o[1:], a[1:], **REF_STYLE)
-        x = _final(arr, spec)
+            ax.semilogy(r[0][1:], r[1][1:], **REF_STYLE)
+        x = final_spectrum(arr, spec)
         if x is not None:
-            o, a = amplitude_spectrum(x, spec.env.samples_per_mesh)
-            ax.semilogy(o[1:], a[1:], lw=0.8, color="C0", label=lab)
+            ax.semilogy(x[0][1:], x[1][1:], lw=0.8, color="C0", label=lab)
         else:
             ax.text(0.5, 0.5, f"{lab}: diverged", transform=ax.transAxes, ha="center")
         ax.set_ylabel("amplitude [b_c]")
@@ -193,11 +202,10 @@ def _fig_compare(plt, path, title, panels, spec):
                 style.update(ls="--", label=f"{lab}: filter stopped at {stop:.0f} mesh periods, no force after")
                 ax_t.axvline(stop, color=style["color"], lw=1.0, ls=":")
                 ax_t.plot([stop], [0.0], marker="X", ms=8, color=style["color"], mec="k", zorder=5)
-            ax_t.plot(_time_axis(arr.shape[0], spec.env.samples_per_mesh), arr, **style)
-            x = _final(arr, spec)
+            ax_t.plot(_time_axis(arr.shape[0], spec.samples_per_mesh_period), arr, **style)
+            x = final_spectrum(arr, spec)
             if x is not None:
-                o, a = amplitude_spectrum(x, spec.env.samples_per_mesh)
-                ax_f.semilogy(o[1:], a[1:], **style)
+                ax_f.semilogy(x[0][1:], x[1][1:], **style)
         ax_t.set_title(sub, fontsize=9)
         ax_t.set_xlabel("time [mesh periods]")
         ax_t.set_ylabel("y1 [b_c]")
@@ -210,11 +218,12 @@ def _fig_compare(plt, path, title, panels, spec):
     plt.close(fig)
 
 
-def _first_seed_arrays(out: Path, rows: list[dict[str, Any]], samples_per_mesh: int):
+def _first_seed_arrays(out: Path, rows: list[dict[str, Any]], spec: EpisodeSpec):
     """``({(label, frequency): (e, reference e)}, {(label, frequency): stop})`` of the smallest seed.
 
     ``stop``: the mesh period at which that run's filter was stopped by its divergence guard
-    (its last sample with a force), for the runs whose controller reported it.
+    (its last sample with a force), for the runs whose controller reported it; counted at the
+    samples per mesh period of ``spec`` at that frequency.
     """
     cache = Path(out) / "cache"
     best: dict[tuple[str, float], dict[str, Any]] = {}
@@ -231,7 +240,8 @@ def _first_seed_arrays(out: Path, rows: list[dict[str, Any]], samples_per_mesh: 
             arrays[k] = (a["e"], ref["e"])
             if r.get("controller_diverged") in (True, 1, "True", "true") and "forces" in a:
                 acting = np.flatnonzero(np.any(np.asarray(a["forces"]) != 0.0, axis=-1))
-                stops[k] = float((acting[-1] + 1 if acting.size else 0) / samples_per_mesh)
+                spm = spec.with_(frequency=k[1]).samples_per_mesh_period
+                stops[k] = float((acting[-1] + 1 if acting.size else 0) / spm)
     return arrays, stops
 
 
@@ -244,7 +254,7 @@ def make_figures(out: Path, rows: list[dict[str, Any]], manifest: dict[str, Any]
     fig_dir.mkdir(exist_ok=True)
     spec0 = EpisodeSpec.from_dict(manifest["spec"])
     std = [r for r in rows if r["group"] == "standard"]
-    arrays, stops = _first_seed_arrays(out, rows, spec0.env.samples_per_mesh)
+    arrays, stops = _first_seed_arrays(out, rows, spec0)
     ctx = {
         "plt": plt,
         "dir": fig_dir,
@@ -290,7 +300,7 @@ def _standard_figures(ctx: dict[str, Any], spec: EpisodeSpec, f: float, tag: str
         f"Omega = {f:g}: bearing displacement y1, seed {min(r['seed'] for r in ctx['std'])}",
         series,
         ref,
-        spec.env.samples_per_mesh,
+        spec.samples_per_mesh_period,
     )
     lines.append(f"![time history at {f:g}](figures/{name})\n")
     name = f"fft_{tag}.png"
