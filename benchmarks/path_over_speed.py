@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     import controllers
-    from controllers.path_tracking import _harmonic_at
+    from controllers.path_tracking import harmonic_at
     from gear_bench.scenarios.catalog import get_scenario
     from gear_env.env import GearVibrationEnv
 
@@ -71,11 +71,11 @@ def main(argv: list[str] | None = None) -> int:
             fir_ctrl = controllers.make("vsmfxlms-tracking", env=env, path_speed_step=args.step, harmonic_model="fir")
             fir_ctrl.prepare(env, 0)
     over = ctrl.path_over_speed
-    P = _order1(over.paths, ctrl.orders, over.speeds, lambda p, s: _harmonic_at(ctrl, p, s))
+    P = _order1(over.paths, ctrl.orders, over.speeds, lambda p, s: harmonic_at(ctrl, p, s))
     curves = [("measured", P, ".-")]
     if fir_ctrl is not None:
         fo = fir_ctrl.path_over_speed
-        Pf = _order1(fo.paths, fir_ctrl.orders, fo.speeds, lambda p, s: _harmonic_at(fir_ctrl, p, s))
+        Pf = _order1(fo.paths, fir_ctrl.orders, fo.speeds, lambda p, s: harmonic_at(fir_ctrl, p, s))
         curves.append(("FIR at the start speed", Pf, "-"))
     fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]

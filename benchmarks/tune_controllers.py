@@ -188,11 +188,11 @@ def score(name: str, kw: dict, env, spec, refs: dict[int, dict]) -> dict:
     import controllers
     from gear_bench.core import metrics
     from gear_bench.core.episodes import identification_seed
-    from gear_bench.core.runner import _make
+    from gear_bench.core.runner import make_controller
 
     per = []
     for seed, ref_stats in refs.items():
-        c = _make(controllers, name, env, dict(kw), identification_seed(spec, seed))
+        c = make_controller(controllers, name, env, dict(kw), identification_seed(spec, seed))
         cost = c.prepare(env, seed) if hasattr(c, "prepare") else {}
         rec = controllers.run_episode(c, env, spec.n_samples, seed)
         st = metrics.episode_stats(rec, env, spec)

@@ -168,7 +168,7 @@ def test_piezo_actuator_follows_from_its_datasheet_numbers():
 
 def test_standard_episode_seeds_its_start_and_identification():
     from gear_bench.core.episodes import STANDARD, STANDARD_JITTER_PERIODS, EpisodeSpec, identification_seed
-    from gear_bench.core.runner import _make
+    from gear_bench.core.runner import make_controller
 
     spec = STANDARD.spec
     assert spec.env.burn_in_jitter_periods == STANDARD_JITTER_PERIODS == 20 and spec.seeded_identification
@@ -181,11 +181,12 @@ def test_standard_episode_seeds_its_start_and_identification():
     assert "seeded_identification" not in plain
     assert EpisodeSpec.from_dict(spec.to_dict()) == spec
     env = GearVibrationEnv(burn_in_periods=50)
-    vsm = _make(controllers, "vsmfxlms", env, {}, 12347)
+    vsm = make_controller(controllers, "vsmfxlms", env, {}, 12347)
     assert vsm.settings.identification.seed == 12347
-    assert _make(controllers, "vsmfxlms", env, {"identification_seed": 7}, 12347).settings.identification.seed == 7
-    assert _make(controllers, "vsmfxlms", env, {}, None).settings.identification.seed == 12345
-    _make(controllers, "velocity-feedback", env, {}, 12347)  # no identification: nothing passed
+    seven = make_controller(controllers, "vsmfxlms", env, {"identification_seed": 7}, 12347)
+    assert seven.settings.identification.seed == 7
+    assert make_controller(controllers, "vsmfxlms", env, {}, None).settings.identification.seed == 12345
+    make_controller(controllers, "velocity-feedback", env, {}, 12347)  # no identification: nothing passed
 
 
 def test_summary_interval_is_the_t_interval_over_seeds():

@@ -64,6 +64,7 @@ __all__ = [
     "Task",
     "run_tasks",
     "run_task",
+    "make_controller",
     "load_result",
     "load_arrays",
     "check_entry",
@@ -305,7 +306,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         env = make_env(spec)
         t0 = time.perf_counter()
         try:
-            policy = _make(
+            policy = make_controller(
                 controllers, config["controller"], env, effective_kwargs(config), identification_seed(spec, seed)
             )
         except ImportError as exc:
@@ -335,7 +336,7 @@ def run_task(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarr
         return result, None
 
 
-def _make(controllers, name: str, env, kwargs: dict[str, Any], ident_seed: int | None):
+def make_controller(controllers, name: str, env, kwargs: dict[str, Any], ident_seed: int | None):
     """``controllers.make(name, env=env, preset=None, **kwargs)``: ``kwargs`` already hold the preset.
 
     Controllers that identify their secondary path do it in ``prepare`` with their
