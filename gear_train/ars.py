@@ -23,7 +23,9 @@ so each frequency counts by its dB, as the benchmark and ``--keep best`` count i
 over the scored samples, their power over that of one more row run uncontrolled), with the
 transmission-error and force terms as before: the cost then counts the gear whine the benchmark's
 ``housing_acc_orders_change_db`` scores, not the broadband rest that dominates the housing's total at
-some speeds. With
+some speeds. ``score="orders+total"`` takes the geometric mean of the orders cost and the total one, so
+its dB is the mean of the two (the benchmark's housing columns at mesh orders and in total): the orders
+alone let a candidate buy a quieter whine with a broadband rise. With
 ``speed_ramps`` (``[[from, to], ...]``, e.g. the run-up 0.4 -> 2.6 and the run-down) every update also
 runs each ramp (:func:`ramp_schedule`: the speed changes linearly over the episode, read by the
 candidates live, as the deployed controller reads the tachometer) with one more row uncontrolled, and
@@ -146,7 +148,7 @@ def ramp_schedule(
     return {"excitation_frequency": [(0.0, float(a)), (t0, float(a)), (t1, float(b))]}
 
 
-SCORES = ("total", "orders")  # what a fixed-frequency candidate's vibration term measures (module docstring)
+SCORES = ("total", "orders", "orders+total")  # what a fixed-frequency candidate's vibration term measures (docstring)
 
 
 def order_power(signals: np.ndarray, phase: np.ndarray, orders: int) -> np.ndarray:
@@ -195,10 +197,10 @@ class CandidateRunner:
             raise ValueError(f"score = {score!r} is invalid: use one of {list(SCORES)}")
         if isinstance(score_orders, bool) or not isinstance(score_orders, int) or not 1 <= score_orders <= 20:
             raise ValueError(f"score_orders = {score_orders!r} is invalid: give the highest mesh order, 1..20")
-        if score == "orders" and 2 * score_orders + 1 > score_steps:
+        if score != "total" and 2 * score_orders + 1 > score_steps:
             raise ValueError(f"score = 'orders' fits {2 * score_orders + 1} coefficients: score_steps must be more")
         self.score, self.score_orders = score, score_orders
-        rows = n_rows + int(score == "orders")  # the uncontrolled row of the orders score
+        rows = n_rows + int(score != "total")  # the uncontrolled row of the orders score
         self.envs = [
             GearVibrationVectorEnv(rows, excitation_frequency=float(f), max_episode_steps=None, **env_kwargs)
             for f in frequencies
@@ -232,7 +234,7 @@ class CandidateRunner:
         ``on_step()`` is called after every batched step. A diverged row keeps its last reward.
         """
         out = np.empty((self.n_rows, len(self.envs)))
-        orders = self.score == "orders"
+        orders = self.score != "total"
         if orders:
             w = np.asarray(weights, dtype=np.float32)
             weights = np.concatenate([w, np.zeros((1, w.shape[1]), dtype=np.float32)])  # the uncontrolled row
@@ -262,7 +264,10 @@ class CandidateRunner:
         phase = np.arctan2(obs[:, :, k], obs[:, :, k + 1])
         power = order_power(e, phase, self.score_orders)
         ratio = power / np.maximum(power[-1], 1e-300)
-        return weight * ratio.mean(axis=1) + rest
+        orders = weight * ratio.mean(axis=1) + rest
+        if self.score == "orders+total":  # the geometric mean: its dB is the mean of the two costs' dB
+            return np.sqrt(orders * np.maximum(cost, 1e-300))
+        return orders
 
     def ramp_db(self, weights: np.ndarray, seed: int, on_step=None, which=None) -> np.ndarray:
         """Per ramp (of ``which``, indices; None: all), the mean over its scored segments of

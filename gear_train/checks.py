@@ -307,7 +307,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "score_steps": _optional(_integer(1, 10**9)),
     "speed_ramps": _optional(_speed_ramps),
     "ramps_per_update": _optional(_integer(1, 1000)),
-    "score": _choice("total", "orders"),
+    "score": _choice("total", "orders", "orders+total"),
     "score_orders": _integer(1, 20),
     "credit": _choice("joint", "bands"),
     "learning_rate_final": _optional(_number(0.0, 10.0)),

@@ -85,3 +85,20 @@ def test_credit_is_checked():
 
     with pytest.raises(ValueError, match="credit = 'x' is invalid"):
         GearARS("LinearPolicy", "Pendulum-v1", credit="x")
+
+
+def test_orders_and_total_score_is_the_geometric_mean_of_the_two():
+    """score orders+total: its dB is the mean of the orders score's and the total score's (the same candidates)."""
+    from controllers.rl.features import FeatureBuilder
+    from gear_train.ars import CandidateRunner
+
+    c = FeatureConfig.from_dict({**CONFIG.to_dict(), "speed_bands": [1.05], "velocity_gain": 0.0})
+    n_f = FeatureBuilder(c, 2, 2).n_features
+    w = np.random.default_rng(4).normal(0, 0.3, (2, 2 * n_f)).astype(np.float32)
+    costs = {}
+    for score in ("total", "orders", "orders+total"):
+        runner = CandidateRunner([1.05], 2, 80, 40, c, {"reward": "normalised"}, score=score)
+        costs[score] = runner.costs(w, seed=3)
+        runner.close()
+    np.testing.assert_allclose(costs["orders+total"], np.sqrt(costs["orders"] * costs["total"]), rtol=1e-12)
+    assert not np.allclose(costs["orders"], costs["total"])

@@ -20,6 +20,8 @@ from gear_train.ars import FIXED_RATE_RAMP_SETTINGS, ramp_schedule  # noqa: E402
 from gear_train.envs import GearFeatureWrapper, SensorSubsetReward  # noqa: E402
 from gear_train.train import main  # noqa: E402
 
+FIVE_BANDS = REALISTIC_MODEL.parent / "ars_realistic"  # the shipped model before ars_realistic_dense (docs/rl.md)
+
 
 @pytest.fixture(scope="module")
 def realistic_env():
@@ -70,9 +72,9 @@ def test_the_realistic_configs_are_the_recipe_s_on_the_realistic_preset(realisti
 
 
 @pytest.mark.parametrize(("omega", "is_base"), [(0.52, False), (1.05, True), (2.49, True)])
-def test_the_realistic_model_is_its_base_at_1_05_and_2_49(omega, is_base):
+def test_the_five_band_realistic_model_is_its_base_at_1_05_and_2_49(omega, is_base):
     env = GearVibrationEnv(realistic_rig(omega))
-    ctrl = controllers.make("rl", env=env)
+    ctrl = controllers.make("rl", env=env, model_path=FIVE_BANDS)
     ctrl.prepare(env, 0)
     obs, _ = env.reset(seed=0)
     residual = []
@@ -95,7 +97,7 @@ def test_rl_zero_bands_zeroes_the_given_bands_and_refuses_bad_input(tmp_path, ca
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     out = tmp_path / "model"
-    base = ["--model", str(REALISTIC_MODEL), "--out", str(out)]
+    base = ["--model", str(FIVE_BANDS), "--out", str(out)]
     assert module.main([*base, "--bands", "1.1"]) == 2
     assert "--bands [1.1]: not among the model's speed_bands" in capsys.readouterr().err
     assert module.main(["--model", str(tmp_path), "--out", str(out), "--bands", "0.52"]) == 2
@@ -223,3 +225,20 @@ def test_gear_train_rig_bad_input_exits_2_before_anything_is_written(extra, expe
     err = capsys.readouterr().err.strip()
     assert expected in err.splitlines()[-1], err
     assert not out.exists()
+
+
+def test_the_shipped_realistic_model_is_the_dense_recipe_s_chain():
+    """ars_realistic_dense: ars_realistic -> 22 bands on the orders (step 1) -> orders+total (step 2), per-band
+    credit, each step's command and configuration in the metadata."""
+    from gear_train.settings import CONFIG_DIR, load_config
+
+    ctrl = RLController(model_path=REALISTIC_MODEL)
+    meta = ctrl.metadata
+    step2 = load_config("ars", CONFIG_DIR / "ars_realistic_dense_total.yaml")
+    assert meta["config"]["score"] == "orders+total" and meta["config"]["credit"] == "bands"
+    assert list(ctrl.feature_config.speed_bands) == step2["features"]["speed_bands"]
+    assert len(ctrl.feature_config.speed_bands) == 22
+    step1 = meta["init_model"]
+    assert "ars_realistic_dense.yaml" in step1["commands"][0] and "--seed 1" in step1["commands"][0]
+    assert step1["init_model"]["path"] == "controllers/rl/models/ars_realistic"
+    assert meta["chain_train_wall_s"] > meta["train_wall_s"] > 0
