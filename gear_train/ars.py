@@ -198,7 +198,7 @@ class CandidateRunner:
         if isinstance(score_orders, bool) or not isinstance(score_orders, int) or not 1 <= score_orders <= 20:
             raise ValueError(f"score_orders = {score_orders!r} is invalid: give the highest mesh order, 1..20")
         if score != "total" and 2 * score_orders + 1 > score_steps:
-            raise ValueError(f"score = 'orders' fits {2 * score_orders + 1} coefficients: score_steps must be more")
+            raise ValueError(f"score = {score!r} fits {2 * score_orders + 1} coefficients: score_steps must be more")
         self.score, self.score_orders = score, score_orders
         rows = n_rows + int(score != "total")  # the uncontrolled row of the orders score
         self.envs = [
@@ -339,7 +339,9 @@ class GearARS(ARS):
     from ``learning_rate`` / ``delta_std`` to these over the training steps, so that the search
     can settle on a cancellation that needs its weights to a per cent. ``score`` / ``score_orders``:
     :class:`CandidateRunner`'s (``"orders"``: the fixed-frequency costs count the vibration sensors'
-    mesh orders ``1..score_orders``). Call :meth:`attach` before
+    mesh orders ``1..score_orders``). ``credit``: ``"joint"`` (sb3-contrib's update, every weight along the
+    mean return) or ``"bands"`` (each speed band's columns along the return at its own speeds,
+    :mod:`gear_train.band_credit`). Call :meth:`attach` before
     ``learn``; without it ARS evaluates one candidate after another on its own env.
     """
 
