@@ -37,6 +37,24 @@ COMMAND = (
 )
 
 
+def _pyplot():
+    """matplotlib's pyplot on the file-only Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _finish(fig, axes, title: str, path: Path, sizes: tuple[int, int], dpi: int) -> None:
+    """The first panel's legend and the title (font ``sizes``: legend, title), laid out and saved to ``path``."""
+    axes[0][0].legend(fontsize=sizes[0])
+    fig.suptitle(title, fontsize=sizes[1])
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+
+
 def train(command: str, seeds: list[int], out_runs: Path, parallel: int) -> list[Path]:
     """Run ``command --seed s --output out_runs/seed<s>`` for each seed, ``parallel`` at a time."""
     argv = shlex.split(command)
@@ -98,10 +116,7 @@ def curves(runs: list[Path]) -> tuple[np.ndarray, dict[float, np.ndarray]]:
 
 
 def write(steps: np.ndarray, db: dict[float, np.ndarray], seeds: list[int], out: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "learning_curves.csv", "w", newline="") as fh:
@@ -120,18 +135,12 @@ def write(steps: np.ndarray, db: dict[float, np.ndarray], seeds: list[int], out:
         ax.axhline(m[:, 0].mean(), color="gray", ls=":", lw=1, label="at the first evaluation")
         ax.set(title=f"Omega = {f:g}", xlabel="environment steps", ylabel="evaluation return (dB)")
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "learning_curves.png", dpi=110)
+    _finish(fig, axes, title, out / "learning_curves.png", sizes=(8, 9), dpi=110)
 
 
 def write_each(runs: list[Path], labels: list[str], out: Path, title: str) -> None:
     """One line per run at its own evaluation steps (``--each``); PNG + CSV."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     data = [read_run(r) for r in runs]
     freqs = list(data[0][1])
@@ -148,20 +157,14 @@ def write_each(runs: list[Path], labels: list[str], out: Path, title: str) -> No
             ax.plot(steps, db[f], marker="o", ms=3, lw=1.5, label=label)
         ax.set(title=f"Omega = {f:g}", xlabel="environment steps", ylabel="evaluation return (dB)")
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    fig.suptitle(title, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "learning_curves.png", dpi=90)
+    _finish(fig, axes, title, out / "learning_curves.png", sizes=(7, 8), dpi=90)
 
 
 def write_training(runs: list[Path], labels: list[str], out: Path, title: str) -> list[str]:
     """ARS's training curves (each run's ``progress.csv``: the candidates' mean score in dB per update, and the
     ramps' where it trained on ramps) against the environment steps and the wall time: PNG + CSV; the lines
     printed. Runs without a ``progress.csv`` are left out."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     have = [
         (lab, np.genfromtxt(r / "progress.csv", delimiter=",", names=True))
@@ -191,10 +194,7 @@ def write_training(runs: list[Path], labels: list[str], out: Path, title: str) -
     axes[0][1].set(xlabel="wall time (min)", ylabel="candidates' mean score (dB)")
     for ax in axes[0]:
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    fig.suptitle(title, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "training_curves.png", dpi=90)
+    _finish(fig, axes, title, out / "training_curves.png", sizes=(8, 8), dpi=90)
     return lines
 
 

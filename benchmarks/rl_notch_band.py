@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=Path, help="output model directory (must not exist)")
     args = p.parse_args(argv)
 
+    from controllers.rl.features import band_indices
     from controllers.rl.policy import ModelFileError, ars_model_files
 
     try:
@@ -43,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     except ModelFileError as exc:
         return _usage(str(exc))
     centres = [float(c) for c in meta["features"].get("speed_bands") or []]
-    hits = [i for i, c in enumerate(centres) if abs(c - args.band) < 1e-9]
+    hits = band_indices(centres, args.band)
     if not hits:
         return _usage(f"--band {args.band:g}: not among the model's speed_bands {centres}")
     harmonics = int(meta["features"]["harmonics"])

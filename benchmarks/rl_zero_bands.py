@@ -33,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=Path, help="output model directory (must not exist)")
     args = p.parse_args(argv)
 
+    from controllers.rl.features import band_columns, band_indices
     from controllers.rl.policy import ModelFileError, ars_model_files
 
     try:
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     except ModelFileError as exc:
         return _usage(str(exc))
     centres = [float(c) for c in meta["features"].get("speed_bands") or []]
-    missing = [b for b in args.bands if not any(abs(b - c) < 1e-9 for c in centres)]
+    missing = [b for b in args.bands if not band_indices(centres, b)]
     if missing:
         return _usage(f"--bands {missing}: not among the model's speed_bands {centres}")
     if args.out.exists():
@@ -53,12 +54,11 @@ def main(argv: list[str] | None = None) -> int:
 
     model = load_sb3_model("ars", zip_path)
     layer = model.policy.action_net[0]
-    per_band = 2 * int(meta["features"]["harmonics"])
-    n_refs = per_band * len(centres)
+    harmonics = int(meta["features"]["harmonics"])
+    n_refs = 2 * harmonics * len(centres)
     with th.no_grad():
         for b in args.bands:
-            i = next(k for k, c in enumerate(centres) if abs(b - c) < 1e-9)
-            layer.weight[:, i * per_band : (i + 1) * per_band] = 0.0
+            layer.weight[:, band_columns(harmonics, band_indices(centres, b)[0])] = 0.0
         if args.speed:
             layer.weight[:, -1] = 0.0
     model.weights = parameters_to_vector(model.policy.parameters()).detach()
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         "zeroed_speed_weight": bool(args.speed),
         "kept_bands": [c for c in centres if c not in args.bands],
         "reference_weights_norm": [
-            round(float(np.linalg.norm(w[:, k * per_band : (k + 1) * per_band])), 4) for k in range(len(centres))
+            round(float(np.linalg.norm(w[:, band_columns(harmonics, k)])), 4) for k in range(len(centres))
         ],
         "speed_weight": [round(float(x), 5) for x in w[:, n_refs:].reshape(-1)],
     }

@@ -374,6 +374,7 @@ class GearARS(ARS):
         self.score, self.score_orders = score, score_orders
         self.credit = credit
         self._task_returns: np.ndarray | None = None  # the last update's returns per task (band_credit)
+        self._column_groups: np.ndarray | None = None
         self.runner: CandidateRunner | None = None
         self.progress_path: Path | None = None  # training_progress's CSV (gear-train sets it), one row per update
         self._clock_start = time.perf_counter()
@@ -381,7 +382,7 @@ class GearARS(ARS):
         super().__init__(policy, env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "runner"]
+        return [*super()._excluded_save_params(), "runner", "_task_returns", "_column_groups"]
 
     def attach(self, frequencies, episode_steps: int, features: FeatureConfig, env_kwargs) -> None:
         """Run the candidates at ``frequencies``, episodes of ``episode_steps`` samples (batched)."""
@@ -390,6 +391,8 @@ class GearARS(ARS):
         if self.credit == "bands" and not features.speed_bands:
             raise ValueError("credit = 'bands' needs features.speed_bands: without bands every column is shared")
         score = episode_steps if self.score_steps is None else int(self.score_steps)
+        n_features = self.n_params // int(np.prod(self.action_space.shape))
+        self._column_groups = column_groups(features, n_features)  # per feature column: its band (band_credit)
         self.runner = CandidateRunner(
             list(frequencies),
             self.pop_size,
@@ -467,10 +470,9 @@ class GearARS(ARS):
         with th.no_grad():
             self.evaluate_candidates(candidates, callback, None)
         n_actions = int(np.prod(self.action_space.shape))
-        groups = column_groups(self.runner.config, self.n_params // n_actions)
         m = task_weights(self.runner.config, self.runner.frequencies, ramps)
         self.weights, size = band_credit_step(
-            self.weights, deltas, self._task_returns, m, groups, n_actions, self.n_top, learning_rate
+            self.weights, deltas, self._task_returns, m, self._column_groups, n_actions, self.n_top, learning_rate
         )
         self.policy.load_from_vector(self.weights.cpu())
         self.logger.record("train/iterations", self._n_updates, exclude="tensorboard")

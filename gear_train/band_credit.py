@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 import torch as th
 
-from controllers.rl.features import FeatureConfig, band_weights
+from controllers.rl.features import FeatureConfig, band_columns, band_weights
 
 __all__ = ["CREDITS", "MIN_TASK_WEIGHT", "column_groups", "task_weights", "band_credit_step"]
 
@@ -42,10 +42,9 @@ RAMP_SPEEDS = 201  # speeds a ramp's mean band weight is averaged over (linear i
 def column_groups(config: FeatureConfig, n_features: int) -> np.ndarray:
     """Per feature column, its group: band ``b`` (``0..B-1``) for band ``b``'s references, ``B`` for the rest."""
     n_bands = len(config.speed_bands)
-    per_band = 2 * config.harmonics
     groups = np.full(n_features, n_bands, dtype=np.int64)
-    if n_bands:
-        groups[: per_band * n_bands] = np.repeat(np.arange(n_bands), per_band)
+    for b in range(n_bands):
+        groups[band_columns(config.harmonics, b)] = b
     return groups
 
 

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.rl.features import FeatureConfig
+from controllers.rl.features import FeatureConfig, band_columns, band_indices
 
 __all__ = ["init_model_files", "padded_weights", "warm_start", "chain_record"]
 
@@ -58,7 +58,7 @@ def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[in
             raise ValueError(f"{where}: features.{key} = {a[key]!r} in the model, {b[key]!r} in this run")
     index = []
     for c in old.speed_bands:
-        hits = [i for i, d in enumerate(new.speed_bands) if abs(d - c) <= 1e-9]
+        hits = band_indices(new.speed_bands, c)
         if len(hits) != 1:
             raise ValueError(
                 f"{where}: features.speed_bands {list(new.speed_bands)} must hold each of the model's "
@@ -98,7 +98,7 @@ def padded_weights(
     width = n_new + k * new.error_history + j * new.action_history + speed
     out = np.zeros((w.shape[0], width), dtype=w.dtype)
     for i, b in enumerate(index or [0]):
-        out[:, b * per_band : (b + 1) * per_band] = w[:, i * per_band : (i + 1) * per_band]
+        out[:, band_columns(old.harmonics, b)] = w[:, band_columns(old.harmonics, i)]
     src, dst = n_old, n_new
     for size, old_lags, new_lags in (
         (k, old.error_history, new.error_history),

@@ -68,6 +68,8 @@ __all__ = [
     "SPEED_CENTRE",
     "SPEED_HALF_RANGE",
     "band_weights",
+    "band_indices",
+    "band_columns",
     "env_action",
     "speed_changes",
     "tachometer",
@@ -300,6 +302,17 @@ def band_weights(config: FeatureConfig, omega):
     """The speed bands' weights ``exp(-((Omega - c_b) / width)^2 / 2)`` (shape ``(..., B)`` of ``omega``'s)."""
     x = (np.asarray(omega, dtype=np.float64)[..., None] - np.array(config.speed_bands)) / config.speed_band_width
     return np.exp(-0.5 * x * x)
+
+
+def band_indices(centres, omega: float) -> list[int]:
+    """The indices of the bands among ``centres`` whose centre is ``omega`` (to 1e-9): a model's band at a speed."""
+    return [i for i, c in enumerate(centres) if abs(float(c) - float(omega)) <= 1e-9]
+
+
+def band_columns(harmonics: int, band: int) -> slice:
+    """The feature columns of band ``band``'s references: its ``2 H`` values, the bands first in the features."""
+    per_band = 2 * int(harmonics)
+    return slice(band * per_band, (band + 1) * per_band)
 
 
 def env_action(config: FeatureConfig, policy_action: np.ndarray, base_action: np.ndarray | None) -> np.ndarray:
