@@ -46,86 +46,16 @@ import numpy as np
 import torch as th
 from sb3_contrib import ARS
 
-from controllers.rl.features import SPEED_CENTRE, SPEED_HALF_RANGE, FeatureConfig, VelocityBase, band_weights
+from controllers.rl.features import FeatureConfig
 from gear_env.config import EnvConfig
 from gear_env.vector import GearVibrationVectorEnv
 
 from .ars_progress import PROGRESS_COLUMNS, training_progress, trim_progress
 from .band_credit import CREDITS, band_credit_step, column_groups, task_weights
+from .batch_features import BatchFeatures
 from .envs import SensorSubsetReward, shaped_reward
 
 __all__ = ["GearARS", "BatchFeatures", "CandidateRunner", "PROGRESS_COLUMNS", "training_progress", "trim_progress"]
-
-
-class BatchFeatures:
-    """``FeatureBuilder``'s features of every row of a vector env: at its fixed speed, or, after
-    :meth:`set_speed`, at the tachometer's speed now (a scheduled speed, as ``RLController`` reads it)."""
-
-    def __init__(self, config: FeatureConfig, venv: GearVibrationVectorEnv) -> None:
-        base = venv.envs[0]
-        self.config, self.n = config, venv.num_envs
-        self.k, self.j = len(base.sensors), len(base.actuators)
-        self.observe_speed = bool(base.config.observe_speed)
-        self.omega = np.full(self.n, float(base.excitation_frequency))
-        self.h = np.arange(1, config.harmonics + 1, dtype=np.float64)
-        self.velocity_base = VelocityBase(base, config) if config.residual else None
-        self.coefficient = None if self.velocity_base is None else np.full(self.n, self.velocity_base.coefficient)
-        self.errors = np.zeros((self.n, config.error_history, self.k))
-        self.actions = np.zeros((self.n, config.action_history, self.j))
-        self.sensors = np.zeros((2, self.n, self.k))  # raw sensor values at n and n - 1
-
-    def set_speed(self, speed: np.ndarray, sample_time: np.ndarray) -> None:
-        """Every row's tachometer speed now and last sample time (s): the speed feature and the base's gain."""
-        self.omega = np.asarray(speed, dtype=np.float64).copy()
-        vb = self.velocity_base
-        if vb is not None:
-            self.coefficient = vb.coefficient_at(self.config.gain_at(self.omega), np.asarray(sample_time, float))
-
-    def _scaled(self, obs: np.ndarray) -> np.ndarray:
-        c = self.config
-        return np.clip(obs[:, : self.k] / c.error_scale, -c.error_clip, c.error_clip)
-
-    def reset(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        self.errors[:] = self._scaled(obs)[:, None, :]
-        self.actions[:] = 0.0
-        self.sensors[:] = obs[None, :, : self.k]
-        return self._features(obs)
-
-    def step(self, obs: np.ndarray, policy_actions: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        self.sensors[1] = self.sensors[0]
-        self.sensors[0] = obs[:, : self.k]
-        if self.config.error_history:
-            self.errors[:, 1:] = self.errors[:, :-1]
-            self.errors[:, 0] = self._scaled(obs)
-        if self.config.action_history:
-            self.actions[:, 1:] = self.actions[:, :-1]
-            self.actions[:, 0] = np.clip(policy_actions, -1.0, 1.0)
-        return self._features(obs)
-
-    def _features(self, obs: np.ndarray) -> np.ndarray:
-        c, k = self.config, self.k
-        phi = np.arctan2(obs[:, k], obs[:, k + 1])[:, None] * self.h
-        refs = np.empty((self.n, 2 * c.harmonics))
-        refs[:, 0::2], refs[:, 1::2] = np.sin(phi), np.cos(phi)
-        omega = obs[:, -1] if self.observe_speed else self.omega
-        if c.speed_bands:
-            refs = (band_weights(c, omega)[:, :, None] * refs[:, None, :]).reshape(self.n, -1)
-        parts = [refs, self.errors.reshape(self.n, -1), self.actions.reshape(self.n, -1)]
-        if c.speed:
-            parts.append(((omega - SPEED_CENTRE) / SPEED_HALF_RANGE)[:, None])
-        return np.concatenate(parts, axis=1).astype(np.float32)
-
-    def env_actions(self, policy_actions: np.ndarray) -> np.ndarray:
-        """``controllers.rl.features.env_action`` of every row (the velocity-feedback base from the last two
-        samples)."""
-        a = self.config.action_scale * np.clip(np.asarray(policy_actions, dtype=np.float64), -1.0, 1.0)
-        vb = self.velocity_base
-        if vb is not None:
-            c = self.coefficient[:, None]
-            a = np.clip(a - c * (self.sensors[0][:, vb.index] - self.sensors[1][:, vb.index]), -1.0, 1.0)
-        return a.astype(np.float32)
 
 
 RAMP_SEGMENTS = 10  # a ramp episode is scored in this many equal segments, the first (switch-on) left out
@@ -391,8 +321,7 @@ class GearARS(ARS):
         if self.credit == "bands" and not features.speed_bands:
             raise ValueError("credit = 'bands' needs features.speed_bands: without bands every column is shared")
         score = episode_steps if self.score_steps is None else int(self.score_steps)
-        n_features = self.n_params // int(np.prod(self.action_space.shape))
-        self._column_groups = column_groups(features, n_features)  # per feature column: its band (band_credit)
+        n_actions = int(np.prod(self.action_space.shape))
         self.runner = CandidateRunner(
             list(frequencies),
             self.pop_size,
@@ -404,6 +333,9 @@ class GearARS(ARS):
             self.score,
             self.score_orders,
         )
+        n_sensors = len((*self.runner.envs, *self.runner.ramps)[0].envs[0].sensors)
+        # per feature column: its band (band_credit)
+        self._column_groups = column_groups(features, self.n_params // n_actions, n_sensors, n_actions)
 
     def evaluate_candidates(self, candidate_weights: th.Tensor, callback, async_eval) -> th.Tensor:
         if self.runner is None:

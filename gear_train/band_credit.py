@@ -3,7 +3,8 @@
 A linear policy on banded references (``features.speed_bands``, :func:`controllers.rl.features.band_weights`)
 holds one harmonic feedforward per band. At a training frequency ``f_t`` band ``b``'s references are
 weighted by ``w_b(f_t)``, which is about zero for every band but the one at ``f_t``, so the return at
-``f_t`` depends on that band's columns (and the shared ones: memory, speed) only. sb3-contrib's ARS
+``f_t`` depends on that band's columns (its references and tracked lines, and the shared ones: memory,
+speed) only. sb3-contrib's ARS
 update steps every weight along the return averaged over all frequencies; a band's columns then take
 the finite differences of every other frequency as noise, which grows with the number of bands (a
 random walk of about ``learning_rate`` per update per weight, independent of the band's own signal).
@@ -30,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import torch as th
 
-from controllers.rl.features import FeatureConfig, band_columns, band_weights
+from controllers.rl.features import FeatureConfig, band_columns, band_weights, line_columns
 
 __all__ = ["CREDITS", "MIN_TASK_WEIGHT", "column_groups", "task_weights", "band_credit_step"]
 
@@ -39,12 +40,18 @@ MIN_TASK_WEIGHT = 1e-3
 RAMP_SPEEDS = 201  # speeds a ramp's mean band weight is averaged over (linear in speed, as ramp_schedule)
 
 
-def column_groups(config: FeatureConfig, n_features: int) -> np.ndarray:
-    """Per feature column, its group: band ``b`` (``0..B-1``) for band ``b``'s references, ``B`` for the rest."""
+def column_groups(config: FeatureConfig, n_features: int, n_sensors: int = 0, n_actions: int = 0) -> np.ndarray:
+    """Per feature column, its group: band ``b`` (``0..B-1``) for band ``b``'s references and tracked lines
+    (``features.line_orders``; their columns need the sensors ``n_sensors`` and actions ``n_actions``), ``B``
+    for the rest."""
     n_bands = len(config.speed_bands)
     groups = np.full(n_features, n_bands, dtype=np.int64)
+    if config.line_orders and n_bands and n_sensors < 1:
+        raise ValueError("column_groups: the tracked lines' columns need n_sensors (and n_actions)")
     for b in range(n_bands):
         groups[band_columns(config.harmonics, b)] = b
+        if config.line_orders:
+            groups[line_columns(config, n_sensors, n_actions, b)] = b
     return groups
 
 

@@ -117,7 +117,7 @@ class GearFeatureWrapper(gym.Wrapper):
         if config is not None and options:
             raise ValueError(f"give a FeatureConfig or feature options, not both (options {sorted(options)})")
         self.config = config if config is not None else FeatureConfig.from_dict(options)
-        self.features = FeatureBuilder(self.config, len(base.sensors), len(base.actuators))
+        self.features = FeatureBuilder(self.config, len(base.sensors), len(base.actuators), base.sensors)
         self.observation_space = self.features.observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, (len(base.actuators),), dtype=np.float32)
         self.velocity_base: VelocityBase | None = None

@@ -35,7 +35,7 @@ class FeatureVecEnv(VecEnvWrapper):
         base = venv.envs[0]
         k, j = len(base.sensors), len(base.actuators)
         self.config = config
-        self.builders = [FeatureBuilder(config, k, j) for _ in range(venv.num_envs)]
+        self.builders = [FeatureBuilder(config, k, j, base.sensors) for _ in range(venv.num_envs)]
         obs_space = self.builders[0].observation_space()
         act_space = spaces.Box(-1.0, 1.0, (j,), dtype=np.float32)
         super().__init__(venv, observation_space=obs_space, action_space=act_space)

@@ -6,9 +6,10 @@ that model's weights ``W`` instead of zero. Only the policy's weights are read
 (``policy.pth``, not the pickled ``data``). The model must have been trained with ARS on the
 same sensors and actuators and the same features, so that every column of ``W`` means the
 same input; the differences allowed are more speed bands (``features.speed_bands`` a
-superset of the model's, same width) and a longer memory (``features.error_history`` /
-``action_history`` at least the model's): the new bands' reference columns and the new lags'
-columns start at zero (:func:`padded_weights`), which is the same policy, since a band's weight
+superset of the model's, same width), a longer memory (``features.error_history`` /
+``action_history`` at least the model's) and tracked lines (``features.line_orders``) on a model
+without them: the new bands' reference columns, the new lags' columns and the lines' columns start
+at zero (:func:`padded_weights`), which is the same policy, since a band's weight
 does not depend on the other bands (:func:`controllers.rl.features.band_weights`) and a lag
 with zero weight adds nothing. Anything else raises a ``ValueError`` naming the mismatch.
 
@@ -23,11 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from controllers.rl.features import FeatureConfig, band_columns, band_indices
+from controllers.rl.features import FeatureConfig, band_columns, band_indices, line_columns
 
 __all__ = ["init_model_files", "padded_weights", "warm_start", "chain_record"]
 
 MEMORY = ("error_history", "action_history")  # feature options a warm start may lengthen (zero columns)
+# the tracked lines, which a warm start may add to a model without them (zero columns)
+LINES = ("line_orders", "line_periods", "line_sensors", "line_scale")
 
 
 def init_model_files(init_model: str | Path) -> tuple[Path, dict[str, Any]]:
@@ -49,6 +52,8 @@ def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[in
     """Per old band, the index of the same band in ``new``'s (``ValueError`` if any other feature differs)."""
     a, b = old.to_dict(), new.to_dict()
     for key in a:
+        if key in LINES and not old.line_orders:  # a model without tracked lines: this run may add them
+            continue
         if key in MEMORY:
             if b[key] < a[key]:
                 raise ValueError(
@@ -70,6 +75,12 @@ def _band_columns(old: FeatureConfig, new: FeatureConfig, where: str) -> list[in
     return index
 
 
+def _n_lines(c: FeatureConfig, n_sensors: int) -> int:
+    """The tracked lines' columns of ``c`` with ``n_sensors`` sensors (all bands)."""
+    tracked = n_sensors if c.line_sensors is None else len(c.line_sensors)
+    return 2 * tracked * c.line_orders * max(1, len(c.speed_bands)) if c.line_orders else 0
+
+
 def padded_weights(
     w: np.ndarray, old: FeatureConfig, new: FeatureConfig, where: str = "init_model", n_sensors: int | None = None
 ) -> np.ndarray:
@@ -88,14 +99,16 @@ def padded_weights(
     n_new = per_band * max(1, len(new.speed_bands))
     n_actions, speed = w.shape[0], int(old.speed)
     rest = w.shape[1] - n_old - speed - n_actions * old.action_history
+    if n_sensors is None and old.line_orders:
+        raise ValueError(f"{where}: give n_sensors for a model with tracked lines")
     if n_sensors is None:
         n_sensors = rest // old.error_history if old.error_history else 0
-    if new.error_history and not n_sensors:
-        raise ValueError(f"{where}: give n_sensors to lengthen an error history from 0")
-    if rest != n_sensors * old.error_history:
-        raise ValueError(f"{where}: the model's weights have {w.shape[1]} columns, its features another number")
+    if (new.error_history or new.line_orders) and not n_sensors:
+        raise ValueError(f"{where}: give n_sensors to add an error history or tracked lines to a model without")
     k, j = n_sensors, n_actions
-    width = n_new + k * new.error_history + j * new.action_history + speed
+    if rest != k * old.error_history + _n_lines(old, k):
+        raise ValueError(f"{where}: the model's weights have {w.shape[1]} columns, its features another number")
+    width = n_new + k * new.error_history + j * new.action_history + _n_lines(new, k) + speed
     out = np.zeros((w.shape[0], width), dtype=w.dtype)
     for i, b in enumerate(index or [0]):
         out[:, band_columns(old.harmonics, b)] = w[:, band_columns(old.harmonics, i)]
@@ -106,6 +119,9 @@ def padded_weights(
     ):
         out[:, dst : dst + size * old_lags] = w[:, src : src + size * old_lags]
         src, dst = src + size * old_lags, dst + size * new_lags
+    if old.line_orders:  # the same lines (checked): each old band's lines to its new band
+        for i, b in enumerate(index or [0]):
+            out[:, line_columns(new, k, j, b)] = w[:, line_columns(old, k, j, i)]
     if speed:
         out[:, -1] = w[:, -1]
     return out

@@ -10,7 +10,15 @@ vector built by :class:`FeatureBuilder` is therefore::
     [sin(h phi), cos(h phi) for h = 1..H,                        (2H)
      e_k(n - l) / error_scale for l = 0..L-1, k = 1..K,           (K L, clipped to +-error_clip)
      a_j(n - m) for m = 1..M, j = 1..J,                           (J M, the policy's own actions)
+     Re, Im of e_k's tracked line at order o = 1..O, k = 1..K      (2 K O, with ``line_orders`` O)
      (Omega - 1.5) / 1.1]                                          (1, with ``speed``: the tachometer)
+
+The tracked lines (:mod:`controllers.rl.lines`) are each sensor's mesh-order lines, demodulated at the
+mesh phase and low-passed over ``line_periods`` mesh periods, then re-modulated: a memory that holds the
+error's phasors, so that a linear policy on them is a narrowband feedback at the mesh orders. They are of
+the ``line_sensors`` (default: every sensor; the builder then needs the env's sensor names), divided by
+``line_scale`` (default ``error_scale``) and clipped to ``error_clip``, and banded like the references when
+there are bands (``2 K' O B`` values, band-major).
 
 With ``speed_bands = (c_1..c_B)`` (needs ``speed``) the references are banded instead: the 2H of
 each band ``b`` times ``w_b = exp(-((Omega - c_b) / speed_band_width)^2 / 2)`` (2HB values), so a
@@ -59,6 +67,7 @@ from gymnasium import spaces
 from gear_env.config import check_integer, check_number
 from gear_env.params import reject_unknown
 
+from .lines import LineTracker
 from .speed import VelocityBase, speed_changes, tachometer
 
 __all__ = [
@@ -70,6 +79,9 @@ __all__ = [
     "band_weights",
     "band_indices",
     "band_columns",
+    "line_columns",
+    "line_scale",
+    "line_sensor_index",
     "env_action",
     "speed_changes",
     "tachometer",
@@ -97,12 +109,19 @@ class FeatureConfig:
     speed_band_width: float = 0.05  # the bands' standard deviation in Omega
     feedback_sensors: Any = None  # the base's sensor per actuator (None: the sensors named as the actuators)
     reward_sensors: Any = None  # the sensors the training reward's vibration term averages (None: every sensor)
+    line_orders: int = 0  # O, tracked lines at mesh orders 1..O (0: none; module docstring)
+    line_periods: float = 4.0  # the tracked lines' low-pass time constant, mesh periods
+    line_sensors: Any = None  # the sensors whose lines are tracked (None: every sensor)
+    line_scale: Any = None  # the tracked lines are divided by this (None: error_scale)
 
     def __post_init__(self) -> None:
         for name in ("harmonics", "error_history", "action_history"):
             check_integer(name, getattr(self, name), 0, 1000)
-        for name in ("feedback_sensors", "reward_sensors"):
+        check_integer("line_orders", self.line_orders, 0, 20)
+        for name in ("feedback_sensors", "reward_sensors", "line_sensors"):
             object.__setattr__(self, name, _sensor_names(name, getattr(self, name)))
+        if self.line_scale is not None:
+            object.__setattr__(self, "line_scale", float(check_number("line_scale", self.line_scale, 1e-12, 1e12)))
         if not isinstance(self.speed, bool):
             raise ValueError(f"speed = {self.speed!r} is invalid: use true or false")
         object.__setattr__(self, "velocity_gain", _gain_table(self.velocity_gain))
@@ -121,10 +140,11 @@ class FeatureConfig:
             ("effort_weight", 0.0, 1e9),
             ("reward_clip", 1e-9, 1e12),
             ("speed_band_width", 1e-6, 1e3),
+            ("line_periods", 0.5, 1e4),
         ):
             check_number(name, getattr(self, name), lo, hi)
-        if self.harmonics + self.error_history == 0:
-            raise ValueError("harmonics and error_history are both 0: the policy would see nothing")
+        if self.harmonics + self.error_history + self.line_orders == 0:
+            raise ValueError("harmonics, error_history and line_orders are all 0: the policy would see nothing")
 
     def gain_at(self, speed):
         """The velocity-feedback gain (N s/m) at ``speed`` (``velocity_gain`` interpolated, constant outside).
@@ -146,7 +166,7 @@ class FeatureConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["speed_bands"] = list(self.speed_bands)
-        for name in ("feedback_sensors", "reward_sensors"):
+        for name in ("feedback_sensors", "reward_sensors", "line_sensors"):
             if d[name] is not None:
                 d[name] = list(d[name])
         if not isinstance(self.velocity_gain, float):
@@ -196,7 +216,7 @@ class FeatureBuilder:
     [0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]
     """
 
-    def __init__(self, config: FeatureConfig, n_sensors: int, n_actions: int) -> None:
+    def __init__(self, config: FeatureConfig, n_sensors: int, n_actions: int, sensor_names=None) -> None:
         if not isinstance(config, FeatureConfig):
             raise ValueError(f"config must be a FeatureConfig, got {type(config).__name__}")
         if n_sensors < 1 or n_actions < 1:
@@ -205,10 +225,17 @@ class FeatureBuilder:
         self.n_sensors = int(n_sensors)
         self.n_actions = int(n_actions)
         c = config
+        self.line_index = line_sensor_index(c, self.n_sensors, sensor_names)
         self.n_references = 2 * c.harmonics * max(1, len(c.speed_bands))
+        self.n_lines = 2 * self.line_index.size * c.line_orders * max(1, len(c.speed_bands))
         self.n_features = (
-            self.n_references + self.n_sensors * c.error_history + self.n_actions * c.action_history + int(c.speed)
+            self.n_references
+            + self.n_sensors * c.error_history
+            + self.n_actions * c.action_history
+            + self.n_lines
+            + int(c.speed)
         )
+        self.lines = LineTracker(1, self.line_index.size, c.line_orders, c.line_periods)
         self._h = np.arange(1, c.harmonics + 1, dtype=np.float64)
         self._errors = np.zeros((c.error_history, self.n_sensors))
         self._actions = np.zeros((c.action_history, self.n_actions))
@@ -241,6 +268,8 @@ class FeatureBuilder:
         self._errors[:] = self._scaled_errors(raw)
         self._actions[:] = 0.0
         self.sensors[:] = raw[: self.n_sensors]
+        self.lines.reset()
+        self._track(raw)
         return self._features(raw)
 
     def step(self, raw_obs: np.ndarray, last_action: np.ndarray, speed: float | None = None) -> np.ndarray:
@@ -262,15 +291,23 @@ class FeatureBuilder:
                 raise ValueError(f"last_action must have {self.n_actions} values, got {a.shape[0]}")
             self._actions[1:] = self._actions[:-1]
             self._actions[0] = np.clip(a, -1.0, 1.0)
+        self._track(raw)
         return self._features(raw)
 
     def _scaled_errors(self, raw: np.ndarray) -> np.ndarray:
         c = self.config
         return np.clip(raw[: self.n_sensors] / c.error_scale, -c.error_clip, c.error_clip)
 
+    def _phase(self, raw: np.ndarray) -> float:
+        return math.atan2(raw[self.n_sensors], raw[self.n_sensors + 1])
+
+    def _track(self, raw: np.ndarray) -> None:
+        if self.config.line_orders:
+            e = raw[None, self.line_index] / line_scale(self.config)
+            self.lines.update(e, np.array([self._phase(raw)]))
+
     def _features(self, raw: np.ndarray) -> np.ndarray:
-        k = self.n_sensors
-        phi = math.atan2(raw[k], raw[k + 1])
+        phi = self._phase(raw)
         out = np.empty(self.n_features, dtype=np.float32)
         nh, c = self.n_references, self.config
         omega = raw[-1] if self.speed is None else self.speed
@@ -281,6 +318,11 @@ class FeatureBuilder:
         out[nh : nh + ne] = self._errors.reshape(-1)
         na = self._actions.size
         out[nh + ne : nh + ne + na] = self._actions.reshape(-1)
+        if c.line_orders:
+            lines = np.clip(self.lines.features(np.array([phi]))[0], -c.error_clip, c.error_clip)
+            if c.speed_bands:
+                lines = np.outer(band_weights(c, omega), lines).reshape(-1)
+            out[nh + ne + na : nh + ne + na + self.n_lines] = lines
         if c.speed:
             out[-1] = (omega - SPEED_CENTRE) / SPEED_HALF_RANGE
         return out
@@ -292,6 +334,7 @@ class FeatureBuilder:
                 np.ones(self.n_references),
                 np.full(self.n_sensors * c.error_history, c.error_clip),
                 np.ones(self.n_actions * c.action_history),
+                np.full(self.n_lines, c.error_clip),
                 np.full(int(c.speed), 10.0),
             ]
         ).astype(np.float32)
@@ -313,6 +356,38 @@ def band_columns(harmonics: int, band: int) -> slice:
     """The feature columns of band ``band``'s references: its ``2 H`` values, the bands first in the features."""
     per_band = 2 * int(harmonics)
     return slice(band * per_band, (band + 1) * per_band)
+
+
+def line_sensor_index(config: FeatureConfig, n_sensors: int, sensor_names=None) -> np.ndarray:
+    """The indices of the sensors whose lines are tracked (``line_sensors`` among ``sensor_names``; all without)."""
+    if config.line_sensors is None or not config.line_orders:
+        return np.arange(int(n_sensors) if config.line_orders else 0)
+    if sensor_names is None:
+        raise ValueError("line_sensors needs the env's sensor names")
+    names = list(sensor_names)
+    missing = [n for n in config.line_sensors if n not in names]
+    if missing:
+        raise ValueError(f"line_sensors {missing} are not among the env's sensors {names}")
+    return np.array([names.index(n) for n in config.line_sensors])
+
+
+def line_scale(config: FeatureConfig) -> float:
+    """What the tracked lines are divided by: ``line_scale``, or ``error_scale`` when it is None."""
+    return config.error_scale if config.line_scale is None else config.line_scale
+
+
+def line_columns(config: FeatureConfig, n_sensors: int, n_actions: int, band: int = 0) -> slice:
+    """The feature columns of band ``band``'s tracked lines (``2 K' O``, ``K'`` the tracked sensors: the
+    ``line_sensors``, else all ``n_sensors``; the band 0 when there are no bands)."""
+    tracked = int(n_sensors) if config.line_sensors is None else len(config.line_sensors)
+    per_band = 2 * tracked * config.line_orders
+    start = (
+        2 * config.harmonics * max(1, len(config.speed_bands))
+        + int(n_sensors) * config.error_history
+        + int(n_actions) * config.action_history
+        + band * per_band
+    )
+    return slice(start, start + per_band)
 
 
 def env_action(config: FeatureConfig, policy_action: np.ndarray, base_action: np.ndarray | None) -> np.ndarray:

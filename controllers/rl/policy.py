@@ -350,7 +350,7 @@ class RLController(Controller):
                 # the policy learned forces in newtons: keep them when the env's actuator limit differs
                 self.force_ratio = float(self.trained_force_limit) / float(env.unwrapped.force_limit)
         self.model = load_sb3_model(self.algorithm, path / "model.zip", device=device)
-        self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators))
+        self.features = FeatureBuilder(self.feature_config, len(self.sensors), len(self.actuators), self.sensors)
         expected = self.model.observation_space.shape
         if expected != (self.features.n_features,):
             raise ValueError(
