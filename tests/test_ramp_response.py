@@ -6,24 +6,14 @@ The script's runs are benchmark runs (a minute); here its arithmetic is checked 
 
 from __future__ import annotations
 
-import importlib.util
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "benchmarks" / "ramp_response.py"
+from scripts import assert_usage_error, load_script  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def rr():
-    spec = importlib.util.spec_from_file_location("ramp_response_under_test", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("ramp_response")
 
 
 def _lines(phasors: np.ndarray, periods: np.ndarray, mean: float = 0.3) -> np.ndarray:
@@ -63,8 +53,4 @@ def test_interpolation_between_grid_speeds(rr):
 
 @pytest.mark.parametrize("args", [["--seeds", "0"], ["--step", "0.5"], ["--jobs", "0"]])
 def test_usage_errors_exit_2(args, tmp_path):
-    out = tmp_path / "out"
-    p = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(out)], capture_output=True, text=True)
-    assert p.returncode == 2, p.stderr
-    assert args[0] in p.stderr
-    assert not out.exists()
+    assert_usage_error("ramp_response", args, tmp_path)

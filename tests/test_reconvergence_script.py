@@ -6,24 +6,14 @@ The script's runs are benchmark runs (20 s); here its arithmetic is checked on s
 
 from __future__ import annotations
 
-import importlib.util
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "benchmarks" / "reconvergence.py"
+from scripts import assert_usage_error, load_script  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def rc():
-    spec = importlib.util.spec_from_file_location("reconvergence_under_test", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("reconvergence")
 
 
 SPM = 20
@@ -76,8 +66,4 @@ def test_controller_names_are_registered_by_the_plugin(rc):
 
 @pytest.mark.parametrize("args", [["--seeds", "0"], ["--jobs", "0"]])
 def test_usage_errors_exit_2(args, tmp_path):
-    out = tmp_path / "out"
-    p = subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(out)], capture_output=True, text=True)
-    assert p.returncode == 2, p.stderr
-    assert args[0] in p.stderr
-    assert not out.exists()
+    assert_usage_error("reconvergence", args, tmp_path)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import controllers
-from controllers.rl.features import FeatureBuilder, FeatureConfig, band_weights, env_action
+from controllers.rl.features import FeatureBuilder, FeatureConfig, band_weights, env_action, line_columns
 from gear_train.envs import GearFeatureWrapper
 
 pytest.importorskip("sb3_contrib")
@@ -49,9 +49,12 @@ def test_banded_references_are_the_references_times_each_band_weight():
             FeatureConfig.from_dict(bad)
 
 
-@pytest.mark.parametrize("omega", [0.52, 1.05])
-def test_batch_features_and_actions_equal_the_single_env_wrapper(omega):
-    c = FeatureConfig.from_dict(BANDED)
+LINES = {**BANDED, "line_orders": 2, "line_periods": 3.0}  # the tracked lines too (controllers.rl.lines)
+
+
+@pytest.mark.parametrize("omega, features", [(0.52, BANDED), (1.05, BANDED), (0.52, LINES)])
+def test_batch_features_and_actions_equal_the_single_env_wrapper(omega, features):
+    c = FeatureConfig.from_dict(features)
     n = 3
     venv = GearVibrationVectorEnv(n, excitation_frequency=omega, max_episode_steps=None, reward="normalised")
     singles = [GearFeatureWrapper(GearVibrationEnv(excitation_frequency=omega), c) for _ in range(n)]
@@ -71,6 +74,8 @@ def test_batch_features_and_actions_equal_the_single_env_wrapper(omega):
         xb = bf.step(obs, np.clip(a, -1, 1))
         xs = np.stack([s.step(np.clip(a[i], -1, 1))[0] for i, s in enumerate(singles)])
         np.testing.assert_allclose(xb, xs, atol=1e-6)
+    if c.line_orders:  # the lines were tracked
+        assert np.any(xb[:, line_columns(c, 2, 2, 0)])
 
 
 def test_candidate_costs_equal_the_single_env_rewards():

@@ -1,7 +1,9 @@
-"""The RL features' tracked lines (``features.line_orders``, controllers.rl.lines): the tracker settles at the
-error's line and its quadrature at a fixed sample rate whatever the speed, the single-env and batched features
-agree, per-band credit groups the lines with their band, a warm start adds them as zero columns, and a bad
-option is refused by name."""
+"""The RL features' tracked lines (``features.line_orders``, controllers.rl.lines).
+
+The tracker settles at the error's line and its quadrature at a fixed sample rate whatever the speed (the
+batched features equal the single env's with lines too: tests/test_rl_ars.py), per-band credit groups the
+lines with their band, a warm start adds them as zero columns, and a bad option is refused by name.
+"""
 
 from __future__ import annotations
 
@@ -69,31 +71,6 @@ def test_bad_line_options_are_refused_by_name(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         FeatureConfig.from_dict({**LINES, **bad})
     assert FeatureConfig.from_dict({"harmonics": 0, "error_history": 0, "line_orders": 1}).line_orders == 1
-
-
-def test_batch_features_with_lines_equal_the_single_env_wrapper():
-    pytest.importorskip("sb3_contrib")
-    from gear_env.env import GearVibrationEnv
-    from gear_env.vector import GearVibrationVectorEnv
-    from gear_train.batch_features import BatchFeatures
-    from gear_train.envs import GearFeatureWrapper
-
-    c = FeatureConfig.from_dict({**LINES, "velocity_gain": 3e4})
-    n, omega = 3, 0.52
-    venv = GearVibrationVectorEnv(n, excitation_frequency=omega, max_episode_steps=None, reward="normalised")
-    singles = [GearFeatureWrapper(GearVibrationEnv(excitation_frequency=omega), c) for _ in range(n)]
-    bf = BatchFeatures(c, venv)
-    xb = bf.reset(venv.reset(seed=[4, 5, 6])[0])
-    xs = np.stack([s.reset(seed=4 + i)[0] for i, s in enumerate(singles)])
-    np.testing.assert_array_equal(xb, xs)
-    rng = np.random.default_rng(1)
-    for _ in range(60):
-        a = rng.uniform(-1, 1, (n, 2))
-        obs = venv.step(bf.env_actions(a))[0]
-        xb = bf.step(obs, a)
-        xs = np.stack([s.step(a[i])[0] for i, s in enumerate(singles)])
-        np.testing.assert_allclose(xb, xs, atol=1e-6)
-    assert np.any(xb[:, line_columns(c, 2, 2, 0)])
 
 
 def test_band_credit_groups_the_lines_with_their_band():
