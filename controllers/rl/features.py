@@ -10,7 +10,7 @@ vector built by :class:`FeatureBuilder` is therefore::
     [sin(h phi), cos(h phi) for h = 1..H,                        (2H)
      e_k(n - l) / error_scale for l = 0..L-1, k = 1..K,           (K L, clipped to +-error_clip)
      a_j(n - m) for m = 1..M, j = 1..J,                           (J M, the policy's own actions)
-     Re, Im of e_k's tracked line at order o = 1..O, k = 1..K      (2 K O, with ``line_orders`` O)
+     Re, Im of e_k's tracked line at order o = 1..O, k tracked     (2 K' O, with ``line_orders`` O)
      (Omega - 1.5) / 1.1]                                          (1, with ``speed``: the tachometer)
 
 The tracked lines (:mod:`controllers.rl.lines`) are each sensor's mesh-order lines, demodulated at the
