@@ -227,18 +227,26 @@ def test_gear_train_rig_bad_input_exits_2_before_anything_is_written(extra, expe
     assert not out.exists()
 
 
-def test_the_shipped_realistic_model_is_the_dense_recipe_s_chain():
-    """ars_realistic_dense: ars_realistic -> 22 bands on the orders (step 1) -> orders+total (step 2), per-band
-    credit, each step's command and configuration in the metadata."""
+def test_the_shipped_realistic_model_is_the_lines_recipe_s_chain():
+    """ars_realistic_lines: ars_realistic -> 22 bands on the orders (step 1) -> orders+total (step 2, the model
+    ars_realistic_dense) -> tracked lines (step 3), per-band credit, each step's command and configuration in the
+    metadata."""
     from gear_train.settings import CONFIG_DIR, load_config
 
     ctrl = RLController(model_path=REALISTIC_MODEL)
     meta = ctrl.metadata
-    step2 = load_config("ars", CONFIG_DIR / "ars_realistic_dense_total.yaml")
+    step3 = load_config("ars", CONFIG_DIR / "ars_realistic_lines.yaml")
     assert meta["config"]["score"] == "orders+total" and meta["config"]["credit"] == "bands"
-    assert list(ctrl.feature_config.speed_bands) == step2["features"]["speed_bands"]
+    assert list(ctrl.feature_config.speed_bands) == step3["features"]["speed_bands"]
     assert len(ctrl.feature_config.speed_bands) == 22
-    step1 = meta["init_model"]
+    c = ctrl.feature_config
+    assert (c.line_orders, c.line_periods, c.line_scale) == (3, 8.0, 0.03)
+    assert c.line_sensors == ("ahy1", "ahy2") and ctrl.features.n_lines == 2 * 2 * 3 * 22
+    assert "ars_realistic_lines.yaml" in meta["commands"][0] and "--seed 0" in meta["commands"][0]
+    step2 = meta["init_model"]
+    assert step2["path"] == "controllers/rl/models/ars_realistic_dense"
+    assert "ars_realistic_dense_total.yaml" in step2["commands"][0] and "--seed 1" in step2["commands"][0]
+    step1 = step2["init_model"]
     assert "ars_realistic_dense.yaml" in step1["commands"][0] and "--seed 1" in step1["commands"][0]
     assert step1["init_model"]["path"] == "controllers/rl/models/ars_realistic"
-    assert meta["chain_train_wall_s"] > meta["train_wall_s"] > 0
+    assert meta["chain_train_wall_s"] == step2["chain_train_wall_s"] > meta["train_wall_s"] > 0  # the whole chain

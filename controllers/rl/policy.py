@@ -12,7 +12,7 @@ interpolated in the speed (:class:`controllers.rl.features.VelocityBase`). Under
 (a run-up, :mod:`gear_bench.scenarios`) the controller reads the tachometer every sample
 (:func:`controllers.scheduled.current_speed`): the speed feature, the base's gain and its sample
 time (the last sample's, ``T_mesh(Omega) / samples_per_mesh``) follow the speed.
-On the realistic rig it is :data:`REALISTIC_MODEL` (``controllers/rl/models/ars_realistic_dense``):
+On the realistic rig it is :data:`REALISTIC_MODEL` (``controllers/rl/models/ars_realistic_lines``):
 trained on :func:`gear_env.rig.realistic_rig` (``gear-train --rig realistic``) from ``ars_realistic``
 onto 22 speed bands over 0.4-2.6 with per-band credit (:mod:`gear_train.band_credit`), scored on the
 housing accelerometers, its velocity-feedback base on the shaft probes ``y1, y2``.
@@ -74,13 +74,13 @@ __all__ = [
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 DEFAULT_MODEL = MODELS_DIR / "ars_warm_bands"
 ACROSS_MODEL = DEFAULT_MODEL
-REALISTIC_MODEL = MODELS_DIR / "ars_realistic_dense"  # trained on gear_env.rig.realistic_rig (docs/rl.md)
+REALISTIC_MODEL = MODELS_DIR / "ars_realistic_lines"  # trained on gear_env.rig.realistic_rig (docs/rl.md)
 ALGORITHMS = ("sac", "td3", "ppo", "ars")
 
 
 def default_model(rig: str) -> Path:
     """The shipped model of rig ``rig`` (:data:`gear_env.rig.RIGS`): paper ``ars_warm_bands``, realistic
-    ``ars_realistic_dense``."""
+    ``ars_realistic_lines``."""
     if rig == "paper":
         return DEFAULT_MODEL
     if rig == "realistic":
@@ -120,7 +120,7 @@ def make_rl_controller(env=None, model_path=None, **kwargs: Any) -> RLController
     """Factory of ``"rl"`` (see :data:`controllers.registry.LAZY_FACTORIES`): imports torch now.
 
     Without ``model_path`` the model is the shipped one of ``env``'s rig (:func:`default_model` of
-    :func:`gear_env.rig.rig_of`: ``ars_realistic_dense`` on the realistic rig), or the paper rig's without ``env``.
+    :func:`gear_env.rig.rig_of`: ``ars_realistic_lines`` on the realistic rig), or the paper rig's without ``env``.
     """
     _sb3()
     if model_path is None and env is not None:
