@@ -2,9 +2,9 @@
 
     python benchmarks/reconvergence.py [--seeds 3] [--jobs 2] [--out benchmarks/results/reconvergence]
 
-Issue 26 asks for re-convergence within 50 mesh periods after the scenario set's ``load-step`` (F0 +50 % at
-mesh period 200, back at 400) and ``bearing-change`` (pinion bearing -20 % at 200), at Omega 0.52. The script
-runs both on the paper rig (``gear-bench scenarios --rig paper``) with velocity feedback, ``notch-fxlms``
+The scenario set's ``load-step`` (F0 +50 % at mesh period 200, back at 400) and ``bearing-change`` (pinion
+bearing -20 % at 200), at Omega 0.52, are scored by their re-convergence (the target: 50 mesh periods). The
+script runs both on the paper rig (``gear-bench scenarios --rig paper``) with velocity feedback, ``notch-fxlms``
 and ``vsmfxlms+vfb`` at their presets, and the variants of ``benchmarks/reconvergence_variants.py``:
 ``notch-fxlms`` at the step sizes 0.002-0.006 around its preset's 0.003 (NLMS), alone and with
 ``vsmfxlms+vfb``'s inner velocity feedback. For each run it splits the scored signal ``y1`` into

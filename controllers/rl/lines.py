@@ -48,6 +48,7 @@ class LineTracker:
         self.h = np.arange(1, self.orders + 1, dtype=np.float64)
         self.p = np.zeros((self.n, self.k, self.orders), dtype=np.complex128)
         self.phi = np.zeros(self.n)
+        self.rotor = np.ones((self.n, 1, self.orders), dtype=np.complex128)  # exp(i h phi) of the last sample
         self.started = False
 
     @property
@@ -63,17 +64,23 @@ class LineTracker:
     def update(self, errors: np.ndarray, phi: np.ndarray) -> None:
         """One sample: ``errors`` (rows, sensors), already scaled; ``phi`` (rows,) the mesh phase in radians."""
         phi = np.asarray(phi, dtype=np.float64)
+        self.rotor = np.exp(1j * phi[:, None, None] * self.h)
         if self.started:
             d = np.mod(phi - self.phi, TWO_PI) / TWO_PI  # mesh periods since the last sample
             a = (1.0 - np.exp(-d / self.periods))[:, None, None]
-            z = np.asarray(errors, dtype=np.float64)[:, :, None] * np.exp(-1j * phi[:, None, None] * self.h)
+            z = np.asarray(errors, dtype=np.float64)[:, :, None] * np.conj(self.rotor)
             self.p += a * (z - self.p)
         self.phi = phi.copy()
         self.started = True
 
     def features(self, phi: np.ndarray) -> np.ndarray:
-        """(rows, 2 K O): ``Re, Im`` of ``2 p exp(i h phi)``, per sensor then order, interleaved."""
-        lines = 2.0 * self.p * np.exp(1j * np.asarray(phi, dtype=np.float64)[:, None, None] * self.h)
+        """(rows, 2 K O): ``Re, Im`` of ``2 p exp(i h phi)``, per sensor then order, interleaved; ``phi`` is the
+        phase of the last :meth:`update` (its ``exp(i h phi)`` is reused), or another one."""
+        phi = np.asarray(phi, dtype=np.float64)
+        rotor = (
+            self.rotor if self.started and np.array_equal(phi, self.phi) else np.exp(1j * phi[:, None, None] * self.h)
+        )
+        lines = 2.0 * self.p * rotor
         out = np.empty((self.n, self.k, self.orders, 2))
         out[..., 0], out[..., 1] = lines.real, lines.imag
         return out.reshape(self.n, -1)
