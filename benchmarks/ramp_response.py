@@ -12,10 +12,15 @@ mesh phase (complex, per channel: the fit of :func:`gear_env.demand.mesh_order_a
 phase so that a ramp's line and the steady line compare in phase), the constant-speed ones over the episode's
 final window (the benchmark's scored window).
 
+It runs the ramps a second time with the speed swept and no inertia torque (``--episode speed_change=sweep``:
+the drive does not accelerate the gears' inertia, so the transmitted torque stays the constant-speed one),
+which separates what the ramp's rate does to the gear from what its inertia torque does to the load.
+
 For each group it writes:
 
 - ``ramp_db`` / ``steady_db``: the lines' RMS (orders summed, channels pooled, dB re 1 m/s^2) on the ramp and
   at a constant speed (the steady lines interpolated in complex to the group's mean speed);
+- ``no_inertia_db``: the lines' RMS on the same ramp without the inertia torque;
 - ``steady_canceller_db``: ``20 log10(|R - S| / |R|)`` over the lines: the change on the ramp's group left by
   a feedforward that cancels the steady lines exactly at every speed (``R`` the ramp's lines, ``S`` the steady
   ones). It assumes superposition at the housing (the housing and its mounts are linear; the gear's own
@@ -42,7 +47,7 @@ import numpy as np
 ORDERS = (1, 2, 3)
 RAMPS = ("run-up", "run-down")
 SPEED_RANGE = (0.4, 2.6)
-_NUMBERS = ("speed", "ramp_db", "steady_db", "steady_canceller_db")
+_NUMBERS = ("speed", "ramp_db", "steady_db", "no_inertia_db", "steady_canceller_db")
 RANGES = ((0.4, 1.0), (1.0, 1.6), (1.6, 2.6))  # the speed ranges of the summary table
 
 
@@ -132,10 +137,11 @@ def _db(x: float) -> float:
     return 20.0 * float(np.log10(x))
 
 
-def _rows(ramps, steady) -> list[dict]:
+def _rows(ramps, steady, no_inertia) -> list[dict]:
     rows = []
     for (ramp, seed), groups in sorted(ramps.items()):
         speeds, phasors = steady[seed]
+        swept = no_inertia[(ramp, seed)]
         for g, (speed, r) in enumerate(groups):
             s = _interp(speeds, phasors, speed)
             rows.append(
@@ -146,6 +152,7 @@ def _rows(ramps, steady) -> list[dict]:
                     speed=round(speed, 4),
                     ramp_db=round(_db(lines_rms(r)), 3),
                     steady_db=round(_db(lines_rms(s)), 3),
+                    no_inertia_db=round(_db(lines_rms(swept[g][1])), 3),
                     steady_canceller_db=round(_db(lines_rms(r - s) / lines_rms(r)), 3),
                 )
             )
@@ -162,20 +169,24 @@ def _summary(rows: list[dict], command: str) -> str:
         "lies in the range. `ramp - steady`: the ramp's lines against the constant-speed lines at the same speed.",
         "`steady canceller`: the change left on the ramp by a feedforward that cancels the steady lines exactly at",
         "every speed (superposition at the housing assumed; `benchmarks/ramp_response.py`'s docstring).",
+        "`no inertia - steady`: the same ramp with the speed swept and no inertia torque on the load",
+        "(`--episode speed_change=sweep`) against the constant-speed lines.",
         "",
-        "| ramp | speeds | groups | ramp dB | steady dB | ramp - steady dB | steady canceller dB |",
-        "|---|---|---|---|---|---|---|",
+        "| ramp | speeds | groups | ramp dB | steady dB | ramp - steady dB | no inertia - steady dB "
+        "| steady canceller dB |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for ramp in RAMPS:
         for lo, hi in (*RANGES, SPEED_RANGE):
             sel = [r for r in rows if r["ramp"] == ramp and lo <= r["speed"] <= hi]
             if not sel:
                 continue
-            m = {k: float(np.mean([r[k] for r in sel])) for k in ("ramp_db", "steady_db", "steady_canceller_db")}
+            m = {k: float(np.mean([r[k] for r in sel])) for k in _NUMBERS[1:]}
             n = len({r["group"] for r in sel})
             lines.append(
                 f"| {ramp} | {lo:g}-{hi:g} | {n} | {m['ramp_db']:.1f} | {m['steady_db']:.1f} | "
-                f"{m['ramp_db'] - m['steady_db']:+.1f} | {m['steady_canceller_db']:+.1f} |"
+                f"{m['ramp_db'] - m['steady_db']:+.1f} | {m['no_inertia_db'] - m['steady_db']:+.1f} | "
+                f"{m['steady_canceller_db']:+.1f} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -194,6 +205,7 @@ def _figure(rows: list[dict], path: Path) -> None:
         order = np.argsort(mean["speed"])
         sp = mean["speed"][order]
         ax.plot(sp, mean["ramp_db"][order], color=f"C{i}", label=f"{ramp} (uncontrolled)")
+        ax.plot(sp, mean["no_inertia_db"][order], color=f"C{i}", ls=":", label=f"{ramp}, no inertia torque")
         bx.plot(sp, mean["steady_canceller_db"][order], color=f"C{i}", label=ramp)
         if i == 0:
             ax.plot(sp, mean["steady_db"][order], color="k", ls="--", label="constant speed (final window)")
@@ -230,12 +242,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         _bench(["scenarios", "--rig", "realistic", "--scenarios", ",".join(RAMPS), "--controllers",
                 "velocity-feedback", *common, "--out", str(runs / "ramps")])  # fmt: skip
+        _bench(["scenarios", "--rig", "realistic", "--scenarios", ",".join(RAMPS), "--controllers",
+                "velocity-feedback", "--episode", "speed_change=sweep", *common,
+                "--out", str(runs / "ramps_no_inertia")])  # fmt: skip
         _bench(["run", "--rig", "realistic", "--controllers", "none", "--frequencies", ",".join(f"{f:g}" for f in grid),
                 "--no-claims", *common, "--out", str(runs / "steady")])  # fmt: skip
     except RuntimeError as exc:
         print(f"ramp_response: {exc}", file=sys.stderr)
         return 1
-    rows = _rows(_ramp_groups(runs / "ramps", seeds), _steady_lines(runs / "steady"))
+    ramps, no_inertia = _ramp_groups(runs / "ramps", seeds), _ramp_groups(runs / "ramps_no_inertia", seeds)
+    rows = _rows(ramps, _steady_lines(runs / "steady"), no_inertia)
     args.out.mkdir(parents=True, exist_ok=True)
     with open(args.out / "ramp_response.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))

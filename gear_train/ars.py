@@ -31,7 +31,10 @@ runs each ramp (:func:`ramp_schedule`: the speed changes linearly over the episo
 candidates live, as the deployed controller reads the tachometer) with one more row uncontrolled, and
 the ramp counts like a frequency, by the mean over its segments of the candidate's cost over the
 uncontrolled row's in dB (the scenario benchmark's group-mean change); ``ramps_per_update`` runs
-that many of the ramps per update, in turn (None: all). The model is
+that many of the ramps per update, in turn (None: all). With ``speed_rates`` (Omega per second, at a fixed
+``sample_rate``) every training frequency is also run once per rate with the speed passing through it at
+that rate and the drive's inertia torque on the load (:func:`passing_schedule`): what a run-up or run-down
+at that rate does to the gear at that speed, scored and credited as the frequency is. The model is
 an ordinary ``sb3_contrib.ARS`` model (``model.zip``), loaded for deployment by
 :class:`controllers.rl.policy.RLController`.
 """
@@ -78,6 +81,20 @@ def ramp_schedule(
     return {"excitation_frequency": [(0.0, float(a)), (t0, float(a)), (t1, float(b))]}
 
 
+def passing_schedule(frequency: float, rate: float, episode_steps: int, sample_rate: float) -> dict[str, Any]:
+    """The env settings of a training episode whose speed passes through ``frequency`` at ``rate`` (Omega
+    per second): linear over the episode's ``episode_steps / sample_rate`` seconds, centred on ``frequency``,
+    with the drive supplying the inertia torque (``speed_change="driven"``), as on a run-up or run-down."""
+    half = 0.5 * float(rate) * episode_steps / float(sample_rate)
+    start, end = float(frequency) - half, float(frequency) + half
+    return {
+        "excitation_frequency": start,
+        "schedule": {"excitation_frequency": [(0.0, start), (episode_steps / float(sample_rate), end)]},
+        "schedule_time": "seconds",
+        "speed_change": "driven",
+    }
+
+
 SCORES = ("total", "orders", "orders+total")  # what a fixed-frequency candidate's vibration term measures (docstring)
 
 
@@ -99,7 +116,11 @@ def order_power(signals: np.ndarray, phase: np.ndarray, orders: int) -> np.ndarr
 
 
 class CandidateRunner:
-    """One vector env per frequency, ``n_rows`` candidates each; :meth:`scores` runs one episode of each.
+    """One vector env per task, ``n_rows`` candidates each; :meth:`costs` runs one episode of each.
+
+    The tasks are the ``frequencies``, then each frequency again per rate of ``speed_rates`` (Omega per
+    second, :func:`passing_schedule`; needs a fixed ``sample_rate``); ``self.frequencies`` lists each
+    task's frequency, ``self.rates`` its rate (0: constant speed).
 
     ``score="orders"``: the fixed-frequency envs get one more row run uncontrolled, whose mesh-order power
     normalises the candidates' (:meth:`costs`); ``score_orders``: the highest mesh order counted.
@@ -120,6 +141,7 @@ class CandidateRunner:
         speed_ramps: list[tuple[float, float]] | None = None,
         score: str = "total",
         score_orders: int = 3,
+        speed_rates: list[float] | None = None,
     ) -> None:
         if not 1 <= score_steps <= episode_steps:
             raise ValueError(f"score_steps = {score_steps} must be in [1, max_episode_steps = {episode_steps}]")
@@ -131,13 +153,18 @@ class CandidateRunner:
             raise ValueError(f"score = {score!r} fits {2 * score_orders + 1} coefficients: score_steps must be more")
         self.score, self.score_orders = score, score_orders
         rows = n_rows + int(score != "total")  # the uncontrolled row of the orders score
-        self.envs = [
-            GearVibrationVectorEnv(rows, excitation_frequency=float(f), max_episode_steps=None, **env_kwargs)
-            for f in frequencies
-        ]
+        rate = EnvConfig.from_kwargs(**env_kwargs).sample_rate
+        rates = [float(r) for r in speed_rates or ()]
+        if rates and rate is None:
+            raise ValueError("speed_rates needs a fixed sample_rate (e.g. --rig realistic): its ramps are in seconds")
+        tasks = [(float(f), 0.0) for f in frequencies] + [(float(f), r) for r in rates for f in frequencies]
+        self.envs = []
+        for f, r in tasks:
+            speed = {"excitation_frequency": f} if r == 0.0 else passing_schedule(f, r, episode_steps, rate)
+            kwargs = {**env_kwargs, **speed, "max_episode_steps": None}
+            self.envs.append(GearVibrationVectorEnv(rows, **kwargs))
         self.features = [BatchFeatures(features, v) for v in self.envs]
         spm = self.envs[0].envs[0].system.samples_per_mesh if self.envs else 20
-        rate = EnvConfig.from_kwargs(**env_kwargs).sample_rate
         self.ramps = [
             GearVibrationVectorEnv(
                 n_rows + 1,
@@ -155,10 +182,11 @@ class CandidateRunner:
             id(v): SensorSubsetReward(v.envs[0], names) for v in (*self.envs, *self.ramps) if names is not None
         }
         self.n_rows, self.episode_steps, self.score_steps = n_rows, episode_steps, score_steps
-        self.config, self.frequencies = features, [float(f) for f in frequencies]
+        self.config = features
+        self.frequencies, self.rates = [f for f, _ in tasks], [r for _, r in tasks]
 
     def costs(self, weights: np.ndarray, seed: int, on_step=None) -> np.ndarray:
-        """Mean cost per step (-reward) over the last ``score_steps`` samples, shape (n_rows, n_frequencies).
+        """Mean cost per step (-reward) over the last ``score_steps`` samples, shape (n_rows, n_tasks).
 
         ``weights`` (n_rows, J * F): each row's linear policy (``W`` row-major, as torch holds it).
         ``on_step()`` is called after every batched step. A diverged row keeps its last reward.
@@ -271,7 +299,7 @@ class GearARS(ARS):
     :class:`CandidateRunner`'s (``"orders"``: the fixed-frequency costs count the vibration sensors'
     mesh orders ``1..score_orders``). ``credit``: ``"joint"`` (sb3-contrib's update, every weight along the
     mean return) or ``"bands"`` (each speed band's columns along the return at its own speeds,
-    :mod:`gear_train.band_credit`). Call :meth:`attach` before
+    :mod:`gear_train.band_credit`). ``speed_rates``: :class:`CandidateRunner`'s. Call :meth:`attach` before
     ``learn``; without it ARS evaluates one candidate after another on its own env.
     """
 
@@ -287,6 +315,7 @@ class GearARS(ARS):
         score: str = "total",
         score_orders: int = 3,
         credit: str = "joint",
+        speed_rates: list | None = None,
         **kwargs: Any,
     ) -> None:
         from stable_baselines3.common.utils import LinearSchedule
@@ -301,6 +330,7 @@ class GearARS(ARS):
         self.score_steps = score_steps
         self.speed_ramps = [tuple(float(v) for v in r) for r in speed_ramps or ()]
         self.ramps_per_update = ramps_per_update
+        self.speed_rates = [float(r) for r in speed_rates or ()]
         self.score, self.score_orders = score, score_orders
         self.credit = credit
         self._task_returns: np.ndarray | None = None  # the last update's returns per task (band_credit)
@@ -332,6 +362,7 @@ class GearARS(ARS):
             self.speed_ramps,
             self.score,
             self.score_orders,
+            self.speed_rates,
         )
         n_sensors = len((*self.runner.envs, *self.runner.ramps)[0].envs[0].sensors)
         # per feature column: its band (band_credit)

@@ -83,6 +83,24 @@ def _optional(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
     return opt
 
 
+def _speed_rates(v):
+    """``[rate, ...]``: speed rates Omega per second (nonzero, |rate| <= 100)."""
+    what = "a list of speed rates Omega per second (nonzero, -100..100)"
+    if not isinstance(v, (list, tuple)) or not v:
+        raise BadValue(what)
+    rate = _number(-100.0, 100.0)
+    out = []
+    for r in v:
+        try:
+            r = rate(r)
+        except BadValue:
+            raise BadValue(what) from None
+        if r == 0:
+            raise BadValue(what)
+        out.append(r)
+    return out
+
+
 def _speed_ramps(v):
     """``[[from, to], ...]``: speed ramps Omega (0.1..10 each, from != to)."""
     speed = _number(0.1, 10.0)
@@ -307,6 +325,7 @@ CHECKS: dict[str, Callable[[Any], Any]] = {
     "score_steps": _optional(_integer(1, 10**9)),
     "speed_ramps": _optional(_speed_ramps),
     "ramps_per_update": _optional(_integer(1, 1000)),
+    "speed_rates": _optional(_speed_rates),
     "score": _choice("total", "orders", "orders+total"),
     "score_orders": _integer(1, 20),
     "credit": _choice("joint", "bands"),

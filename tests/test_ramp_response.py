@@ -54,3 +54,22 @@ def test_interpolation_between_grid_speeds(rr):
 @pytest.mark.parametrize("args", [["--seeds", "0"], ["--step", "0.5"], ["--jobs", "0"]])
 def test_usage_errors_exit_2(args, tmp_path):
     assert_usage_error("ramp_response", args, tmp_path)
+
+
+def test_rows_and_summary_carry_the_ramp_without_inertia_torque(rr):
+    """Each group's row holds the ramp's, the steady and the no-inertia lines; the summary's columns are their
+    differences (a ramp at half the steady amplitude: -6 dB; the no-inertia ramp equal to the steady: +0)."""
+    steady_ph = np.full((3, 2), 1.0 + 0j)
+    speeds = np.array([1.0, 2.0])
+    steady = {0: (speeds, np.stack([steady_ph, steady_ph]))}
+    ramps = {("run-down", 0): [(1.2, 0.5 * steady_ph), (1.8, 0.5 * steady_ph)]}
+    no_inertia = {("run-down", 0): [(1.2, steady_ph), (1.8, steady_ph)]}
+    rows = rr._rows(ramps, steady, no_inertia)
+    assert [r["group"] for r in rows] == [0, 1]
+    for r in rows:
+        assert r["ramp_db"] - r["steady_db"] == pytest.approx(-6.0206, abs=2e-3)
+        assert r["no_inertia_db"] == pytest.approx(r["steady_db"], abs=1e-9)
+        assert r["steady_canceller_db"] == pytest.approx(0.0, abs=1e-9)  # |R - S| = |R|: nothing left
+    table = rr._summary(rows, "cmd")
+    line = next(x for x in table.splitlines() if x.startswith("| run-down | 1-1.6 |"))
+    assert line.split("|")[6:9] == [" -6.0 ", " +0.0 ", " +0.0 "]
