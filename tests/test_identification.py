@@ -457,3 +457,22 @@ def test_harmonic_matrix_at_a_fixed_sample_rate_follows_the_mesh_phase():
     assert abs(phase) < 0.1
     assert 0.8 < abs(g_meas[0]) / abs(g_fir[0]) < 1.25
     env.close()
+
+
+def test_a_feedback_loop_built_at_another_speed_is_another_cache_entry():
+    """The feedback's velocity coefficient is the gain over the sample time of the speed it was built at, and
+    the kernel keeps it at any other speed: the same gains built at 0.4 and at 2.6 close different loops on a
+    plant at 1.0, so neither identification may be served from the other's cache entry."""
+    from controllers.adaptive import VelocityFeedback
+
+    clear_cache()
+    plant = GearVibrationEnv(excitation_frequency=1.0)
+    ops = [VelocityFeedback(GearVibrationEnv(excitation_frequency=f), gain=[2e4, 2e4]) for f in (0.4, 2.6)]
+    assert ops[0].config_key() != ops[1].config_key()
+    paths = [identify_secondary_path(plant, operating_controller=op, n_samples=4096) for op in ops]
+    assert not paths[1].meta["reused"]
+    assert not np.allclose(paths[0].fir, paths[1].fir, rtol=1e-3, atol=0.0)
+    again = identify_secondary_path(plant, operating_controller=VelocityFeedback(
+        GearVibrationEnv(excitation_frequency=2.6), gain=[2e4, 2e4]), n_samples=4096)  # fmt: skip
+    assert again.meta["reused"] and np.array_equal(again.fir, paths[1].fir)
+    clear_cache()
