@@ -136,8 +136,8 @@ class KernelController(Controller):
         base = self.env_unwrapped
         bc = base.params.displacement_scale
         self.velocity_gain = np.asarray(vg, dtype=np.float64).copy()
-        self._fb_sample_time = float(base.sample_time)  # the velocity coefficient's T (config_key)
-        fb_gain = self.velocity_gain * bc / self._fb_sample_time / self.force_unit
+        self._fb_sample_time = T = float(base.sample_time)  # the velocity coefficient's (config_key)
+        fb_gain = self.velocity_gain * bc / T / self.force_unit
         self._fb = (self._fb_sensor, fb_gain, self.displacement_gain * bc / self.force_unit)
 
     def _resolve_gain(self, env) -> None:
@@ -152,10 +152,7 @@ class KernelController(Controller):
 
     # -- configuration ---------------------------------------------------------------------
     def config_key(self) -> str:
-        """The fixed loop this controller closes, as an identification's cache key names it: the gains, the
-        velocity filter, the force unit and the sample time the velocity coefficient was computed for
-        (:meth:`_set_gains`; at tachometer-synchronous sampling it is the start speed's, and the kernel keeps it
-        when the loop runs at another speed, e.g. on a copy of the plant at a grid speed of a path over speed)."""
+        """The loop an identification's cache key names: gains, filter, force unit, the coefficient's sample time."""
         if self._gain_pending:  # the key names the gains the loop runs with, so the rule's are measured first
             self._resolve_gain(self.env_unwrapped)
         return (
