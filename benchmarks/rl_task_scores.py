@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import shlex
 import sys
 from pathlib import Path
@@ -33,10 +32,11 @@ def task_scores(model: Path, frequencies, rates, seed: int) -> dict[str, np.ndar
     from sb3_contrib import ARS
 
     from controllers.rl.features import FeatureConfig
+    from controllers.rl.policy import ars_model_files
     from gear_train.ars import CandidateRunner
 
-    meta = json.loads((model / "metadata.json").read_text())
-    policy = ARS.load(model / "model.zip", device="cpu").policy
+    zip_file, meta = ars_model_files(model)
+    policy = ARS.load(zip_file, device="cpu").policy
     weights = th.nn.utils.parameters_to_vector(policy.parameters()).detach().numpy()[None, :]
     steps = int(meta["max_episode_steps"])
     config = meta.get("config", {})
@@ -70,12 +70,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--frequencies", type=float, nargs="+", help="default: the model's training frequencies")
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/rl_task_scores"))
     args = p.parse_args(argv)
-    meta_file = args.model / "metadata.json"
-    if not meta_file.is_file() or not (args.model / "model.zip").is_file():
-        p.error(f"--model {args.model}: not a model folder (model.zip and metadata.json)")
-    meta = json.loads(meta_file.read_text())
-    if meta.get("algorithm") != "ars":
-        p.error(f"--model {args.model}: an ARS model is needed, this one is {meta.get('algorithm')!r}")
+    from controllers.rl.policy import ModelFileError, ars_model_files
+
+    try:
+        _, meta = ars_model_files(args.model)
+    except ModelFileError as exc:
+        p.error(f"not a model folder of ARS: {exc}")
     if any(r == 0 or not -100 <= r <= 100 for r in args.rates):
         p.error(f"--rates {args.rates}: give nonzero rates in -100..100 Omega per second")
     if args.rates and not meta["env_kwargs"].get("sample_rate"):

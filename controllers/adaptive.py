@@ -136,8 +136,7 @@ class KernelController(Controller):
         base = self.env_unwrapped
         bc = base.params.displacement_scale
         self.velocity_gain = np.asarray(vg, dtype=np.float64).copy()
-        self._fb_sample_time = T = float(base.sample_time)  # the velocity coefficient's (config_key)
-        fb_gain = self.velocity_gain * bc / T / self.force_unit
+        fb_gain = self.velocity_gain * bc / base.sample_time / self.force_unit
         self._fb = (self._fb_sensor, fb_gain, self.displacement_gain * bc / self.force_unit)
 
     def _resolve_gain(self, env) -> None:
@@ -152,12 +151,12 @@ class KernelController(Controller):
 
     # -- configuration ---------------------------------------------------------------------
     def config_key(self) -> str:
-        """The loop an identification's cache key names: gains, filter, force unit, the coefficient's sample time."""
+        """The loop an identification's cache key names: gains, filter, force unit and the kernel's coefficients."""
         if self._gain_pending:  # the key names the gains the loop runs with, so the rule's are measured first
             self._resolve_gain(self.env_unwrapped)
         return (
             f"{type(self).__name__}(fb={self.velocity_gain.tolist()},{self.displacement_gain.tolist()},"
-            f"{self.velocity_filter},fu={self.force_unit},T={self._fb_sample_time!r})"
+            f"{self.velocity_filter},fu={self.force_unit},coef={self._fb[1].tolist()})"
         )
 
     def _operating_controller(self) -> Controller | None:
